@@ -1,0 +1,183 @@
+//! Amplitude–frequency response of the idle spindle at the contact point (Fig. 7),
+//! computed twice: by a time-domain sweep of the full model and from the complex
+//! receptance of the same M, C, K, G.
+
+use std::f64::consts::PI;
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::model::{Axis, Model, NQ, TestForce, Vec8};
+use crate::scene::Scene;
+use crate::sim::step_control;
+use crate::solver::{Dopri5, SolverError};
+
+#[derive(Debug, Error, PartialEq)]
+pub enum FrfError {
+    #[error(
+        "the frequency response needs an idle machine: set process.in_contact = false (as scenes/idle-spindle.toml does)"
+    )]
+    NotIdle,
+    #[error("frequencies must be positive and finite, got {0} Hz")]
+    BadFrequency(f64),
+    #[error("sweep at {freq_hz} Hz: {source}")]
+    Solver {
+        freq_hz: f64,
+        #[source]
+        source: SolverError,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct FrfPoint {
+    pub freq_hz: f64,
+    pub amp_sweep_m_per_n: f64,
+    pub amp_modal_m_per_n: f64,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Frf {
+    pub points: Vec<FrfPoint>,
+    pub peak_sweep_hz: f64,
+    pub peak_modal_hz: f64,
+}
+
+/// Shortest measuring window; each window is a whole number of forcing periods.
+const WINDOW_S: f64 = 0.05;
+/// The sweep amplitude is taken once two successive windows agree this closely.
+const STEADY_REL: f64 = 1e-7;
+/// Give up waiting for a steady state after this much simulated time.
+const MAX_SETTLE_S: f64 = 20.0;
+
+/// `1 Hz .. to_hz` in steps, as the command line asks for it.
+pub fn frequency_grid(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, FrfError> {
+    for f in [from_hz, to_hz, step_hz] {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(FrfError::BadFrequency(f));
+        }
+    }
+    let n = ((to_hz - from_hz) / step_hz + 1e-9).floor().max(0.0) as usize;
+    Ok((0..=n).map(|i| from_hz + i as f64 * step_hz).collect())
+}
+
+/// The response at the wheel's contact point along `axis` to a unit harmonic force
+/// there, at each frequency, on `threads` threads.
+pub fn frequency_response(
+    scene: &Scene,
+    axis: Axis,
+    freqs_hz: &[f64],
+    threads: usize,
+) -> Result<Frf, FrfError> {
+    if scene.process.in_contact {
+        return Err(FrfError::NotIdle);
+    }
+    if let Some(&f) = freqs_hz.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
+        return Err(FrfError::BadFrequency(f));
+    }
+    let model = Model::new(scene, scene.mode);
+    let port = match axis {
+        Axis::X => model.structure.wheel_x,
+        Axis::Z => model.structure.wheel_z,
+    };
+    let threads = threads.clamp(1, freqs_hz.len().max(1));
+    let chunk = freqs_hz.len().div_ceil(threads).max(1);
+    let sweep: Vec<Result<f64, FrfError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = freqs_hz
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|&f| sweep_amplitude(scene, axis, f))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    let mut points = Vec::with_capacity(freqs_hz.len());
+    for (&freq_hz, amp) in freqs_hz.iter().zip(sweep) {
+        points.push(FrfPoint {
+            freq_hz,
+            amp_sweep_m_per_n: amp?,
+            amp_modal_m_per_n: model.structure.receptance(freq_hz, &port, &port).norm(),
+        });
+    }
+    Ok(Frf {
+        peak_sweep_hz: peak(&points, |p| p.amp_sweep_m_per_n),
+        peak_modal_hz: peak(&points, |p| p.amp_modal_m_per_n),
+        points,
+    })
+}
+
+/// Steady-state amplitude per newton at `f_hz`, from the full nonlinear model run
+/// from rest with the unbalance and the exciter off. The amplitude is the first
+/// Fourier coefficient over whole periods, taken once successive windows agree.
+pub fn sweep_amplitude(scene: &Scene, axis: Axis, f_hz: f64) -> Result<f64, FrfError> {
+    let mut model = Model::new(scene, scene.mode);
+    model.unbalance_n = 0.0;
+    model.exciter_n = 0.0;
+    model.test_force = Some(TestForce {
+        axis,
+        amplitude_n: 1.0,
+        frequency_hz: f_hz,
+    });
+    let port = match axis {
+        Axis::X => model.structure.wheel_x,
+        Axis::Z => model.structure.wheel_z,
+    };
+    let err = |source| FrfError::Solver {
+        freq_hz: f_hz,
+        source,
+    };
+    let mut solver = Dopri5::new(model, 0.0, step_control(scene)).map_err(err)?;
+    let periods = (WINDOW_S * f_hz).ceil().max(1.0);
+    let window = periods / f_hz;
+    let omega = 2.0 * PI * f_hz;
+    let response = |s: &Dopri5<Model>| port.dot(&Vec8::from_column_slice(&s.y()[..NQ]));
+    let mut previous = f64::NAN;
+    let mut k = 0.0;
+    loop {
+        k += 1.0;
+        let end = k * window;
+        let (mut sin_sum, mut cos_sum) = (0.0, 0.0);
+        let (mut t0, mut x0) = (solver.t(), response(&solver));
+        while solver.t() < end {
+            solver.step(end).map_err(err)?;
+            let (t1, x1) = (solver.t(), response(&solver));
+            let dt = t1 - t0;
+            sin_sum += 0.5 * dt * (x0 * (omega * t0).sin() + x1 * (omega * t1).sin());
+            cos_sum += 0.5 * dt * (x0 * (omega * t0).cos() + x1 * (omega * t1).cos());
+            (t0, x0) = (t1, x1);
+        }
+        let amplitude = 2.0 / window * sin_sum.hypot(cos_sum);
+        if (amplitude - previous).abs() <= STEADY_REL * amplitude || end >= MAX_SETTLE_S {
+            return Ok(amplitude);
+        }
+        previous = amplitude;
+    }
+}
+
+/// Frequency of the largest amplitude, refined by a parabola through its neighbours.
+pub fn peak(points: &[FrfPoint], amp: impl Fn(&FrfPoint) -> f64) -> f64 {
+    let Some((i, _)) = points
+        .iter()
+        .enumerate()
+        .max_by(|a, b| amp(a.1).total_cmp(&amp(b.1)))
+    else {
+        return f64::NAN;
+    };
+    if i == 0 || i + 1 == points.len() {
+        return points[i].freq_hz;
+    }
+    let (a, b, c) = (amp(&points[i - 1]), amp(&points[i]), amp(&points[i + 1]));
+    let h = points[i + 1].freq_hz - points[i].freq_hz;
+    let denom = a - 2.0 * b + c;
+    if denom == 0.0 {
+        points[i].freq_hz
+    } else {
+        points[i].freq_hz + 0.5 * h * (a - c) / denom
+    }
+}

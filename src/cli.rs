@@ -1,0 +1,337 @@
+//! The `vibrogrind` command line: parses arguments, calls the library, prints.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use vibrogrind::analysis::{frf, relief};
+use vibrogrind::model::{Axis, Model};
+use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::sim::{self, RunMetrics, Sample, Simulation};
+
+#[derive(Parser)]
+#[command(
+    name = "vibrogrind",
+    version,
+    about = "Surface grinding with and without a superimposed workpiece oscillation"
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a scene and print its effective parameters (after `extends`).
+    Check { scene: PathBuf },
+    /// Run a scene headless and print its metrics.
+    Summary {
+        scene: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Run both modes and add the dynamic relief β.
+        #[arg(long)]
+        compare: bool,
+        /// Also write every sample of the run to this CSV file.
+        #[arg(long, conflicts_with = "compare")]
+        samples: Option<PathBuf>,
+    },
+    /// Amplitude–frequency response of the idle spindle at the contact point (Fig. 7).
+    Frf {
+        scene: PathBuf,
+        #[arg(long, value_enum)]
+        axis: AxisArg,
+        #[arg(long, default_value_t = 1.0)]
+        from: f64,
+        #[arg(long, default_value_t = 500.0)]
+        to: f64,
+        #[arg(long, default_value_t = 1.0)]
+        step: f64,
+        /// Write the table to this file instead of standard output.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+    /// Time the simulation alone, without output.
+    Bench {
+        scene: PathBuf,
+        /// Number of timed runs; the fastest is reported.
+        #[arg(long, default_value_t = 5)]
+        repeat: u32,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AxisArg {
+    X,
+    Z,
+}
+
+pub fn main() -> Result<()> {
+    match Args::parse().command {
+        Command::Check { scene } => check(&scene),
+        Command::Summary {
+            scene,
+            json,
+            compare,
+            samples,
+        } => summary(&scene, json, compare, samples.as_deref()),
+        Command::Frf {
+            scene,
+            axis,
+            from,
+            to,
+            step,
+            csv,
+        } => frequency_response(&scene, axis, from, to, step, csv.as_deref()),
+        Command::Bench { scene, repeat } => bench(&scene, repeat),
+    }
+}
+
+fn load(path: &Path) -> Result<Scene> {
+    Ok(Scene::load(path)?)
+}
+
+fn check(path: &Path) -> Result<()> {
+    let scene = load(path)?;
+    let model = Model::new(&scene, scene.mode);
+    let freqs: Vec<String> = model
+        .structure
+        .natural_frequencies_hz()
+        .iter()
+        .map(|f| format!("{f:.1}"))
+        .collect();
+    println!("# {} is valid. Effective parameters:", path.display());
+    print!("{}", scene.to_toml());
+    println!();
+    println!("# Derived");
+    println!("# workpiece delay tau_p = {:.6} s", model.workpiece_delay_s);
+    println!("# wheel delay tau_s = {:.6} s", model.wheel_delay_s);
+    println!("# wheel speed omega0 = {:.2} rad/s", model.omega0_rad_per_s);
+    println!("# unbalance force A1 = {:.4} N", model.unbalance_n);
+    println!(
+        "# exciter force A2 = {:.4} N ({} mode)",
+        model.exciter_n,
+        scene.mode.name()
+    );
+    println!("# undamped natural frequencies (Hz): {}", freqs.join(", "));
+    Ok(())
+}
+
+fn summary(path: &Path, json: bool, compare: bool, samples: Option<&Path>) -> Result<()> {
+    let scene = load(path)?;
+    if compare {
+        let c = relief::compare(&scene)?;
+        if json {
+            let own = match scene.mode {
+                Mode::Conventional => &c.conventional,
+                Mode::Vibratory => &c.vibratory,
+            };
+            let mut object = serde_json::to_value(own)?;
+            if let Some(map) = object.as_object_mut() {
+                map.insert(
+                    "conventional".into(),
+                    serde_json::to_value(&c.conventional)?,
+                );
+                map.insert("vibratory".into(), serde_json::to_value(&c.vibratory)?);
+                map.insert("beta".into(), serde_json::to_value(c.beta)?);
+                map.insert(
+                    "beta_per_pass".into(),
+                    serde_json::to_value(&c.beta_per_pass)?,
+                );
+            }
+            println!("{}", serde_json::to_string_pretty(&object)?);
+        } else {
+            print_metrics(&c.conventional);
+            println!();
+            print_metrics(&c.vibratory);
+            println!();
+            println!(
+                "dynamic relief beta = {:.6} (mean F_n vibratory / conventional)",
+                c.beta
+            );
+            let per_pass: Vec<String> = c.beta_per_pass.iter().map(|b| format!("{b:.4}")).collect();
+            println!("beta per pass: {}", per_pass.join(", "));
+        }
+        return Ok(());
+    }
+    let metrics = match samples {
+        None => sim::run(&scene, scene.mode, usize::MAX, |_| {})?,
+        Some(file) => {
+            let context = || format!("cannot write {}", file.display());
+            let mut out =
+                std::io::BufWriter::new(std::fs::File::create(file).with_context(context)?);
+            writeln!(out, "{}", SAMPLE_COLUMNS.join(",")).with_context(context)?;
+            let mut failure = None;
+            let metrics = sim::run(&scene, scene.mode, 1, |s| {
+                if failure.is_none() {
+                    failure = write_sample(&mut out, s).err();
+                }
+            })?;
+            if let Some(e) = failure {
+                return Err(e).with_context(context);
+            }
+            out.flush().with_context(context)?;
+            metrics
+        }
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&metrics)?);
+    } else {
+        print_metrics(&metrics);
+    }
+    Ok(())
+}
+
+const SAMPLE_COLUMNS: [&str; 26] = [
+    "t_s",
+    "pass",
+    "x1_m",
+    "x2_m",
+    "z2_m",
+    "a2y_rad",
+    "x4_m",
+    "z4_m",
+    "a4z_rad",
+    "a4x_rad",
+    "x3_m",
+    "z3_m",
+    "x_rel_m",
+    "z_rel_m",
+    "f_n_n",
+    "f_t_n",
+    "f_w1x_n",
+    "f_w1z_n",
+    "f_w2_n",
+    "f_gx_n",
+    "f_gz_n",
+    "depth_m",
+    "set_depth_m",
+    "v_w_m_per_s",
+    "surface_m",
+    "wheel_wear_m",
+];
+
+fn write_sample(out: &mut impl Write, s: &Sample) -> std::io::Result<()> {
+    write!(out, "{},{}", s.t_s, s.pass)?;
+    for v in s.q.iter().chain(&[
+        s.x3_m,
+        s.z3_m,
+        s.x_rel_m,
+        s.z_rel_m,
+        s.f_n_n,
+        s.f_t_n,
+        s.f_w1x_n,
+        s.f_w1z_n,
+        s.f_w2_n,
+        s.f_gx_n,
+        s.f_gz_n,
+        s.depth_m,
+        s.set_depth_m,
+        s.v_w_m_per_s,
+        s.surface_m,
+        s.wheel_wear_m,
+    ]) {
+        write!(out, ",{v:e}")?;
+    }
+    writeln!(out)
+}
+
+fn print_metrics(m: &RunMetrics) {
+    println!(
+        "{} run: {:.3} s simulated in {} steps, {:.3} s wall",
+        m.mode, m.sim_time_s, m.steps, m.wall_s
+    );
+    println!("pass  set_um  actual_um  rms_z_rel_um  p2p_z_rel_um  mean_fn_n  mean_ft_n");
+    for p in &m.passes {
+        println!(
+            "{:>4}  {:>6.3}  {:>9.4}  {:>12.5}  {:>12.5}  {:>9.3}  {:>9.3}",
+            p.pass,
+            p.set_depth_um,
+            p.actual_depth_um,
+            p.rms_z_rel_um,
+            p.p2p_z_rel_um,
+            p.mean_fn_n,
+            p.mean_ft_n
+        );
+    }
+    println!(
+        "mean F_n = {:.3} N, mean F_t = {:.3} N; depth set {:.3} um, removed {:.4} um; material removed {:.4} mm3",
+        m.mean_fn_n, m.mean_ft_n, m.set_depth_um, m.actual_depth_um, m.material_removed_mm3
+    );
+    match m.g_ratio {
+        Some(g) => println!("wheel wear {:.3e} mm3, G-ratio {g:.2}", m.wheel_wear_mm3),
+        None => println!("wheel wear 0 mm3 (no G-ratio)"),
+    }
+}
+
+fn frequency_response(
+    path: &Path,
+    axis: AxisArg,
+    from: f64,
+    to: f64,
+    step: f64,
+    csv: Option<&Path>,
+) -> Result<()> {
+    let scene = load(path)?;
+    let axis = match axis {
+        AxisArg::X => Axis::X,
+        AxisArg::Z => Axis::Z,
+    };
+    let freqs = frf::frequency_grid(from, to, step)?;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let result = frf::frequency_response(&scene, axis, &freqs, threads)
+        .with_context(|| format!("frequency response of {}", path.display()))?;
+    let mut table = String::from("freq_hz,amp_sweep_m_per_n,amp_modal_m_per_n\n");
+    for p in &result.points {
+        table.push_str(&format!(
+            "{},{:.9e},{:.9e}\n",
+            p.freq_hz, p.amp_sweep_m_per_n, p.amp_modal_m_per_n
+        ));
+    }
+    let peaks = format!(
+        "# peak_sweep_hz = {:.3}\n# peak_modal_hz = {:.3}\n",
+        result.peak_sweep_hz, result.peak_modal_hz
+    );
+    match csv {
+        Some(file) => {
+            std::fs::write(file, &table)
+                .with_context(|| format!("cannot write {}", file.display()))?;
+            print!("{peaks}");
+        }
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(table.as_bytes())?;
+            out.write_all(peaks.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
+fn bench(path: &Path, repeat: u32) -> Result<()> {
+    let scene = load(path)?;
+    let mut best = f64::INFINITY;
+    let mut steps = 0;
+    let mut history = 0;
+    for _ in 0..repeat.max(1) {
+        let start = Instant::now();
+        let mut sim = Simulation::new(&scene, scene.mode)?;
+        while !sim.done() {
+            sim.advance()?;
+        }
+        best = best.min(start.elapsed().as_secs_f64());
+        steps = sim.stats().accepted_steps;
+        history = sim.history_len();
+    }
+    println!("scene = {}", path.display());
+    println!("mode = {}", scene.mode.name());
+    println!("steps = {steps}");
+    println!("sim_time_s = {}", scene.t_end_s);
+    println!("wall_s = {best:.6}");
+    println!("realtime_factor = {:.1}", scene.t_end_s / best);
+    println!("history_values = {history}");
+    Ok(())
+}

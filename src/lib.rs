@@ -1,0 +1,13 @@
+//! vibrogrind: surface grinding with and without a superimposed oscillation of the
+//! workpiece, after "A Model and Application of Vibratory Surface Grinding".
+//!
+//! The flow: [`scene`] (file → validated parameters) → [`model`] (the grinder as a
+//! delay system) → [`solver`] (Dormand–Prince with dense output and delay history) →
+//! [`sim`] (passes and samples). [`analysis`] holds the frequency response and the
+//! dynamic relief.
+
+pub mod analysis;
+pub mod model;
+pub mod scene;
+pub mod sim;
+pub mod solver;

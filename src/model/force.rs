@@ -1,0 +1,213 @@
+//! The grinding force (eq. 13), the wheel–workpiece contact (eqs. 6, 17, 18) and the
+//! algebraic solve for the depth of cut at the massless contact point.
+
+use crate::scene::{ContactLaw, Scene};
+
+/// Eq. (13) with the contact compliance and the wheel wear of one contact.
+#[derive(Debug, Clone)]
+pub struct GrindingLaw {
+    /// b_D·K·C_st1^γ·d_s^(1-ε) converted so that `F = coefficient·(v/v_s)^(2ε-1)·a^ε`
+    /// with `a` in metres and `F` in newtons.
+    coefficient: f64,
+    epsilon: f64,
+    wheel_speed_m_per_s: f64,
+    k3_n_per_m: f64,
+    /// `Some((ρ, δ_ref, F_ref))` for the Hertz law `δ = δ_ref·(F/F_ref)^ρ`.
+    hertz: Option<(f64, f64, f64)>,
+    /// Radial wheel wear of one contact per newton of F_n, λ = k_w / b_D (m/N).
+    wear_m_per_n: f64,
+}
+
+/// The solution of the contact at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactSolution {
+    pub depth_m: f64,
+    pub f_n_n: f64,
+    /// Compression δ of the contact spring: z3 − (wheel periphery).
+    pub deflection_m: f64,
+    /// Radial wheel wear of this contact, λ·F_n.
+    pub wear_m: f64,
+}
+
+impl GrindingLaw {
+    pub fn new(scene: &Scene) -> Self {
+        let p = &scene.process;
+        let w = &scene.wheel;
+        let eps = p.epsilon;
+        // Eq. (13) is written for b_D, a and d_s in mm: F = b·K·C·(v/vs)^(2ε-1)·a_mm^ε·d_mm^(1-ε).
+        let coefficient = w.width_mm
+            * p.force_coefficient_n_per_mm2
+            * w.diameter_mm.powf(1.0 - eps)
+            * 1000f64.powf(eps);
+        let k3 = scene.contact.k3_n_per_m;
+        let hertz = match scene.contact.law {
+            ContactLaw::Constant => None,
+            ContactLaw::Hertz => {
+                let rho = scene.contact.hertz_exponent;
+                let f_ref = scene.contact.hertz_reference_force_n;
+                // dF/dδ = F/(ρ·δ) equals k3 at F_ref (eq. 18).
+                Some((rho, f_ref / (rho * k3), f_ref))
+            }
+        };
+        let wear_m_per_n = if p.wheel_regeneration {
+            w.wear_coefficient_mm3_per_n_m * 1e-9 / (w.width_mm * 1e-3)
+        } else {
+            0.0
+        };
+        Self {
+            coefficient,
+            epsilon: eps,
+            wheel_speed_m_per_s: w.speed_m_per_s,
+            k3_n_per_m: k3,
+            hertz,
+            wear_m_per_n,
+        }
+    }
+
+    /// Eq. (13): F_n for workpiece speed `v_w` and depth `a`; zero without engagement.
+    pub fn force(&self, v_w_m_per_s: f64, depth_m: f64) -> f64 {
+        if depth_m <= 0.0 || v_w_m_per_s <= 0.0 {
+            return 0.0;
+        }
+        self.speed_factor(v_w_m_per_s) * self.coefficient * depth_m.powf(self.epsilon)
+    }
+
+    /// `(v_w / v_s)^(2ε-1)`.
+    fn speed_factor(&self, v_w_m_per_s: f64) -> f64 {
+        (v_w_m_per_s / self.wheel_speed_m_per_s).powf(2.0 * self.epsilon - 1.0)
+    }
+
+    /// Contact compression δ(F) and its slope dδ/dF (eq. 17, or F/k3).
+    fn deflection(&self, f_n: f64) -> (f64, f64) {
+        match self.hertz {
+            None => (f_n / self.k3_n_per_m, 1.0 / self.k3_n_per_m),
+            Some((rho, d_ref, f_ref)) => {
+                if f_n <= 0.0 {
+                    return (0.0, f64::INFINITY);
+                }
+                let d = d_ref * (f_n / f_ref).powf(rho);
+                (d, rho * d / f_n)
+            }
+        }
+    }
+
+    /// The x-direction contact compression F_t / k3 (eq. 3).
+    pub fn tangential_deflection(&self, f_t: f64) -> f64 {
+        f_t / self.k3_n_per_m
+    }
+
+    /// Solves eqs. (6) and (13) together: the depth `a` that satisfies
+    /// `a = free − δ(F(a)) − λ·F(a)`, where `free` is the depth a rigid, unworn wheel
+    /// would cut. Loss of contact (`free ≤ 0`) gives zero force.
+    ///
+    /// `g(a) = a + δ(F(a)) + λF(a) − free` rises monotonically from `−free` at `a = 0`,
+    /// so safeguarded Newton on the bracket `[0, free]` always converges; `guess` is the
+    /// last solution, which makes one or two iterations the usual cost.
+    pub fn solve(&self, free_depth_m: f64, v_w_m_per_s: f64, guess_m: f64) -> ContactSolution {
+        if free_depth_m <= 0.0 || v_w_m_per_s <= 0.0 {
+            return ContactSolution::default();
+        }
+        let c = self.coefficient * self.speed_factor(v_w_m_per_s);
+        let eps = self.epsilon;
+        let (mut lo, mut hi) = (0.0, free_depth_m);
+        let mut a = if guess_m > 0.0 && guess_m < free_depth_m {
+            guess_m
+        } else {
+            0.1 * free_depth_m
+        };
+        let mut f = c * a.powf(eps);
+        for _ in 0..200 {
+            let (d, dd) = self.deflection(f);
+            let g = a + d + self.wear_m_per_n * f - free_depth_m;
+            if g > 0.0 {
+                hi = a;
+            } else {
+                lo = a;
+            }
+            let step = g / (1.0 + (dd + self.wear_m_per_n) * eps * f / a);
+            let next = a - step;
+            if !(next >= lo && next <= hi) {
+                a = 0.5 * (lo + hi);
+                f = c * a.powf(eps);
+                if hi - lo <= 1e-15 * free_depth_m {
+                    break;
+                }
+                continue;
+            }
+            a = next;
+            f = c * a.powf(eps);
+            // Newton converges quadratically here: after a step of relative size
+            // 1e-6 the error left is of order 1e-13 relative, below what matters.
+            if step.abs() <= 1e-6 * a {
+                break;
+            }
+        }
+        ContactSolution {
+            depth_m: a,
+            f_n_n: f,
+            deflection_m: self.deflection(f).0,
+            wear_m: self.wear_m_per_n * f,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+
+    fn scene() -> Scene {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-conventional.toml");
+        Scene::load(&path).unwrap()
+    }
+
+    #[test]
+    fn eq_13_gives_the_specific_force_it_was_calibrated_for() {
+        // 2.78 N/mm over b_D = 20 mm at a = 5 µm, v_w = 10 m/min (docs/model.md).
+        let law = GrindingLaw::new(&scene());
+        let f = law.force(10.0 / 60.0, 5e-6);
+        assert!((f - 55.56).abs() < 0.05, "F_n = {f}");
+        // F ∝ a^ε.
+        let ratio = law.force(10.0 / 60.0, 10e-6) / f;
+        assert!((ratio - 2f64.powf(0.8)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_contact_solution_satisfies_eqs_6_and_13_together() {
+        for law in [ContactLaw::Constant, ContactLaw::Hertz] {
+            let mut sc = scene();
+            sc.contact.law = law;
+            let g = GrindingLaw::new(&sc);
+            for (free, guess) in [(5e-6, 0.0), (5e-6, 4.9e-6), (1e-8, 1e-6), (2e-5, 1e-9)] {
+                let s = g.solve(free, 0.17, guess);
+                let residual = s.depth_m + s.deflection_m + s.wear_m - free;
+                assert!(
+                    residual.abs() < 1e-12 * free,
+                    "{law:?}: residual {residual:e}"
+                );
+                assert!((s.f_n_n - g.force(0.17, s.depth_m)).abs() < 1e-12 * s.f_n_n);
+                assert!(s.depth_m > 0.0 && s.depth_m < free);
+            }
+        }
+    }
+
+    #[test]
+    fn no_engagement_means_no_force() {
+        let g = GrindingLaw::new(&scene());
+        assert_eq!(g.solve(-1e-6, 0.17, 1e-6), ContactSolution::default());
+        assert_eq!(g.solve(1e-6, -0.01, 1e-6), ContactSolution::default());
+    }
+
+    #[test]
+    fn hertz_tangent_stiffness_equals_k3_at_the_reference_force() {
+        let mut sc = scene();
+        sc.contact.law = ContactLaw::Hertz;
+        let g = GrindingLaw::new(&sc);
+        let f_ref = sc.contact.hertz_reference_force_n;
+        let (_, slope) = g.deflection(f_ref);
+        assert!((1.0 / slope - sc.contact.k3_n_per_m).abs() < 1e-6 * sc.contact.k3_n_per_m);
+        // Softer below the reference force, stiffer above it (eq. 17 with ρ < 1).
+        assert!(g.deflection(0.5 * f_ref).1 > slope && g.deflection(2.0 * f_ref).1 < slope);
+    }
+}

@@ -1,0 +1,490 @@
+//! The surface grinder as a delay system: the linear structure (M, C, K, G) derived
+//! from energies, and the nonlinear, delayed grinding force at the massless contact.
+//!
+//! Generalised coordinates `q` (see [`dof`]): the table and oscillating-table feed
+//! coordinates are integrated as deviations from the drive, `u = x − v0·t`, so that
+//! error control sees micrometres, not metres. The state is `y = [q, q̇]`.
+//! The massless contact point (x3, z3) is not a state: eqs. (3) and (6) are solved in
+//! every right-hand-side evaluation. See `docs/model.md` for the derivation.
+
+mod force;
+
+pub use force::{ContactSolution, GrindingLaw};
+
+use std::cell::Cell;
+use std::f64::consts::PI;
+
+use nalgebra::{Complex, SMatrix, SVector};
+
+use crate::scene::{Mode, Scene};
+use crate::solver::{DelaySystem, Past};
+
+/// Number of generalised coordinates.
+pub const NQ: usize = 8;
+/// Length of the state `[q, q̇]`.
+pub const NY: usize = 2 * NQ;
+pub type Mat8 = SMatrix<f64, NQ, NQ>;
+pub type Vec8 = SVector<f64, NQ>;
+
+/// Indices of the generalised coordinates.
+pub mod dof {
+    /// Grinder table, `x1 − v0·t`.
+    pub const U1: usize = 0;
+    /// Oscillating table with workpiece, `x2 − v0·t`.
+    pub const U2: usize = 1;
+    /// Oscillating table, vertical.
+    pub const Z2: usize = 2;
+    /// Oscillating table tilt α2y.
+    pub const A2Y: usize = 3;
+    /// Spindle centre of gravity, x.
+    pub const X4: usize = 4;
+    /// Spindle centre of gravity, z.
+    pub const Z4: usize = 5;
+    /// Spindle tilt α4z (moves the wheel along x).
+    pub const A4Z: usize = 6;
+    /// Spindle tilt α4x (moves the wheel along z).
+    pub const A4X: usize = 7;
+    pub const NAMES: [&str; super::NQ] = ["u1", "u2", "z2", "a2y", "x4", "z4", "a4z", "a4x"];
+}
+
+/// Indices of the aux values kept in the history.
+pub mod aux {
+    /// ζ: height of the surface left at the contact, relative to the pass's nominal
+    /// cut, in the workpiece's frame (m).
+    pub const SURFACE: usize = 0;
+    /// W: radial wear of the wheel at the angle now in contact (m).
+    pub const WHEEL_WEAR: usize = 1;
+}
+
+/// The linear structure `M q̈ + (C + G) q̇ + K q = Q`.
+#[derive(Debug, Clone)]
+pub struct Structure {
+    pub m: Vec8,
+    pub k: Mat8,
+    pub c: Mat8,
+    /// Gyroscopic matrix, skew-symmetric (zero for a non-rotating wheel).
+    pub g: Mat8,
+    /// Displacement of the wheel periphery at the contact along x, `x4 + l4·α4z`;
+    /// also the generalised-force vector of a force there.
+    pub wheel_x: Vec8,
+    /// Same along z, `z4 + l4·α4x`.
+    pub wheel_z: Vec8,
+    /// Workpiece surface at the contact along x, `u2 − l2·α2y`.
+    pub work_x: Vec8,
+    /// Workpiece surface at the contact along z, `z2 + l1·α2y`.
+    pub work_z: Vec8,
+    /// Line of action of the exciter, `u2 + l2·α2y`.
+    pub exciter_x: Vec8,
+    /// Oscillating table relative to the grinder table, `u2 − u1`.
+    pub table_relative: Vec8,
+}
+
+fn unit(entries: &[(usize, f64)]) -> Vec8 {
+    let mut v = Vec8::zeros();
+    for &(i, a) in entries {
+        v[i] = a;
+    }
+    v
+}
+
+impl Structure {
+    /// Assembles M, C, K, G from the kinetic energy, the potential energy, Rayleigh's
+    /// dissipation function and the gyroscopic moments (eqs. 1–10, 19–22 as derived in
+    /// `docs/model.md`).
+    pub fn new(scene: &Scene, mode: Mode) -> Self {
+        use dof::*;
+        let (t, o, s, w) = (
+            &scene.table,
+            &scene.oscillating_table,
+            &scene.spindle,
+            &scene.wheel,
+        );
+        let (k2, c2) = match mode {
+            Mode::Conventional => (o.k2_blocked_n_per_m, o.c2_blocked_ns_per_m),
+            Mode::Vibratory => (o.k2_unblocked_n_per_m, o.c2_unblocked_ns_per_m),
+        };
+        let (l1, l2, l3, l4) = (o.l1_m, o.l2_m, s.l3_m, s.l4_m);
+
+        let mut m = Vec8::zeros();
+        m[U1] = t.m1_kg;
+        m[U2] = o.m2_kg;
+        m[Z2] = o.m2_kg;
+        m[A2Y] = o.b2y_kg_m2;
+        m[X4] = s.mz_kg;
+        m[Z4] = s.mz_kg;
+        m[A4Z] = s.bz_kg_m2;
+        m[A4X] = s.bz_kg_m2;
+
+        // V = ½k1·u1² + ½k2·(u2−u1)² + ½k6·z2² + ½k6·l1²·α2y²
+        //   + ½k4·(x4 + l3·α4z)² + ½k5·(x4 − l3·α4z)²  (and the same in z).
+        // D has the same form with the dampers, plus ½c_d·u̇1² from the guideways.
+        let mut k = Mat8::zeros();
+        let mut c = Mat8::zeros();
+        let spring =
+            |mat: &mut Mat8, a: &Vec8, stiffness: f64| *mat += a * a.transpose() * stiffness;
+        spring(&mut k, &unit(&[(U1, 1.0)]), t.k1_n_per_m);
+        spring(
+            &mut c,
+            &unit(&[(U1, 1.0)]),
+            t.c1_ns_per_m + t.friction_ns_per_m,
+        );
+        spring(&mut k, &unit(&[(U2, 1.0), (U1, -1.0)]), k2);
+        spring(&mut c, &unit(&[(U2, 1.0), (U1, -1.0)]), c2);
+        spring(&mut k, &unit(&[(Z2, 1.0)]), o.k6_n_per_m);
+        spring(&mut c, &unit(&[(Z2, 1.0)]), o.c6_ns_per_m);
+        spring(&mut k, &unit(&[(A2Y, l1)]), o.k6_n_per_m);
+        spring(&mut c, &unit(&[(A2Y, l1)]), o.c6_ns_per_m);
+        for (dx, da, k4, k5, c4, c5) in [
+            (
+                X4,
+                A4Z,
+                s.k4x_n_per_m,
+                s.k5x_n_per_m,
+                s.c4x_ns_per_m,
+                s.c5x_ns_per_m,
+            ),
+            (
+                Z4,
+                A4X,
+                s.k4z_n_per_m,
+                s.k5z_n_per_m,
+                s.c4z_ns_per_m,
+                s.c5z_ns_per_m,
+            ),
+        ] {
+            let bearing4 = unit(&[(dx, 1.0), (da, l3)]);
+            let bearing5 = unit(&[(dx, 1.0), (da, -l3)]);
+            spring(&mut k, &bearing4, k4);
+            spring(&mut k, &bearing5, k5);
+            spring(&mut c, &bearing4, c4);
+            spring(&mut c, &bearing5, c5);
+        }
+
+        let wheel_x = unit(&[(X4, 1.0), (A4Z, l4)]);
+        let wheel_z = unit(&[(Z4, 1.0), (A4X, l4)]);
+        // Eqs. (21, 22): F_gx = g·ż_w, F_gz = −g·ẋ_w at the wheel, g = J·ω0/l4². Written
+        // as Q = −G·q̇ with G skew-symmetric, they do no work.
+        let omega0 = 2.0 * w.speed_m_per_s / (w.diameter_mm * 1e-3);
+        let g_coeff = if s.gyroscopic {
+            w.polar_inertia_kg_m2 * omega0 / (l4 * l4)
+        } else {
+            0.0
+        };
+        let g = (wheel_z * wheel_x.transpose() - wheel_x * wheel_z.transpose()) * g_coeff;
+
+        Self {
+            m,
+            k,
+            c,
+            g,
+            wheel_x,
+            wheel_z,
+            work_x: unit(&[(U2, 1.0), (A2Y, -l2)]),
+            work_z: unit(&[(Z2, 1.0), (A2Y, l1)]),
+            exciter_x: unit(&[(U2, 1.0), (A2Y, l2)]),
+            table_relative: unit(&[(U2, 1.0), (U1, -1.0)]),
+        }
+    }
+
+    /// Undamped natural frequencies of the non-rotating structure, ascending (Hz).
+    pub fn natural_frequencies_hz(&self) -> Vec<f64> {
+        let m_isqrt = self.m.map(|m| 1.0 / m.sqrt());
+        let a = Mat8::from_fn(|i, j| m_isqrt[i] * self.k[(i, j)] * m_isqrt[j]);
+        let mut f: Vec<f64> = a
+            .symmetric_eigenvalues()
+            .iter()
+            .map(|&l| l.max(0.0).sqrt() / (2.0 * PI))
+            .collect();
+        f.sort_by(f64::total_cmp);
+        f
+    }
+
+    /// Complex receptance `output·(K − ω²M + iω(C+G))⁻¹·input` at `f_hz` (m/N).
+    pub fn receptance(&self, f_hz: f64, input: &Vec8, output: &Vec8) -> Complex<f64> {
+        let w = 2.0 * PI * f_hz;
+        let dynamic = SMatrix::<Complex<f64>, NQ, NQ>::from_fn(|i, j| {
+            let mass = if i == j { self.m[i] * w * w } else { 0.0 };
+            Complex::new(self.k[(i, j)] - mass, w * (self.c[(i, j)] + self.g[(i, j)]))
+        });
+        let rhs = input.map(|v| Complex::new(v, 0.0));
+        match dynamic.lu().solve(&rhs) {
+            Some(x) => output.iter().zip(x.iter()).map(|(&o, &xi)| xi * o).sum(),
+            None => Complex::new(f64::INFINITY, 0.0),
+        }
+    }
+
+    /// Static deflection `K⁻¹·Q`.
+    pub fn static_deflection(&self, load: &Vec8) -> Vec8 {
+        self.k.lu().solve(load).unwrap_or_else(Vec8::zeros)
+    }
+
+    /// Mechanical energy `½q̇ᵀMq̇ + ½qᵀKq` of deviations `q`, `q̇`.
+    pub fn energy(&self, q: &Vec8, v: &Vec8) -> f64 {
+        0.5 * v.component_mul(&self.m).dot(v) + 0.5 * q.dot(&(self.k * q))
+    }
+}
+
+/// A harmonic test force at the wheel's contact point, for frequency responses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TestForce {
+    /// `wheel_x` or `wheel_z` direction.
+    pub axis: Axis,
+    pub amplitude_n: f64,
+    /// 0 gives a constant force.
+    pub frequency_hz: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Z,
+}
+
+/// Everything that acts at one instant; the model's outputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Forces {
+    pub contact: ContactSolution,
+    pub f_t_n: f64,
+    /// Workpiece speed relative to the wheel's contact point (eq. 13's v_ft + v_w2).
+    pub v_w_m_per_s: f64,
+    pub f_w1x_n: f64,
+    pub f_w1z_n: f64,
+    pub f_w2_n: f64,
+    pub f_gx_n: f64,
+    pub f_gz_n: f64,
+    pub test_n: f64,
+    /// ζ(t): the surface left at the contact (aux value).
+    pub surface_m: f64,
+    /// W(t): wheel radial wear at the contacting angle (aux value).
+    pub wheel_wear_m: f64,
+}
+
+/// The grinder with its process, ready for the solver.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub structure: Structure,
+    pub mode: Mode,
+    m_inv: Vec8,
+    damping: Mat8,
+    /// Constant generalised forces (the guideway friction at the feed speed).
+    load: Vec8,
+    equilibrium: Vec8,
+    law: GrindingLaw,
+    in_contact: bool,
+    workpiece_regeneration: bool,
+    wheel_regeneration: bool,
+    pub feed_m_per_s: f64,
+    pub omega0_rad_per_s: f64,
+    /// τ_p (eq. 14).
+    pub workpiece_delay_s: f64,
+    /// τ_s (eq. 15).
+    pub wheel_delay_s: f64,
+    /// Set depth of the current pass; the simulation changes it between passes.
+    pub set_depth_m: f64,
+    force_ratio: f64,
+    /// A1 = m_d·r·ω0² (eq. 11).
+    pub unbalance_n: f64,
+    /// A2 of eq. (12); zero in conventional mode.
+    pub exciter_n: f64,
+    pub exciter_hz: f64,
+    pub test_force: Option<TestForce>,
+    /// Last depth solved, the starting guess of the next solve.
+    warm_depth_m: Cell<f64>,
+}
+
+impl Model {
+    pub fn new(scene: &Scene, mode: Mode) -> Self {
+        let structure = Structure::new(scene, mode);
+        let w = &scene.wheel;
+        let feed = scene.process.feed_m_per_min / 60.0;
+        let omega0 = 2.0 * w.speed_m_per_s / (w.diameter_mm * 1e-3);
+        let mut load = Vec8::zeros();
+        load[dof::U1] = -scene.table.friction_ns_per_m * feed;
+        let equilibrium = structure.static_deflection(&load);
+        let exciter_n = match mode {
+            Mode::Conventional => 0.0,
+            Mode::Vibratory => match (
+                scene.exciter.force_amplitude_n,
+                scene.exciter.displacement_amplitude_um,
+            ) {
+                (Some(force), _) => force,
+                (None, Some(x_um)) => {
+                    let h = structure.receptance(
+                        scene.exciter.frequency_hz,
+                        &structure.exciter_x,
+                        &structure.table_relative,
+                    );
+                    x_um * 1e-6 / h.norm()
+                }
+                (None, None) => 0.0,
+            },
+        };
+        Self {
+            m_inv: structure.m.map(|m| 1.0 / m),
+            damping: structure.c + structure.g,
+            load,
+            equilibrium,
+            law: GrindingLaw::new(scene),
+            in_contact: scene.process.in_contact,
+            workpiece_regeneration: scene.process.workpiece_regeneration,
+            wheel_regeneration: scene.process.wheel_regeneration,
+            feed_m_per_s: feed,
+            omega0_rad_per_s: omega0,
+            workpiece_delay_s: scene.workpiece_delay_s(),
+            wheel_delay_s: scene.wheel_delay_s(),
+            set_depth_m: scene.process.depth_of_cut_mm * 1e-3,
+            force_ratio: scene.process.force_ratio,
+            unbalance_n: w.mass_kg * w.eccentricity_um * 1e-6 * omega0 * omega0,
+            exciter_n,
+            exciter_hz: scene.exciter.frequency_hz,
+            test_force: None,
+            warm_depth_m: Cell::new(0.0),
+            structure,
+            mode,
+        }
+    }
+
+    /// The rest state the run starts from (and the initial function before t = 0):
+    /// static equilibrium under the guideway friction, table moving at the feed.
+    pub fn equilibrium(&self) -> &Vec8 {
+        &self.equilibrium
+    }
+
+    /// Evaluates every force at `(t, y)`, solving the contact point.
+    pub fn evaluate(&self, t: f64, y: &[f64], past: &Past<'_, Self>) -> Forces {
+        let s = &self.structure;
+        let q = Vec8::from_column_slice(&y[..NQ]);
+        let v = Vec8::from_column_slice(&y[NQ..]);
+        let wheel_z = s.wheel_z.dot(&q);
+        let work_z = s.work_z.dot(&q);
+        let v_w = self.feed_m_per_s + s.work_x.dot(&v) - s.wheel_x.dot(&v);
+
+        let (contact, surface_m, wheel_wear_m) = if self.in_contact {
+            // Eq. (14): the surface this pass meets was left one pass earlier.
+            let previous_surface = if self.workpiece_regeneration {
+                past.aux(t - self.workpiece_delay_s, aux::SURFACE)
+            } else {
+                0.0
+            };
+            // Eq. (15): the wheel profile now in contact was worn one revolution ago.
+            let previous_wear = if self.wheel_regeneration {
+                past.aux(t - self.wheel_delay_s, aux::WHEEL_WEAR)
+            } else {
+                0.0
+            };
+            let reach = self.set_depth_m + previous_surface;
+            let free_depth = reach - previous_wear - (wheel_z - work_z);
+            let sol = self.law.solve(free_depth, v_w, self.warm_depth_m.get());
+            self.warm_depth_m.set(sol.depth_m);
+            (sol, reach - sol.depth_m, previous_wear + sol.wear_m)
+        } else {
+            (ContactSolution::default(), 0.0, 0.0)
+        };
+
+        let (unbalance_sin, unbalance_cos) = (self.omega0_rad_per_s * t).sin_cos();
+        let test_n = self.test_force.map_or(0.0, |f| {
+            f.amplitude_n
+                * if f.frequency_hz == 0.0 {
+                    1.0
+                } else {
+                    (2.0 * PI * f.frequency_hz * t).sin()
+                }
+        });
+        let g_coeff = s.g[(dof::Z4, dof::X4)];
+        Forces {
+            contact,
+            f_t_n: self.force_ratio * contact.f_n_n,
+            v_w_m_per_s: v_w,
+            // Eq. (11), with the z component shifted by π/2.
+            f_w1x_n: self.unbalance_n * unbalance_sin,
+            f_w1z_n: self.unbalance_n * unbalance_cos,
+            f_w2_n: self.exciter_n * (2.0 * PI * self.exciter_hz * t).sin(),
+            f_gx_n: g_coeff * s.wheel_z.dot(&v),
+            f_gz_n: -g_coeff * s.wheel_x.dot(&v),
+            test_n,
+            surface_m,
+            wheel_wear_m,
+        }
+    }
+
+    /// Generalised forces of everything but the structure itself.
+    fn generalised_forces(&self, f: &Forces) -> Vec8 {
+        let s = &self.structure;
+        let (test_x, test_z) = match self.test_force.map(|t| t.axis) {
+            Some(Axis::X) => (f.test_n, 0.0),
+            Some(Axis::Z) => (0.0, f.test_n),
+            None => (0.0, 0.0),
+        };
+        // The grinding forces push the wheel up (+z) and along +x (up-grinding), and
+        // the workpiece the opposite way (eqs. 2–8).
+        self.load
+            + (s.wheel_x - s.work_x) * f.f_t_n
+            + (s.wheel_z - s.work_z) * f.contact.f_n_n
+            + s.wheel_x * (f.f_w1x_n + test_x)
+            + s.wheel_z * (f.f_w1z_n + test_z)
+            - s.exciter_x * f.f_w2_n
+    }
+
+    /// Position of the contact point (x3, z3) relative to its nominal place, from the
+    /// state and the forces (eqs. 3, 6).
+    pub fn contact_point(&self, q: &Vec8, f: &Forces) -> (f64, f64) {
+        let s = &self.structure;
+        (
+            s.wheel_x.dot(q) + self.law.tangential_deflection(f.f_t_n),
+            s.wheel_z.dot(q) + f.contact.deflection_m,
+        )
+    }
+}
+
+impl DelaySystem for Model {
+    fn dim(&self) -> usize {
+        NY
+    }
+
+    fn delays(&self) -> Vec<f64> {
+        let mut d = Vec::new();
+        if self.in_contact && self.workpiece_regeneration {
+            d.push(self.workpiece_delay_s);
+        }
+        if self.in_contact && self.wheel_regeneration {
+            d.push(self.wheel_delay_s);
+        }
+        d
+    }
+
+    fn reads_delayed_state(&self) -> bool {
+        false
+    }
+
+    fn aux_dim(&self) -> usize {
+        2
+    }
+
+    /// `q̈ = M⁻¹(Q − (C+G)q̇ − Kq)`.
+    fn rhs(&self, t: f64, y: &[f64], past: &Past<'_, Self>, dydt: &mut [f64]) {
+        let f = self.evaluate(t, y, past);
+        let q = Vec8::from_column_slice(&y[..NQ]);
+        let v = Vec8::from_column_slice(&y[NQ..]);
+        let acc = (self.generalised_forces(&f) - self.damping * v - self.structure.k * q)
+            .component_mul(&self.m_inv);
+        dydt[..NQ].copy_from_slice(&y[NQ..]);
+        dydt[NQ..].copy_from_slice(acc.as_slice());
+    }
+
+    fn aux(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
+        let f = self.evaluate(t, y, past);
+        out[aux::SURFACE] = f.surface_m;
+        out[aux::WHEEL_WEAR] = f.wheel_wear_m;
+    }
+
+    /// The machine at rest in equilibrium before the wheel meets the workpiece.
+    fn initial_state(&self, _t: f64, i: usize) -> f64 {
+        if i < NQ { self.equilibrium[i] } else { 0.0 }
+    }
+
+    /// Before the first pass the surface is flat at its nominal height and the wheel
+    /// is true: ζ = 0, W = 0.
+    fn initial_aux(&self, _t: f64, _j: usize) -> f64 {
+        0.0
+    }
+}

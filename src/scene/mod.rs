@@ -1,0 +1,400 @@
+//! Scene files: TOML → merged table (following `extends`) → [`Scene`] → validated.
+//!
+//! Every key carries its unit in its name. A scene must give every key, either
+//! itself or through the file it `extends`; there are no hidden defaults in code, so
+//! the shipped `scenes/paper-conventional.toml` is the one place where the paper's
+//! values and our additions live. Errors name the file, the line and the key.
+
+mod validate;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Conventional grinding (oscillating table bolted: k2, c2) or vibratory grinding
+/// (table on its guideways: k2*, c2*, driven by the exciter force F_w2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    Conventional,
+    Vibratory,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Conventional => "conventional",
+            Mode::Vibratory => "vibratory",
+        }
+    }
+}
+
+/// Grinder table m1 on its hydraulic drive (eq. 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table {
+    pub m1_kg: f64,
+    pub k1_n_per_m: f64,
+    pub c1_ns_per_m: f64,
+    /// Viscous coefficient of the guideway friction F_d = c_d·ẋ1 (not in the paper).
+    pub friction_ns_per_m: f64,
+}
+
+/// Oscillating table m2 with the workpiece (eqs. 2, 5, 8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OscillatingTable {
+    pub m2_kg: f64,
+    pub b2y_kg_m2: f64,
+    pub k2_blocked_n_per_m: f64,
+    pub c2_blocked_ns_per_m: f64,
+    pub k2_unblocked_n_per_m: f64,
+    pub c2_unblocked_ns_per_m: f64,
+    pub k6_n_per_m: f64,
+    /// Damping of the vertical support k6 (eqs. 5 and 8 print none).
+    pub c6_ns_per_m: f64,
+    /// Lever of F_n and of the support k6 about the tilt axis.
+    pub l1_m: f64,
+    /// Lever of F_t and of the exciter force about the tilt axis.
+    pub l2_m: f64,
+}
+
+/// Spindle unit on its two bearings (eqs. 4, 7, 9, 10).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spindle {
+    pub mz_kg: f64,
+    pub bz_kg_m2: f64,
+    pub k4x_n_per_m: f64,
+    pub k5x_n_per_m: f64,
+    pub c4x_ns_per_m: f64,
+    pub c5x_ns_per_m: f64,
+    pub k4z_n_per_m: f64,
+    pub k5z_n_per_m: f64,
+    pub c4z_ns_per_m: f64,
+    pub c5z_ns_per_m: f64,
+    /// Distance of each bearing from the centre of gravity.
+    pub l3_m: f64,
+    /// Distance of the wheel from the centre of gravity.
+    pub l4_m: f64,
+    /// Distance of the pulley from the centre of gravity (geometry only).
+    pub l5_m: f64,
+    /// Whether the gyroscopic forces (eqs. 19–22) act.
+    pub gyroscopic: bool,
+}
+
+/// The grinding wheel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wheel {
+    pub diameter_mm: f64,
+    /// Grinding width b_D.
+    pub width_mm: f64,
+    /// Surface speed v_s; 0 means a non-rotating spindle.
+    pub speed_m_per_s: f64,
+    pub mass_kg: f64,
+    /// Polar moment of inertia J (eqs. 19–22).
+    pub polar_inertia_kg_m2: f64,
+    /// A_0: eccentricity of the wheel's centre of mass, so m_d·r = mass·A_0 (eq. 11).
+    pub eccentricity_um: f64,
+    /// Archard-type wear: wheel volume lost per newton of F_n and metre of sliding.
+    pub wear_coefficient_mm3_per_n_m: f64,
+}
+
+/// The contact law between wheel and workpiece.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactLaw {
+    /// F = k3·δ.
+    Constant,
+    /// δ ∝ F^ρ (eq. 17), with tangent stiffness k3 at the reference force (eq. 18).
+    Hertz,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contact {
+    pub k3_n_per_m: f64,
+    pub law: ContactLaw,
+    /// ρ in δ ∝ F^ρ, used by the Hertz law.
+    pub hertz_exponent: f64,
+    /// Force at which the Hertz law's tangent stiffness equals k3.
+    pub hertz_reference_force_n: f64,
+}
+
+/// The grinding process (eqs. 13–15) and its passes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Process {
+    /// False: the wheel stands clear of the workpiece (idle machine).
+    pub in_contact: bool,
+    /// Table feed v0.
+    pub feed_m_per_min: f64,
+    /// Set depth a_n per grinding pass.
+    pub depth_of_cut_mm: f64,
+    /// K·C_st1^γ of eq. (13), with b_D, a and d_s in mm and F_n in N.
+    pub force_coefficient_n_per_mm2: f64,
+    /// ε of eq. (13).
+    pub epsilon: f64,
+    /// μ = F_t / F_n.
+    pub force_ratio: f64,
+    /// Ground length; τ_p = length / v0 is the time between passes over a point.
+    pub workpiece_length_mm: f64,
+    /// Passes at the set depth; later passes are spark-out (no further infeed).
+    pub grinding_passes: u32,
+    /// Eq. (14): the depth depends on the surface left one pass earlier.
+    pub workpiece_regeneration: bool,
+    /// Eq. (15): the wheel profile, worn one revolution earlier, shapes the depth.
+    pub wheel_regeneration: bool,
+}
+
+/// The exciter of the oscillating table (eq. 12); acts only in vibratory mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Exciter {
+    pub frequency_hz: f64,
+    /// Amplitude A2 of F_w2. Give this or `displacement_amplitude_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_amplitude_n: Option<f64>,
+    /// Target amplitude of the oscillating table relative to the grinder table, from
+    /// which A2 is computed with the idle machine's receptance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub displacement_amplitude_um: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Fixed,
+    Adaptive,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Solver {
+    pub method: Method,
+    /// The fixed step, or the largest adaptive step.
+    pub step_s: f64,
+    pub rtol: f64,
+    /// Absolute tolerance, in SI units of each state (m, rad, m/s, rad/s).
+    pub atol: f64,
+}
+
+/// A complete, merged scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub mode: Mode,
+    pub t_end_s: f64,
+    pub table: Table,
+    pub oscillating_table: OscillatingTable,
+    pub spindle: Spindle,
+    pub wheel: Wheel,
+    pub contact: Contact,
+    pub process: Process,
+    pub exciter: Exciter,
+    pub solver: Solver,
+}
+
+/// Where a key was set: file and 1-based line.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Origin {
+    pub file: PathBuf,
+    pub line: usize,
+}
+
+/// A scene error, printed as one line that names the file, line and key.
+#[derive(Debug, Error)]
+pub enum SceneError {
+    #[error("{file}: cannot read the scene: {source}", file = .file.display())]
+    Read {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}:{line}: {message}", file = .file.display())]
+    Syntax {
+        file: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("{file}:{line}: `extends` chain comes back to {again}", file = .file.display(), again = .again.display())]
+    ExtendsCycle {
+        file: PathBuf,
+        line: usize,
+        again: PathBuf,
+    },
+    #[error("{location}key `{key}`: {message}")]
+    Key {
+        location: String,
+        key: String,
+        message: String,
+    },
+}
+
+/// Key paths (`section.key`) to where they were last set.
+#[derive(Debug, Clone, Default)]
+pub struct Origins {
+    map: BTreeMap<String, Origin>,
+    /// The file that was loaded (the top of the `extends` chain).
+    top: Option<PathBuf>,
+}
+
+impl Origins {
+    /// "file:line: " for a key, or the top file if the key was never set.
+    fn location(&self, key: &str) -> String {
+        match (self.map.get(key), &self.top) {
+            (Some(o), _) => format!("{}:{}: ", o.file.display(), o.line),
+            (None, Some(top)) => format!("{}: ", top.display()),
+            (None, None) => String::new(),
+        }
+    }
+
+    pub(crate) fn key_error(&self, key: &str, message: impl Into<String>) -> SceneError {
+        SceneError::Key {
+            location: self.location(key),
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+impl Scene {
+    /// Reads, merges, deserializes and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let (table, origins) = load_merged(path)?;
+        let scene = deserialize(table, &origins)?;
+        scene.validate_with(&origins)?;
+        Ok(scene)
+    }
+
+    /// Validates a scene built or edited in code (errors carry no file position).
+    pub fn validate(&self) -> Result<(), SceneError> {
+        self.validate_with(&Origins::default())
+    }
+
+    /// The scene as TOML, as `vibrogrind check` prints it.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print the scene: {e}\n"))
+    }
+
+    /// The same scene in the other mode.
+    pub fn with_mode(&self, mode: Mode) -> Scene {
+        Scene {
+            mode,
+            ..self.clone()
+        }
+    }
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Records the line of every `section.key` in one file.
+fn record_origins(file: &Path, text: &str, origins: &mut Origins) -> Result<(), SceneError> {
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(text).map_err(|e| SceneError::Syntax {
+        file: file.to_path_buf(),
+        line: e.span().map_or(1, |s| line_of(text, s.start)),
+        message: e.message().trim().to_string(),
+    })?;
+    fn walk(prefix: &str, table: &DeTable<'_>, file: &Path, text: &str, origins: &mut Origins) {
+        for (key, value) in table {
+            let path = if prefix.is_empty() {
+                key.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", key.get_ref())
+            };
+            origins.map.insert(
+                path.clone(),
+                Origin {
+                    file: file.to_path_buf(),
+                    line: line_of(text, key.span().start),
+                },
+            );
+            if let DeValue::Table(inner) = value.get_ref() {
+                walk(&path, inner, file, text, origins);
+            }
+        }
+    }
+    walk("", doc.get_ref(), file, text, origins);
+    Ok(())
+}
+
+/// Loads `path` and the files it extends, then overlays them, base first.
+fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
+    let mut chain: Vec<(toml::Table, Origins)> = Vec::new();
+    let mut seen: Vec<PathBuf> = Vec::new();
+    let mut next = Some(path.to_path_buf());
+    while let Some(file) = next.take() {
+        let text = std::fs::read_to_string(&file).map_err(|source| SceneError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        let mut origins = Origins::default();
+        record_origins(&file, &text, &mut origins)?;
+        let mut table: toml::Table = toml::from_str(&text).map_err(|e| SceneError::Syntax {
+            file: file.clone(),
+            line: e.span().map_or(1, |s| line_of(&text, s.start)),
+            message: e.message().trim().to_string(),
+        })?;
+        seen.push(file.clone());
+        if let Some(base) = table.remove("extends") {
+            let line = origins.map.remove("extends").map_or(1, |o| o.line);
+            let Some(base) = base.as_str() else {
+                return Err(SceneError::Key {
+                    location: format!("{}:{line}: ", file.display()),
+                    key: "extends".into(),
+                    message: "must be a file name (a string)".into(),
+                });
+            };
+            let base = file.parent().unwrap_or(Path::new(".")).join(base);
+            if seen.contains(&base) {
+                return Err(SceneError::ExtendsCycle {
+                    file,
+                    line,
+                    again: base,
+                });
+            }
+            next = Some(base);
+        }
+        chain.push((table, origins));
+    }
+
+    let mut merged = toml::Table::new();
+    let mut origins = Origins {
+        top: Some(path.to_path_buf()),
+        ..Origins::default()
+    };
+    for (table, file_origins) in chain.into_iter().rev() {
+        overlay(&mut merged, table);
+        origins.map.extend(file_origins.map);
+    }
+    Ok((merged, origins))
+}
+
+fn overlay(base: &mut toml::Table, top: toml::Table) {
+    for (key, value) in top {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => overlay(b, t),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+fn deserialize(table: toml::Table, origins: &Origins) -> Result<Scene, SceneError> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = e.into_inner().message().trim().to_string();
+        let message = if inner.starts_with("missing field") {
+            format!("{inner}; every key must be set here or in the file this one extends")
+        } else {
+            inner
+        };
+        origins.key_error(&key, message)
+    })
+}

@@ -1,0 +1,176 @@
+//! Per-pass and whole-run figures of merit, accumulated sample by sample with the
+//! trapezoidal rule, so that memory does not grow with the run.
+
+use serde::Serialize;
+
+use super::Sample;
+use crate::scene::{Mode, Scene};
+use crate::solver::Stats;
+
+/// Figures of one pass over the workpiece.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PassMetrics {
+    pub pass: u32,
+    pub duration_s: f64,
+    pub set_depth_um: f64,
+    /// RMS about the pass mean of the wheel–workpiece relative displacement in z.
+    pub rms_z_rel_um: f64,
+    pub p2p_z_rel_um: f64,
+    pub mean_fn_n: f64,
+    pub mean_ft_n: f64,
+    /// Depth actually removed in the pass: ∫a·v_w dt / workpiece length.
+    pub actual_depth_um: f64,
+    pub material_removed_mm3: f64,
+}
+
+/// Figures of a whole run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunMetrics {
+    pub mode: &'static str,
+    pub passes: Vec<PassMetrics>,
+    pub mean_fn_n: f64,
+    pub mean_ft_n: f64,
+    pub set_depth_um: f64,
+    pub actual_depth_um: f64,
+    pub material_removed_mm3: f64,
+    /// Archard-type wear volume of the wheel, k_w·v_s·∫F_n dt.
+    pub wheel_wear_mm3: f64,
+    /// Material removed / wheel wear; `None` when the wheel did not wear.
+    pub g_ratio: Option<f64>,
+    pub sim_time_s: f64,
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub rhs_evaluations: u64,
+    pub wall_s: f64,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Accumulator {
+    pass: u32,
+    duration_s: f64,
+    set_depth_time_m_s: f64,
+    z: f64,
+    z2: f64,
+    z_min: f64,
+    z_max: f64,
+    f_n: f64,
+    f_t: f64,
+    removed_m2: f64,
+}
+
+impl Accumulator {
+    fn new(pass: u32, z: f64) -> Self {
+        Self {
+            pass,
+            z_min: z,
+            z_max: z,
+            ..Self::default()
+        }
+    }
+
+    fn add(&mut self, a: &Sample, b: &Sample) {
+        let dt = b.t_s - a.t_s;
+        let mid = |f: fn(&Sample) -> f64| 0.5 * (f(a) + f(b)) * dt;
+        self.duration_s += dt;
+        self.set_depth_time_m_s += mid(|s| s.set_depth_m);
+        self.z += mid(|s| s.z_rel_m);
+        self.z2 += mid(|s| s.z_rel_m * s.z_rel_m);
+        self.z_min = self.z_min.min(b.z_rel_m);
+        self.z_max = self.z_max.max(b.z_rel_m);
+        self.f_n += mid(|s| s.f_n_n);
+        self.f_t += mid(|s| s.f_t_n);
+        self.removed_m2 += mid(|s| s.depth_m * s.v_w_m_per_s);
+    }
+}
+
+/// Accumulates [`RunMetrics`] from the samples of one run.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    mode: Mode,
+    width_m: f64,
+    length_m: f64,
+    wear_m3_per_n_m: f64,
+    wheel_speed_m_per_s: f64,
+    last: Option<Sample>,
+    current: Option<Accumulator>,
+    done: Vec<Accumulator>,
+}
+
+impl Metrics {
+    pub fn new(scene: &Scene, mode: Mode) -> Self {
+        Self {
+            mode,
+            width_m: scene.wheel.width_mm * 1e-3,
+            length_m: scene.process.workpiece_length_mm * 1e-3,
+            wear_m3_per_n_m: scene.wheel.wear_coefficient_mm3_per_n_m * 1e-9,
+            wheel_speed_m_per_s: scene.wheel.speed_m_per_s,
+            last: None,
+            current: None,
+            done: Vec::new(),
+        }
+    }
+
+    /// Adds the next sample. Each interval between samples belongs to the pass of its
+    /// later sample; a pass start, sampled on both sides, adds an empty interval.
+    pub fn add(&mut self, s: &Sample) {
+        if self.current.as_ref().is_none_or(|c| c.pass != s.pass) {
+            self.done.extend(self.current.take());
+            self.current = Some(Accumulator::new(s.pass, s.z_rel_m));
+        }
+        if let (Some(last), Some(c)) = (self.last, self.current.as_mut()) {
+            c.add(&last, s);
+        }
+        self.last = Some(*s);
+    }
+
+    pub fn finish(mut self, stats: Stats, wall_s: f64) -> RunMetrics {
+        self.done.extend(self.current.take());
+        let passes: Vec<PassMetrics> = self
+            .done
+            .iter()
+            .filter(|a| a.duration_s > 0.0)
+            .map(|a| {
+                let d = a.duration_s;
+                let mean_z = a.z / d;
+                PassMetrics {
+                    pass: a.pass,
+                    duration_s: d,
+                    set_depth_um: a.set_depth_time_m_s / d * 1e6,
+                    rms_z_rel_um: (a.z2 / d - mean_z * mean_z).max(0.0).sqrt() * 1e6,
+                    p2p_z_rel_um: (a.z_max - a.z_min) * 1e6,
+                    mean_fn_n: a.f_n / d,
+                    mean_ft_n: a.f_t / d,
+                    actual_depth_um: a.removed_m2 / self.length_m * 1e6,
+                    material_removed_mm3: a.removed_m2 * self.width_m * 1e9,
+                }
+            })
+            .collect();
+        let total: f64 = self.done.iter().map(|a| a.duration_s).sum();
+        let per_time = |f: fn(&Accumulator) -> f64| {
+            if total > 0.0 {
+                self.done.iter().map(f).sum::<f64>() / total
+            } else {
+                0.0
+            }
+        };
+        let f_n_time: f64 = self.done.iter().map(|a| a.f_n).sum();
+        let material_removed_mm3 = passes.iter().map(|p| p.material_removed_mm3).sum();
+        let wheel_wear_mm3 = self.wear_m3_per_n_m * self.wheel_speed_m_per_s * f_n_time * 1e9;
+        RunMetrics {
+            mode: self.mode.name(),
+            mean_fn_n: per_time(|a| a.f_n),
+            mean_ft_n: per_time(|a| a.f_t),
+            set_depth_um: passes.iter().map(|p| p.set_depth_um).sum(),
+            actual_depth_um: passes.iter().map(|p| p.actual_depth_um).sum(),
+            material_removed_mm3,
+            wheel_wear_mm3,
+            g_ratio: (wheel_wear_mm3 > 0.0).then(|| material_removed_mm3 / wheel_wear_mm3),
+            sim_time_s: self.last.map_or(0.0, |s| s.t_s),
+            steps: stats.accepted_steps,
+            rejected_steps: stats.rejected_steps,
+            rhs_evaluations: stats.rhs_evaluations,
+            wall_s,
+            passes,
+        }
+    }
+}

@@ -1,0 +1,220 @@
+//! Physics invariants of the grinder model: symmetry, energy, static deflection,
+//! frequency response, determinism and bounded memory.
+
+use std::path::Path;
+
+use vibrogrind::analysis::frf;
+use vibrogrind::model::{Axis, Model, NQ, Structure, TestForce, Vec8, dof};
+use vibrogrind::scene::{Method, Mode, Scene};
+use vibrogrind::sim::{self, Sample, Simulation};
+use vibrogrind::solver::{Dopri5, StepControl};
+
+fn scene(name: &str) -> Scene {
+    Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name),
+    )
+    .unwrap()
+}
+
+#[test]
+fn mass_stiffness_and_damping_are_symmetric_and_the_gyroscopic_matrix_is_skew() {
+    let s = Structure::new(&scene("paper-conventional.toml"), Mode::Vibratory);
+    assert!((s.k - s.k.transpose()).norm() == 0.0);
+    assert!((s.c - s.c.transpose()).norm() == 0.0);
+    assert!((s.g + s.g.transpose()).norm() == 0.0);
+    assert!(
+        s.g.norm() > 0.0,
+        "the rotating wheel must have a gyroscopic term"
+    );
+    assert!(s.k.cholesky().is_some(), "K must be positive definite");
+}
+
+/// Undamped, unforced machine with the wheel spinning at 300 rad/s and the gyroscopic
+/// term on: with the spindle set vibrating, T + V stays constant, since G is skew.
+#[test]
+fn undamped_spindle_with_gyroscopic_forces_conserves_energy() {
+    let mut sc = scene("paper-conventional.toml");
+    sc.process.in_contact = false;
+    sc.wheel.eccentricity_um = 0.0;
+    sc.table.friction_ns_per_m = 0.0;
+    let (s, o, t) = (&mut sc.spindle, &mut sc.oscillating_table, &mut sc.table);
+    for c in [
+        &mut s.c4x_ns_per_m,
+        &mut s.c5x_ns_per_m,
+        &mut s.c4z_ns_per_m,
+        &mut s.c5z_ns_per_m,
+        &mut o.c2_blocked_ns_per_m,
+        &mut o.c6_ns_per_m,
+        &mut t.c1_ns_per_m,
+    ] {
+        *c = 0.0;
+    }
+    sc.validate().unwrap();
+    let model = Model::new(&sc, Mode::Conventional);
+    let structure = model.structure.clone();
+    assert!(structure.g.norm() > 0.0);
+    let mut solver = Dopri5::new(model, 0.0, StepControl::Fixed { h_s: 5e-6 }).unwrap();
+    // Set the spindle vibrating in x, z and both tilts (m/s, rad/s).
+    let mut y = solver.y().to_vec();
+    for (i, v) in [
+        (dof::X4, 1e-3),
+        (dof::Z4, -2e-3),
+        (dof::A4Z, 5e-3),
+        (dof::A4X, 1e-2),
+    ] {
+        y[NQ + i] = v;
+    }
+    solver.set_state(&y).unwrap();
+    let energy = |y: &[f64]| {
+        structure.energy(
+            &Vec8::from_column_slice(&y[..NQ]),
+            &Vec8::from_column_slice(&y[NQ..]),
+        )
+    };
+    let e0 = energy(solver.y());
+    let mut drift: f64 = 0.0;
+    while solver.t() < 1.0 {
+        solver.step(1.0).unwrap();
+        drift = drift.max((energy(solver.y()) - e0).abs() / e0);
+    }
+    assert!(drift < 1e-9, "relative energy drift {drift:e}");
+}
+
+/// A constant 100 N at the contact point, pushing the idle wheel up: the run settles
+/// on K⁻¹·Q, the static deflection of the whole machine.
+#[test]
+fn constant_force_gives_the_static_deflection_k_inverse_f() {
+    let mut sc = scene("idle-spindle.toml");
+    sc.solver.method = Method::Adaptive;
+    sc.solver.rtol = 1e-10;
+    sc.solver.atol = 1e-15;
+    let mut model = Model::new(&sc, Mode::Conventional);
+    model.test_force = Some(TestForce {
+        axis: Axis::Z,
+        amplitude_n: 100.0,
+        frequency_hz: 0.0,
+    });
+    let s = model.structure.clone();
+    let mut load = Vec8::zeros();
+    load[dof::U1] = -sc.table.friction_ns_per_m * sc.process.feed_m_per_min / 60.0;
+    let expected = s.static_deflection(&(load + s.wheel_z * 100.0));
+    let mut solver = Dopri5::new(model, 0.0, sim::step_control(&sc)).unwrap();
+    while solver.t() < 2.0 {
+        solver.step(2.0).unwrap();
+    }
+    let q = Vec8::from_column_slice(&solver.y()[..NQ]);
+    let err = (q - expected).norm() / expected.norm();
+    assert!(err < 1e-6, "relative error {err:e}: {q} vs {expected}");
+    // The wheel rises by F times the static compliance at the contact.
+    let rise = s.wheel_z.dot(&q);
+    assert!(
+        rise > 0.0
+            && (rise - 100.0 * s.receptance(0.0, &s.wheel_z, &s.wheel_z).re).abs() < 1e-6 * rise
+    );
+}
+
+#[test]
+fn sweep_and_modal_frequency_responses_peak_within_half_a_hertz() {
+    let sc = scene("idle-spindle.toml");
+    let freqs = frf::frequency_grid(100.0, 250.0, 1.0).unwrap();
+    for axis in [Axis::X, Axis::Z] {
+        let r = frf::frequency_response(&sc, axis, &freqs, 2).unwrap();
+        assert!(
+            (r.peak_sweep_hz - r.peak_modal_hz).abs() < 0.5,
+            "{axis:?}: sweep {} Hz, modal {} Hz",
+            r.peak_sweep_hz,
+            r.peak_modal_hz
+        );
+        for p in &r.points {
+            let rel = (p.amp_sweep_m_per_n - p.amp_modal_m_per_n).abs() / p.amp_modal_m_per_n;
+            assert!(rel < 1e-4, "{axis:?} at {} Hz: {rel:e}", p.freq_hz);
+        }
+    }
+}
+
+#[test]
+fn frequency_response_refuses_a_machine_in_contact() {
+    let sc = scene("paper-conventional.toml");
+    assert_eq!(
+        frf::frequency_response(&sc, Axis::Z, &[100.0], 1),
+        Err(frf::FrfError::NotIdle)
+    );
+}
+
+fn samples(sc: &Scene, mode: Mode) -> Vec<Sample> {
+    let mut out = Vec::new();
+    sim::run(sc, mode, 1, |s| out.push(*s)).unwrap();
+    out
+}
+
+#[test]
+fn the_same_scene_gives_bit_identical_samples() {
+    let sc = scene("paper-vibratory.toml");
+    let (a, b) = (samples(&sc, Mode::Vibratory), samples(&sc, Mode::Vibratory));
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() > 10_000);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(format!("{x:?}"), format!("{y:?}"));
+    }
+}
+
+#[test]
+fn history_memory_does_not_grow_once_it_spans_the_largest_delay() {
+    let mut sc = scene("paper-conventional.toml");
+    sc.t_end_s = 0.4;
+    let mut sim = Simulation::new(&sc, Mode::Conventional).unwrap();
+    let mut at = Vec::new();
+    let mut last_t = 0.0;
+    while !sim.done() {
+        sim.advance().unwrap();
+        if sim.t() != last_t && [0.2, 0.3, 0.4].iter().any(|&t| (sim.t() - t).abs() < 1e-12) {
+            at.push(sim.history_len());
+        }
+        last_t = sim.t();
+    }
+    assert_eq!(at.len(), 3, "{at:?}");
+    let spread = at.iter().max().unwrap() - at.iter().min().unwrap();
+    assert!(spread <= 3 * 10, "history grew: {at:?}");
+}
+
+#[test]
+fn vibratory_mode_moves_the_workpiece_by_the_requested_amplitude() {
+    // Idle machine, vibratory mode: the oscillating table moves 9 µm relative to the
+    // grinder table once the start-up transient has died away.
+    let mut sc = scene("paper-vibratory.toml");
+    sc.process.in_contact = false;
+    sc.t_end_s = 1.0;
+    let s = samples(&sc, Mode::Vibratory);
+    let late: Vec<f64> = s
+        .iter()
+        .filter(|s| s.t_s > 0.8)
+        .map(|s| s.q[dof::U2] - s.q[dof::U1])
+        .collect();
+    let (lo, hi) = late
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    let amplitude_um = 0.5 * (hi - lo) * 1e6;
+    assert!(
+        (amplitude_um - 9.0).abs() < 0.05,
+        "amplitude {amplitude_um} µm"
+    );
+}
+
+#[test]
+fn set_depth_is_cut_only_in_the_grinding_passes_and_spark_out_removes_the_rest() {
+    let sc = scene("paper-conventional.toml");
+    let m = sim::run(&sc, Mode::Conventional, usize::MAX, |_| {}).unwrap();
+    assert!((m.passes[0].set_depth_um - 5.0).abs() < 1e-9);
+    assert!(m.passes[1..].iter().all(|p| p.set_depth_um == 0.0));
+    // The machine deflects, so the first pass removes less than set; spark-out passes
+    // keep removing what was left, each less than the one before.
+    assert!(m.passes[0].actual_depth_um < 5.0);
+    for w in m.passes[..6].windows(2) {
+        assert!(w[1].actual_depth_um < w[0].actual_depth_um && w[1].actual_depth_um > 0.0);
+    }
+    assert!(m.actual_depth_um < m.set_depth_um);
+    let g = m.g_ratio.unwrap();
+    assert!(g.is_finite() && g > 0.0);
+}

@@ -1,0 +1,131 @@
+//! Scene files: the shipped scenes load, and every file in `tests/bad-scenes/` fails
+//! with the error its header promises (`# error: …`, and `# line: N` where the error
+//! must point at a line).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use vibrogrind::scene::{Mode, Scene};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn expect_error(file: &str) {
+    let path: PathBuf = root().join("tests/bad-scenes").join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let header = |tag: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(tag))
+            .map(str::trim)
+            .map(str::to_string)
+    };
+    let expected = header("# error:").expect("a bad scene states its error");
+    let err = Scene::load(&path)
+        .expect_err("a bad scene must not load")
+        .to_string();
+    assert!(
+        err.contains(&expected),
+        "{file}: got «{err}», expected «{expected}»"
+    );
+    assert!(
+        !err.contains('\n'),
+        "{file}: the error must be one line: «{err}»"
+    );
+    if let Some(line) = header("# line:") {
+        let at = format!("{file}:{line}: ");
+        assert!(err.contains(&at), "{file}: «{err}» does not point at {at}");
+    }
+}
+
+macro_rules! bad_scene {
+    ($($name:ident => $file:literal),* $(,)?) => {
+        $(#[test] fn $name() { expect_error($file); })*
+    };
+}
+
+bad_scene! {
+    unknown_key_is_rejected => "unknown-key.toml",
+    wrong_type_is_rejected => "wrong-type.toml",
+    negative_mass_is_rejected => "negative-mass.toml",
+    zero_stiffness_is_rejected => "zero-stiffness.toml",
+    step_too_long_for_the_machine_is_rejected => "step-too-long-for-the-machine.toml",
+    step_longer_than_the_wheel_delay_is_rejected => "step-longer-than-the-wheel-delay.toml",
+    negative_delay_is_rejected => "negative-delay.toml",
+    negative_wheel_speed_is_rejected => "negative-wheel-speed.toml",
+    epsilon_out_of_range_is_rejected => "epsilon-out-of-range.toml",
+    two_exciter_amplitudes_are_rejected => "two-exciter-amplitudes.toml",
+    unknown_mode_is_rejected => "unknown-mode.toml",
+    missing_section_is_rejected => "missing-section.toml",
+    missing_base_file_is_rejected => "missing-base-file.toml",
+    extends_cycle_is_rejected => "cycle-a.toml",
+    syntax_error_is_rejected => "syntax.toml",
+}
+
+#[test]
+fn every_bad_scene_file_has_a_test() {
+    let tested = include_str!("scenes.rs");
+    for entry in std::fs::read_dir(root().join("tests/bad-scenes")).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        // cycle-b.toml is the other half of the cycle.
+        assert!(
+            name == "cycle-b.toml" || tested.contains(&format!("\"{name}\"")),
+            "{name} has no test"
+        );
+    }
+}
+
+#[test]
+fn shipped_scenes_load_and_extends_overrides_only_what_it_names() {
+    let load = |n: &str| Scene::load(&root().join("scenes").join(n)).unwrap();
+    let conventional = load("paper-conventional.toml");
+    let vibratory = load("paper-vibratory.toml");
+    assert_eq!(conventional.mode, Mode::Conventional);
+    assert_eq!(vibratory, conventional.with_mode(Mode::Vibratory));
+    let idle = load("idle-spindle.toml");
+    assert!(!idle.process.in_contact);
+    assert_eq!(idle.wheel.speed_m_per_s, 0.0);
+    assert_eq!(idle.spindle, conventional.spindle);
+}
+
+#[test]
+fn check_prints_the_effective_scene_as_toml_that_loads_back_the_same() {
+    let out = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
+        .args(["check", "scenes/paper-vibratory.toml"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let file = std::env::temp_dir().join("vibrogrind-check-roundtrip.toml");
+    std::fs::write(&file, &text).unwrap();
+    let again = Scene::load(&file).unwrap();
+    assert_eq!(
+        again,
+        Scene::load(&root().join("scenes/paper-vibratory.toml")).unwrap()
+    );
+    assert!(text.contains("# exciter force A2 = "));
+}
+
+#[test]
+fn the_command_line_reports_a_bad_scene_in_one_line_and_fails() {
+    for args in [
+        vec!["check", "tests/bad-scenes/negative-mass.toml"],
+        vec!["summary", "tests/bad-scenes/unknown-key.toml"],
+        vec!["summary", "no/such/scene.toml"],
+        vec!["frf", "scenes/paper-conventional.toml", "--axis", "z"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
+            .args(&args)
+            .current_dir(root())
+            .output()
+            .unwrap();
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}
