@@ -29,7 +29,23 @@ pub struct ContactSolution {
     pub wear_m: f64,
 }
 
+/// A starting point for [`GrindingLaw::solve`]: a depth and its power `a^ε`, kept
+/// from the last solve so that the first Newton step needs no `powf`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Guess {
+    depth_m: f64,
+    depth_pow_eps: f64,
+}
+
 impl GrindingLaw {
+    /// A guess at depth `a` (for tests and cold starts).
+    pub fn guess(&self, depth_m: f64) -> Guess {
+        Guess {
+            depth_m,
+            depth_pow_eps: depth_m.max(0.0).powf(self.epsilon),
+        }
+    }
+
     pub fn new(scene: &Scene) -> Self {
         let p = &scene.process;
         let w = &scene.wheel;
@@ -102,20 +118,26 @@ impl GrindingLaw {
     ///
     /// `g(a) = a + δ(F(a)) + λF(a) − free` rises monotonically from `−free` at `a = 0`,
     /// so safeguarded Newton on the bracket `[0, free]` always converges; `guess` is the
-    /// last solution, which makes one or two iterations the usual cost.
-    pub fn solve(&self, free_depth_m: f64, v_w_m_per_s: f64, guess_m: f64) -> ContactSolution {
+    /// last solution, which makes two or three iterations the usual cost.
+    pub fn solve(
+        &self,
+        free_depth_m: f64,
+        v_w_m_per_s: f64,
+        guess: Guess,
+    ) -> (ContactSolution, Guess) {
         if free_depth_m <= 0.0 || v_w_m_per_s <= 0.0 {
-            return ContactSolution::default();
+            return (ContactSolution::default(), guess);
         }
         let c = self.coefficient * self.speed_factor(v_w_m_per_s);
         let eps = self.epsilon;
         let (mut lo, mut hi) = (0.0, free_depth_m);
-        let mut a = if guess_m > 0.0 && guess_m < free_depth_m {
-            guess_m
+        let (mut a, mut p) = if guess.depth_m > 0.0 && guess.depth_m < free_depth_m {
+            (guess.depth_m, guess.depth_pow_eps)
         } else {
-            0.1 * free_depth_m
+            let a = 0.1 * free_depth_m;
+            (a, a.powf(eps))
         };
-        let mut f = c * a.powf(eps);
+        let mut f = c * p;
         for _ in 0..200 {
             let (d, dd) = self.deflection(f);
             let g = a + d + self.wear_m_per_n * f - free_depth_m;
@@ -128,26 +150,35 @@ impl GrindingLaw {
             let next = a - step;
             if !(next >= lo && next <= hi) {
                 a = 0.5 * (lo + hi);
-                f = c * a.powf(eps);
+                p = a.powf(eps);
+                f = c * p;
                 if hi - lo <= 1e-15 * free_depth_m {
                     break;
                 }
                 continue;
             }
             a = next;
-            f = c * a.powf(eps);
+            p = a.powf(eps);
+            f = c * p;
             // Newton converges quadratically here: after a step of relative size
             // 1e-6 the error left is of order 1e-13 relative, below what matters.
             if step.abs() <= 1e-6 * a {
                 break;
             }
         }
-        ContactSolution {
+        let solution = ContactSolution {
             depth_m: a,
             f_n_n: f,
             deflection_m: self.deflection(f).0,
             wear_m: self.wear_m_per_n * f,
-        }
+        };
+        (
+            solution,
+            Guess {
+                depth_m: a,
+                depth_pow_eps: p,
+            },
+        )
     }
 }
 
@@ -180,7 +211,7 @@ mod tests {
             sc.contact.law = law;
             let g = GrindingLaw::new(&sc);
             for (free, guess) in [(5e-6, 0.0), (5e-6, 4.9e-6), (1e-8, 1e-6), (2e-5, 1e-9)] {
-                let s = g.solve(free, 0.17, guess);
+                let (s, _) = g.solve(free, 0.17, g.guess(guess));
                 let residual = s.depth_m + s.deflection_m + s.wear_m - free;
                 assert!(
                     residual.abs() < 1e-12 * free,
@@ -195,8 +226,14 @@ mod tests {
     #[test]
     fn no_engagement_means_no_force() {
         let g = GrindingLaw::new(&scene());
-        assert_eq!(g.solve(-1e-6, 0.17, 1e-6), ContactSolution::default());
-        assert_eq!(g.solve(1e-6, -0.01, 1e-6), ContactSolution::default());
+        assert_eq!(
+            g.solve(-1e-6, 0.17, g.guess(1e-6)).0,
+            ContactSolution::default()
+        );
+        assert_eq!(
+            g.solve(1e-6, -0.01, g.guess(1e-6)).0,
+            ContactSolution::default()
+        );
     }
 
     #[test]

@@ -9,7 +9,7 @@
 
 mod force;
 
-pub use force::{ContactSolution, GrindingLaw};
+pub use force::{ContactSolution, GrindingLaw, Guess};
 
 use std::cell::Cell;
 use std::f64::consts::PI;
@@ -265,7 +265,8 @@ pub struct Model {
     pub structure: Structure,
     pub mode: Mode,
     m_inv: Vec8,
-    damping: Mat8,
+    /// `M⁻¹·[K | C + G]`, so that `q̈ = M⁻¹Q − stiffness_damping·y`.
+    stiffness_damping: SMatrix<f64, NQ, NY>,
     /// Constant generalised forces (the guideway friction at the feed speed).
     load: Vec8,
     equilibrium: Vec8,
@@ -288,8 +289,8 @@ pub struct Model {
     pub exciter_n: f64,
     pub exciter_hz: f64,
     pub test_force: Option<TestForce>,
-    /// Last depth solved, the starting guess of the next solve.
-    warm_depth_m: Cell<f64>,
+    /// The last contact solution, the starting guess of the next solve.
+    warm: Cell<Guess>,
 }
 
 impl Model {
@@ -321,7 +322,14 @@ impl Model {
         };
         Self {
             m_inv: structure.m.map(|m| 1.0 / m),
-            damping: structure.c + structure.g,
+            stiffness_damping: SMatrix::<f64, NQ, NY>::from_fn(|i, j| {
+                let entry = if j < NQ {
+                    structure.k[(i, j)]
+                } else {
+                    structure.c[(i, j - NQ)] + structure.g[(i, j - NQ)]
+                };
+                entry / structure.m[i]
+            }),
             load,
             equilibrium,
             law: GrindingLaw::new(scene),
@@ -338,7 +346,7 @@ impl Model {
             exciter_n,
             exciter_hz: scene.exciter.frequency_hz,
             test_force: None,
-            warm_depth_m: Cell::new(0.0),
+            warm: Cell::new(Guess::default()),
             structure,
             mode,
         }
@@ -374,8 +382,8 @@ impl Model {
             };
             let reach = self.set_depth_m + previous_surface;
             let free_depth = reach - previous_wear - (wheel_z - work_z);
-            let sol = self.law.solve(free_depth, v_w, self.warm_depth_m.get());
-            self.warm_depth_m.set(sol.depth_m);
+            let (sol, warm) = self.law.solve(free_depth, v_w, self.warm.get());
+            self.warm.set(warm);
             (sol, reach - sol.depth_m, previous_wear + sol.wear_m)
         } else {
             (ContactSolution::default(), 0.0, 0.0)
@@ -425,6 +433,15 @@ impl Model {
             - s.exciter_x * f.f_w2_n
     }
 
+    /// `dydt = [q̇, M⁻¹(Q − (C+G)q̇ − Kq)]` for the forces `f`.
+    fn accelerate(&self, y: &[f64], f: &Forces, dydt: &mut [f64]) {
+        let state = SVector::<f64, NY>::from_column_slice(y);
+        let acc =
+            self.generalised_forces(f).component_mul(&self.m_inv) - self.stiffness_damping * state;
+        dydt[..NQ].copy_from_slice(&y[NQ..]);
+        dydt[NQ..].copy_from_slice(acc.as_slice());
+    }
+
     /// Position of the contact point (x3, z3) relative to its nominal place, from the
     /// state and the forces (eqs. 3, 6).
     pub fn contact_point(&self, q: &Vec8, f: &Forces) -> (f64, f64) {
@@ -463,16 +480,25 @@ impl DelaySystem for Model {
     /// `q̈ = M⁻¹(Q − (C+G)q̇ − Kq)`.
     fn rhs(&self, t: f64, y: &[f64], past: &Past<'_, Self>, dydt: &mut [f64]) {
         let f = self.evaluate(t, y, past);
-        let q = Vec8::from_column_slice(&y[..NQ]);
-        let v = Vec8::from_column_slice(&y[NQ..]);
-        let acc = (self.generalised_forces(&f) - self.damping * v - self.structure.k * q)
-            .component_mul(&self.m_inv);
-        dydt[..NQ].copy_from_slice(&y[NQ..]);
-        dydt[NQ..].copy_from_slice(acc.as_slice());
+        self.accelerate(y, &f, dydt);
     }
 
     fn aux(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
         let f = self.evaluate(t, y, past);
+        out[aux::SURFACE] = f.surface_m;
+        out[aux::WHEEL_WEAR] = f.wheel_wear_m;
+    }
+
+    fn rhs_and_aux(
+        &self,
+        t: f64,
+        y: &[f64],
+        past: &Past<'_, Self>,
+        dydt: &mut [f64],
+        out: &mut [f64],
+    ) {
+        let f = self.evaluate(t, y, past);
+        self.accelerate(y, &f, dydt);
         out[aux::SURFACE] = f.surface_m;
         out[aux::WHEEL_WEAR] = f.wheel_wear_m;
     }

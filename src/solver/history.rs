@@ -142,19 +142,20 @@ impl History {
         }
         // Cubic Lagrange interpolation through the four samples around `t`.
         let right = Self::locate(ts, t);
-        let first = right.saturating_sub(2).min(len.saturating_sub(4));
-        let last = (first + 4).min(len);
-        let mut sum = 0.0;
-        for a in first..last {
-            let (mut num, mut den) = (1.0, 1.0);
-            for b in first..last {
-                if a != b {
-                    num *= t - ts[b];
-                    den *= ts[a] - ts[b];
-                }
-            }
-            sum += num / den * vs[a * self.m + j];
+        if len < 4 {
+            let (t0, t1) = (ts[right - 1], ts[right]);
+            let w = (t - t0) / (t1 - t0);
+            let (v0, v1) = (vs[(right - 1) * self.m + j], vs[right * self.m + j]);
+            return Some(v0 + w * (v1 - v0));
         }
+        let first = right.saturating_sub(2).min(len - 4);
+        let [t0, t1, t2, t3]: [f64; 4] = ts[first..first + 4].try_into().ok()?;
+        let v = |k: usize| vs[(first + k) * self.m + j];
+        let (d0, d1, d2, d3) = (t - t0, t - t1, t - t2, t - t3);
+        let sum = v(0) * (d1 * d2 * d3) / ((t0 - t1) * (t0 - t2) * (t0 - t3))
+            + v(1) * (d0 * d2 * d3) / ((t1 - t0) * (t1 - t2) * (t1 - t3))
+            + v(2) * (d0 * d1 * d3) / ((t2 - t0) * (t2 - t1) * (t2 - t3))
+            + v(3) * (d0 * d1 * d2) / ((t3 - t0) * (t3 - t1) * (t3 - t2));
         Some(sum)
     }
 }

@@ -38,6 +38,19 @@ pub trait DelaySystem {
     fn rhs(&self, t: f64, y: &[f64], past: &Past<'_, Self>, dydt: &mut [f64]);
     /// The algebraic values at `(t, y)`.
     fn aux(&self, _t: f64, _y: &[f64], _past: &Past<'_, Self>, _out: &mut [f64]) {}
+    /// `rhs` and `aux` at the same point; a system whose two share their work (as a
+    /// contact solve) overrides it to do that work once.
+    fn rhs_and_aux(
+        &self,
+        t: f64,
+        y: &[f64],
+        past: &Past<'_, Self>,
+        dydt: &mut [f64],
+        aux: &mut [f64],
+    ) {
+        self.rhs(t, y, past, dydt);
+        self.aux(t, y, past, aux);
+    }
     /// Component `i` of the initial function (the state for `t ≤ t0`).
     fn initial_state(&self, t: f64, i: usize) -> f64;
     /// Component `j` of the aux values for `t ≤ t0`.
@@ -189,8 +202,8 @@ impl<S: DelaySystem> Dopri5<S> {
     /// of the last step belongs to the old system.
     pub fn restart(&mut self) -> Result<(), SolverError> {
         let past = Past::new(&self.sys, &self.history, None);
-        self.sys.rhs(self.t, &self.y, &past, &mut self.k[0]);
-        self.sys.aux(self.t, &self.y, &past, &mut self.aux);
+        self.sys
+            .rhs_and_aux(self.t, &self.y, &past, &mut self.k[0], &mut self.aux);
         self.stats.rhs_evaluations += 1;
         self.history.record_aux(self.t, &self.aux);
         if self.k[0].iter().all(|v| v.is_finite()) {
@@ -293,8 +306,6 @@ impl<S: DelaySystem> Dopri5<S> {
             self.t = t_new;
             std::mem::swap(&mut self.y, &mut self.y_new);
             self.k.swap(0, 6);
-            let past = Past::new(&self.sys, &self.history, None);
-            self.sys.aux(self.t, &self.y, &past, &mut self.aux);
             self.history.record_aux(self.t, &self.aux);
             self.history.trim(self.t);
             self.stats.accepted_steps += 1;
@@ -364,8 +375,18 @@ impl<S: DelaySystem> Dopri5<S> {
         let [k2, k3, k4, k5, k6, k7] = rest else {
             unreachable!("seven stages")
         };
-        let k1 = &k0[0];
-        let (y, ys, yn) = (&self.y, &mut self.y_stage, &mut self.y_new);
+        // PERF: slicing everything to `n` first lets the loops run without bounds checks.
+        let (k1, k2, k3, k4, k5, k6, k7) = (
+            &k0[0][..n],
+            &mut k2[..n],
+            &mut k3[..n],
+            &mut k4[..n],
+            &mut k5[..n],
+            &mut k6[..n],
+            &mut k7[..n],
+        );
+        let (y, ys, yn) = (&self.y[..n], &mut self.y_stage[..n], &mut self.y_new[..n]);
+        let aux = &mut self.aux;
         let sys = &self.sys;
         for i in 0..n {
             ys[i] = y[i] + h * A21 * k1[i];
@@ -392,7 +413,9 @@ impl<S: DelaySystem> Dopri5<S> {
             yn[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        sys.rhs(t + h, yn, &past, k7);
+        // The last stage is the next step's first (FSAL) and its aux values are the
+        // ones recorded if the step is accepted.
+        sys.rhs_and_aux(t + h, yn, &past, k7, aux);
         self.stats.rhs_evaluations += 6;
     }
 
