@@ -2,6 +2,9 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -10,21 +13,32 @@ use clap::{Parser, Subcommand, ValueEnum};
 use vibrogrind::analysis::{frf, relief};
 use vibrogrind::model::{Axis, Model};
 use vibrogrind::scene::{Mode, Scene};
-use vibrogrind::sim::{self, RunMetrics, Sample, Simulation};
+use vibrogrind::sim::{self, Pace, RunMetrics, Sample, Simulation, StreamOptions};
+use vibrogrind::viz::{self, Target, VizOptions};
+
+/// The scene `vibrogrind` runs when given no command.
+const FLAGSHIP_SCENE: &str = "scenes/paper-compare.toml";
 
 #[derive(Parser)]
 #[command(
     name = "vibrogrind",
     version,
-    about = "Surface grinding with and without a superimposed workpiece oscillation"
+    about = "Surface grinding with and without a superimposed workpiece oscillation",
+    after_help = "Without a command, runs `vibrogrind run scenes/paper-compare.toml`.",
+    args_conflicts_with_subcommands = true
 )]
 struct Args {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// `run`'s arguments, for a call without a command.
+    #[command(flatten)]
+    run: RunArgs,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a scene in the Rerun viewer (or headless into an .rrd file).
+    Run(RunArgs),
     /// Validate a scene and print its effective parameters (after `extends`).
     Check { scene: PathBuf },
     /// Run a scene headless and print its metrics.
@@ -64,14 +78,63 @@ enum Command {
     },
 }
 
+#[derive(clap::Args)]
+struct RunArgs {
+    #[arg(default_value = FLAGSHIP_SCENE)]
+    scene: PathBuf,
+    /// Which runs to show; default: both if the scene sets `compare = true`, else its mode.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Simulated seconds per wall second, or `max` (live default 0.1; headless always max).
+    #[arg(long, default_value = "0.1", value_parser = parse_speed)]
+    speed: Pace,
+    /// Factor on the deflections in the 3D view.
+    #[arg(long, default_value_t = 2000.0)]
+    exaggerate: f64,
+    /// Spawn a viewer, or use one already listening (the default).
+    #[arg(long, conflicts_with_all = ["connect", "save", "stdout", "headless"])]
+    spawn: bool,
+    /// Stream to a running viewer (default URL rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    connect: Option<String>,
+    /// Save the recording to this .rrd file, without a viewer.
+    #[arg(long, conflicts_with_all = ["connect", "stdout"])]
+    save: Option<PathBuf>,
+    /// Write the recording to standard output.
+    #[arg(long, conflicts_with_all = ["connect", "headless"])]
+    stdout: bool,
+    /// No viewer: save to recordings/<scene>.rrd as fast as possible.
+    #[arg(long)]
+    headless: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Conventional,
+    Vibratory,
+    Compare,
+}
+
+fn parse_speed(s: &str) -> Result<Pace, String> {
+    if s == "max" {
+        return Ok(Pace::Max);
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(Pace::Speed(v)),
+        _ => Err(format!("`{s}` is not a positive number or `max`")),
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum AxisArg {
     X,
     Z,
 }
 
-pub fn main() -> Result<()> {
-    match Args::parse().command {
+pub fn main() -> Result<ExitCode> {
+    let args = Args::parse();
+    match args.command.unwrap_or(Command::Run(args.run)) {
+        Command::Run(args) => run(&args),
         Command::Check { scene } => check(&scene),
         Command::Summary {
             scene,
@@ -88,6 +151,117 @@ pub fn main() -> Result<()> {
             csv,
         } => frequency_response(&scene, axis, from, to, step, csv.as_deref()),
         Command::Bench { scene, repeat } => bench(&scene, repeat),
+    }
+    .map(|()| ExitCode::SUCCESS)
+    .or_else(|e| match e.downcast_ref::<Interrupted>() {
+        Some(_) => {
+            eprintln!("vibrogrind: {e}");
+            Ok(ExitCode::from(130))
+        }
+        None => Err(e),
+    })
+}
+
+/// A run ended by Ctrl-C; what was computed is saved.
+#[derive(Debug)]
+struct Interrupted(String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+fn run(args: &RunArgs) -> Result<()> {
+    let scene = load(&args.scene)?;
+    if !(args.exaggerate.is_finite() && args.exaggerate > 0.0) {
+        anyhow::bail!(
+            "--exaggerate must be a positive number, got {}",
+            args.exaggerate
+        );
+    }
+    let modes = match args.mode {
+        Some(ModeArg::Conventional) => vec![Mode::Conventional],
+        Some(ModeArg::Vibratory) => vec![Mode::Vibratory],
+        Some(ModeArg::Compare) => vec![Mode::Conventional, Mode::Vibratory],
+        None if scene.compare => vec![Mode::Conventional, Mode::Vibratory],
+        None => vec![scene.mode],
+    };
+    let stem = args
+        .scene
+        .file_stem()
+        .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+    let copy = PathBuf::from("recordings").join(format!("{stem}.rrd"));
+    let target = match (&args.save, &args.connect, args.stdout, args.headless) {
+        (Some(file), ..) => Target::Save(file.clone()),
+        (None, _, _, true) => Target::Save(copy),
+        (None, _, true, _) => Target::Stdout,
+        (None, Some(url), ..) => Target::Connect {
+            url: url.clone(),
+            copy,
+        },
+        (None, None, false, false) => Target::Spawn { copy },
+    };
+    let live = matches!(target, Target::Spawn { .. } | Target::Connect { .. });
+    let recording = viz::open(&target, &modes)?;
+    if let (Some(reason), Some(file)) = (&recording.fallback, &recording.file) {
+        eprintln!(
+            "vibrogrind: {reason}; {}; saving the run to {} instead",
+            viz::VIEWER_HINT,
+            file.display()
+        );
+    }
+    let pace = if live && recording.fallback.is_none() {
+        args.speed
+    } else {
+        Pace::Max
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // A second handler cannot be installed (tests run several in one process);
+        // Ctrl-C then keeps its default meaning.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let opts = StreamOptions {
+        modes,
+        pace,
+        stop,
+        progress: !live || recording.fallback.is_some(),
+    };
+    let viz_opts = VizOptions {
+        exaggerate: args.exaggerate,
+        ..VizOptions::default()
+    };
+    let streamed = viz::record(&recording.stream, &scene, &opts, &viz_opts)?;
+    drop(recording.stream);
+    for m in &streamed.metrics {
+        eprintln!(
+            "{}: mean F_n {:.3} N, removed {:.3} of {:.3} um, {} steps in {:.2} s",
+            m.mode, m.mean_fn_n, m.actual_depth_um, m.set_depth_um, m.steps, m.wall_s
+        );
+    }
+    if let [c, v] = streamed.metrics.as_slice() {
+        eprintln!("dynamic relief beta = {:.5}", v.mean_fn_n / c.mean_fn_n);
+    }
+    eprintln!(
+        "queue peak {} of {} frames",
+        streamed.queue_peak,
+        viz::QUEUE_FRAMES
+    );
+    let saved = recording.file.as_ref().map_or_else(String::new, |f| {
+        format!("; recording saved to {}", f.display())
+    });
+    match streamed.interrupted_at_s {
+        Some(t) => Err(Interrupted(format!("interrupted at t = {t:.4} s{saved}")).into()),
+        None => {
+            if !saved.is_empty() {
+                eprintln!("{}", saved.trim_start_matches("; "));
+            }
+            Ok(())
+        }
     }
 }
 

@@ -4,10 +4,12 @@
 //! The flow: [`scene`] (file → validated parameters) → [`model`] (the grinder as a
 //! delay system) → [`solver`] (Dormand–Prince with dense output and delay history) →
 //! [`sim`] (passes and samples). [`analysis`] holds the frequency response and the
-//! dynamic relief.
+//! dynamic relief. [`viz`] is the only module that imports rerun: it turns the
+//! simulation thread's plain frames into the 3D machine, plots and text.
 
 pub mod analysis;
 pub mod model;
 pub mod scene;
 pub mod sim;
 pub mod solver;
+pub mod viz;

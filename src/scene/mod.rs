@@ -187,6 +187,8 @@ pub struct Solver {
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     pub mode: Mode,
+    /// `vibrogrind run` shows both modes side by side unless told otherwise.
+    pub compare: bool,
     pub t_end_s: f64,
     pub table: Table,
     pub oscillating_table: OscillatingTable,

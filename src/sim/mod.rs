@@ -2,8 +2,10 @@
 //! start exactly, and the stream of [`Sample`]s that consumers take.
 
 mod metrics;
+mod stream;
 
 pub use metrics::{Metrics, PassMetrics, RunMetrics};
+pub use stream::{Frame, Pace, StreamOptions, Streamed, stream};
 
 use std::time::Instant;
 

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Records the shipped scenes headless and takes screenshots of the real Rerun viewer
+# (the pinned 0.36.3) under Xvfb, into screenshots/. Needs root for apt-get the first
+# time. The viewer exits with status 102 after a screenshot ("Failed to take store
+# hub"), so success is judged by the PNG.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ ! -x .venv/bin/rerun ]; then
+  python3 -m venv .venv
+  .venv/bin/pip install --quiet rerun-sdk==0.36.3
+fi
+if ! command -v xvfb-run >/dev/null || ! command -v xdotool >/dev/null; then
+  apt-get update -qq
+  apt-get install -y -qq xvfb mesa-vulkan-drivers libvulkan1 libgl1-mesa-dri libegl1 xauth xdotool
+fi
+cargo build --release
+
+shoot() { # shoot RECORDING PNG
+  rm -f "$2"
+  # The pointer goes to a corner first, so that no hover tooltip covers the view.
+  RERUN_ANALYTICS=off timeout 90 xvfb-run -a -s "-screen 0 1280x800x24" sh -c \
+    ".venv/bin/rerun --screenshot-to '$2' --window-size 1280x720 '$1' & sleep 1.5; xdotool mousemove 1279 799; wait" \
+    >/dev/null 2>&1 || true
+  if [ ! -s "$2" ]; then
+    echo "no screenshot from $1" >&2
+    exit 1
+  fi
+  echo "wrote $2"
+}
+
+for scene in paper-compare paper-conventional paper-vibratory; do
+  ./target/release/vibrogrind run "scenes/$scene.toml" --headless
+  shoot "recordings/$scene.rrd" "screenshots/$scene.png"
+done

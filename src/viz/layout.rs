@@ -1,0 +1,223 @@
+//! The default layout (blueprint), the series styles, and the text panels.
+
+use std::collections::BTreeMap;
+
+use rerun::blueprint::components::PanelState;
+use rerun::blueprint::{
+    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, Tabs, TextDocumentView,
+    TextLogView, TimePanel, TimeSeriesView, Vertical,
+};
+use rerun::{RecordingStream, RecordingStreamError, SeriesLines, TextDocument, TextLog};
+
+use super::VizOptions;
+use super::plots::{self, BETA, MEAN_FN, QUANTITIES};
+use crate::scene::{Mode, Scene};
+use crate::sim::RunMetrics;
+
+/// Colours of the two modes, chosen to stay apart for colour-blind readers.
+pub fn color(mode: Mode) -> [u8; 3] {
+    match mode {
+        Mode::Conventional => [230, 120, 20],
+        Mode::Vibratory => [30, 120, 220],
+    }
+}
+
+fn series_view(title: &str, names: &[&str]) -> TimeSeriesView {
+    TimeSeriesView::new(title).with_contents(names.iter().map(|n| format!("/plots/{n}/**")))
+}
+
+/// 3D view large on the left with the text under it; plots grouped on the right.
+pub fn blueprint(modes: &[Mode]) -> Blueprint {
+    let mut forces = vec![
+        series_view("F_n (N)", &["f_n"]).into(),
+        series_view("F_t (N)", &["f_t"]).into(),
+        series_view("running mean F_n (N)", &[MEAN_FN]).into(),
+    ];
+    if modes.len() > 1 {
+        forces.push(series_view("running β = mean F_n vib / conv", &[BETA]).into());
+    }
+    let left = Vertical::new([
+        Spatial3DView::new("machine").with_origin("/machine").into(),
+        Horizontal::new([
+            TextDocumentView::new("scene and results")
+                .with_origin("/info")
+                .into(),
+            TextLogView::new("events").with_origin("/events").into(),
+        ])
+        .into(),
+    ])
+    .with_row_shares([3.0, 1.2]);
+    let right = Vertical::new([
+        Tabs::new([
+            series_view("relative z (µm)", &["z_rel"]).into(),
+            series_view("wheel z3 and workpiece z (µm)", &["wheel_z", "workpiece_z"]).into(),
+            series_view("relative x (µm)", &["x_rel"]).into(),
+        ])
+        .into(),
+        Tabs::new(forces).into(),
+        Tabs::new([
+            series_view("depth of cut (µm)", &["depth"]).into(),
+            series_view("workpiece speed (m/min)", &["v_w"]).into(),
+        ])
+        .into(),
+    ]);
+    Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline("sim_time")
+                .with_state(PanelState::Collapsed),
+        )
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+}
+
+/// Names and colours of every series, logged once.
+pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
+    for mode in [Mode::Conventional, Mode::Vibratory] {
+        let quantities = QUANTITIES
+            .iter()
+            .map(|q| (q.name, q.legend))
+            .chain([(MEAN_FN, "running mean of F_n (N)")]);
+        for (name, legend) in quantities {
+            rec.log_static(
+                plots::path(name, mode),
+                &SeriesLines::new()
+                    .with_names([format!("{} – {legend}", mode.name())])
+                    .with_colors([color(mode)])
+                    .with_widths([1.5]),
+            )?;
+        }
+    }
+    rec.log_static(
+        format!("plots/{BETA}"),
+        &SeriesLines::new()
+            .with_names(["β (running)"])
+            .with_colors([[40, 160, 60]])
+            .with_widths([2.0]),
+    )
+}
+
+pub fn log_event(
+    rec: &RecordingStream,
+    t_s: f64,
+    message: &str,
+    warning: bool,
+) -> Result<(), RecordingStreamError> {
+    rec.set_duration_secs("sim_time", t_s);
+    let level = if warning { "WARN" } else { "INFO" };
+    rec.log("events", &TextLog::new(message).with_level(level))
+}
+
+fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
+    let p = &scene.process;
+    let e = &scene.exciter;
+    let amplitude = match (e.displacement_amplitude_um, e.force_amplitude_n) {
+        (Some(x), _) => format!("{x} µm"),
+        (None, Some(f)) => format!("A2 = {f} N"),
+        (None, None) => "none".into(),
+    };
+    format!(
+        "# vibrogrind\n\n\
+         Conventional (orange) and vibratory (blue) surface grinding.\n\n\
+         **3D view:** deflections ×{ex:.0}; the table feed is true to scale and each pass \
+         starts the workpiece again at the wheel. Arrows, drawn in front of the wheel: F_n (red) and F_t (amber) on the wheel at the contact \
+         (5 mm/N), unbalance (violet, 30 mm/N), gyroscopic force (teal, 10 m/N), exciter force (red, at the \
+         oscillating table, 1 mm/N); hover an arrow for its value. \
+         The line on the workpiece is the ground surface of each pass, ×{ex:.0}.\n\n\
+         | parameter | value |\n|---|---|\n\
+         | wheel | d_s = {d} mm, b_D = {b} mm, v_s = {vs} m/s, A_0 = {a0} µm |\n\
+         | feed v0 | {v0} m/min |\n\
+         | set depth a_n | {an} mm in {gp} pass(es), then spark-out |\n\
+         | pass (τ_p) | {tp:.4} s; wheel revolution τ_s = {ts:.4} s |\n\
+         | exciter (vibratory) | {amp} at {f} Hz |\n\
+         | eq. 13 | K·C = {kc} N/mm², ε = {eps}, μ = {mu} |\n\
+         | contact k3 | {k3:.3e} N/m ({law:?}) |\n\
+         | solver | {method:?}, step {h} s, to {t_end} s |\n",
+        ex = opts.exaggerate,
+        d = scene.wheel.diameter_mm,
+        b = scene.wheel.width_mm,
+        vs = scene.wheel.speed_m_per_s,
+        a0 = scene.wheel.eccentricity_um,
+        v0 = p.feed_m_per_min,
+        an = p.depth_of_cut_mm,
+        gp = p.grinding_passes,
+        tp = scene.workpiece_delay_s(),
+        ts = scene.wheel_delay_s(),
+        amp = amplitude,
+        f = e.frequency_hz,
+        kc = p.force_coefficient_n_per_mm2,
+        eps = p.epsilon,
+        mu = p.force_ratio,
+        k3 = scene.contact.k3_n_per_m,
+        law = scene.contact.law,
+        method = scene.solver.method,
+        h = scene.solver.step_s,
+        t_end = scene.t_end_s,
+    )
+}
+
+pub fn log_scene_text(
+    rec: &RecordingStream,
+    scene: &Scene,
+    opts: &VizOptions,
+) -> Result<(), RecordingStreamError> {
+    rec.set_duration_secs("sim_time", 0.0);
+    rec.log(
+        "info",
+        &TextDocument::from_markdown(scene_markdown(scene, opts)),
+    )
+}
+
+/// The scene text followed by the metrics of every run, logged at the end.
+pub fn log_summary(
+    rec: &RecordingStream,
+    scene: &Scene,
+    opts: &VizOptions,
+    runs: &BTreeMap<&'static str, RunMetrics>,
+) -> Result<(), RecordingStreamError> {
+    let mut md = scene_markdown(scene, opts);
+    md.push_str("\n## Results\n\n| | ");
+    md.push_str(&runs.keys().copied().collect::<Vec<_>>().join(" | "));
+    md.push_str(" |\n|---|");
+    md.push_str(&"---|".repeat(runs.len()));
+    md.push('\n');
+    let row = |md: &mut String, label: &str, f: &dyn Fn(&RunMetrics) -> String| {
+        md.push_str(&format!("| {label} |"));
+        for m in runs.values() {
+            md.push_str(&format!(" {} |", f(m)));
+        }
+        md.push('\n');
+    };
+    row(&mut md, "mean F_n (N)", &|m| format!("{:.3}", m.mean_fn_n));
+    row(&mut md, "depth removed / set (µm)", &|m| {
+        format!("{:.3} / {:.3}", m.actual_depth_um, m.set_depth_um)
+    });
+    row(&mut md, "material removed (mm³)", &|m| {
+        format!("{:.4}", m.material_removed_mm3)
+    });
+    row(&mut md, "G-ratio", &|m| {
+        m.g_ratio.map_or("–".into(), |g| format!("{g:.2}"))
+    });
+    let passes = runs.values().map(|m| m.passes.len()).max().unwrap_or(0);
+    for k in 0..passes {
+        row(&mut md, &format!("pass {k}: RMS / p-p z_rel (µm)"), &|m| {
+            m.passes.get(k).map_or("–".into(), |p| {
+                format!("{:.4} / {:.4}", p.rms_z_rel_um, p.p2p_z_rel_um)
+            })
+        });
+    }
+    if let (Some(c), Some(v)) = (
+        runs.get(Mode::Conventional.name()),
+        runs.get(Mode::Vibratory.name()),
+    ) && c.mean_fn_n > 0.0
+    {
+        md.push_str(&format!(
+            "\n**Dynamic relief β = {:.5}** (mean F_n vibratory / conventional). The paper measured β ≈ 0.5; \
+             see docs/model.md for why the lumped model gives almost 1.\n",
+            v.mean_fn_n / c.mean_fn_n
+        ));
+    }
+    let t_end = runs.values().map(|m| m.sim_time_s).fold(0.0, f64::max);
+    rec.set_duration_secs("sim_time", t_end);
+    rec.log("info", &TextDocument::from_markdown(md))
+}

@@ -1,0 +1,369 @@
+//! The surface grinder in 3D: static bodies logged once, and per frame the moving
+//! ones, their exaggerated deflections, the force arrows and the ground surface.
+//!
+//! Machine frame: x along the feed, y along the spindle (from the column towards the
+//! wheel), z up, metres; the wheel touches the workpiece at x = 0. The two machines
+//! stand side by side, each turned to show its wheel to the default camera.
+
+use glam::{Quat, Vec3};
+use rerun::components::FillMode;
+use rerun::{
+    Angle, Arrows3D, Boxes3D, Cylinders3D, LineStrips3D, RecordingStream, RecordingStreamError,
+    RotationAxisAngle, Transform3D,
+};
+
+use super::layout::color;
+use crate::model::dof;
+use crate::scene::{Mode, Scene};
+use crate::sim::Sample;
+
+/// Height of the contact point above the floor.
+const CONTACT_Z: f32 = 0.30;
+/// Height of the oscillating table's tilt axis.
+const OSC_PIVOT_Z: f32 = 0.27;
+/// Half the height of the workpiece block.
+const WORKPIECE_HALF_HEIGHT: f32 = 0.005;
+/// Force arrow scales (m per N), chosen so each force is visible at its typical size.
+const GRINDING_SCALE: f64 = 5e-3;
+const UNBALANCE_SCALE: f64 = 3e-2;
+const EXCITER_SCALE: f64 = 1e-3;
+const GYRO_SCALE: f64 = 10.0;
+/// Points per pass in the drawn surface profile.
+const SURFACE_POINTS_PER_PASS: f64 = 300.0;
+
+/// One machine of the recording (one mode).
+pub struct Machine {
+    root: String,
+    mode: Mode,
+    lane_x: f32,
+    ex: f64,
+    l4: f64,
+    l5: f64,
+    l3: f64,
+    wheel_radius: f64,
+    wheel_width: f64,
+    length: f64,
+    width: f64,
+    feed_m_per_s: f64,
+    pass_period_s: f64,
+    omega0: f64,
+    depth_of_cut_m: f64,
+    grinding_passes: u32,
+    surface_pass: u32,
+    surface: Vec<[f32; 3]>,
+    next_surface_s: f64,
+}
+
+fn v3(x: f64, y: f64, z: f64) -> [f32; 3] {
+    [x as f32, y as f32, z as f32]
+}
+
+fn shade(mode: Mode, k: f32) -> [u8; 3] {
+    color(mode).map(|c| (f32::from(c) * k).min(255.0) as u8)
+}
+
+impl Machine {
+    pub fn new(scene: &Scene, mode: Mode, exaggerate: f64) -> Self {
+        let s = &scene.spindle;
+        Self {
+            root: format!("machine/{}", mode.name()),
+            mode,
+            lane_x: match mode {
+                Mode::Conventional => -0.45,
+                Mode::Vibratory => 0.45,
+            },
+            ex: exaggerate,
+            l3: s.l3_m,
+            l4: s.l4_m,
+            l5: s.l5_m,
+            wheel_radius: scene.wheel.diameter_mm * 5e-4,
+            wheel_width: scene.wheel.width_mm * 1e-3,
+            length: scene.process.workpiece_length_mm * 1e-3,
+            width: scene.wheel.width_mm * 1e-3,
+            feed_m_per_s: scene.process.feed_m_per_min / 60.0,
+            pass_period_s: scene.workpiece_delay_s(),
+            omega0: 2.0 * scene.wheel.speed_m_per_s / (scene.wheel.diameter_mm * 1e-3),
+            depth_of_cut_m: scene.process.depth_of_cut_mm * 1e-3,
+            grinding_passes: scene.process.grinding_passes,
+            surface_pass: 0,
+            surface: Vec::new(),
+            next_surface_s: 0.0,
+        }
+    }
+
+    fn path(&self, tail: &str) -> String {
+        format!("{}/{tail}", self.root)
+    }
+
+    fn wheel_centre_z(&self) -> f64 {
+        f64::from(CONTACT_Z) + self.wheel_radius
+    }
+
+    /// Bodies that never change, and the frames they hang in.
+    pub fn log_static(&self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
+        let grey = [150, 150, 155];
+        let (l3, l4, l5, r, b) = (
+            self.l3,
+            self.l4,
+            self.l5,
+            self.wheel_radius,
+            self.wheel_width,
+        );
+        let zc = self.wheel_centre_z();
+        let along_y = RotationAxisAngle::new([1.0, 0.0, 0.0], Angle::from_degrees(-90.0));
+        rec.log_static("machine", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        rec.log_static(
+            self.root.clone(),
+            &Transform3D::from_translation_rotation(
+                [self.lane_x, 0.0, 0.0],
+                Quat::from_rotation_z(std::f32::consts::PI),
+            ),
+        )?;
+        rec.log_static(
+            self.path("base"),
+            &Boxes3D::from_centers_and_sizes([[0.0, -0.17, 0.1]], [[0.7, 0.62, 0.2]])
+                .with_colors([grey])
+                .with_fill_mode(FillMode::Solid)
+                .with_labels([format!("{}: deflections ×{:.0}", self.mode.name(), self.ex)]),
+        )?;
+        rec.log_static(
+            self.path("column"),
+            &Boxes3D::from_centers_and_sizes(
+                [
+                    v3(0.0, -l4 - l5 - 0.09, 0.35),
+                    v3(0.0, -l4 - 0.03, zc + 0.07),
+                ],
+                [v3(0.14, 0.1, 0.5), v3(0.1, 2.0 * l5 + 0.06, 0.04)],
+            )
+            .with_colors([[120, 125, 135]])
+            .with_fill_mode(FillMode::Solid),
+        )?;
+        // Grinder table and the oscillating table with the workpiece.
+        rec.log_static(
+            self.path("table/body"),
+            &Boxes3D::from_centers_and_sizes([[0.0, 0.0, 0.225]], [[0.5, 0.2, 0.05]])
+                .with_colors([[95, 100, 110]])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        rec.log_static(
+            self.path("table/exciter"),
+            &Boxes3D::from_centers_and_sizes([[-0.1, 0.0, OSC_PIVOT_Z]], [[0.05, 0.06, 0.04]])
+                .with_colors([[200, 60, 60]])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        rec.log_static(
+            self.path("table/osc/body"),
+            &Boxes3D::from_centers_and_sizes([[0.0, 0.0, 0.0]], [[0.14, 0.12, 0.04]])
+                .with_colors([shade(self.mode, 0.8)])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        rec.log_static(
+            self.path("table/osc/workpiece"),
+            &Boxes3D::from_centers_and_sizes(
+                [[0.0, 0.0, 0.02 + WORKPIECE_HALF_HEIGHT]],
+                [v3(
+                    self.length,
+                    self.width,
+                    2.0 * f64::from(WORKPIECE_HALF_HEIGHT),
+                )],
+            )
+            .with_colors([[190, 190, 170]])
+            .with_fill_mode(FillMode::Solid),
+        )?;
+        // Spindle: shaft, bearings, pulley, and the wheel with a rotating mark.
+        rec.log_static(
+            self.path("spindle/shaft"),
+            &Cylinders3D::from_lengths_and_radii([(l4 + l5) as f32], [0.018])
+                .with_centers([v3(0.0, 0.5 * (l4 - l5), 0.0)])
+                .with_rotation_axis_angles([along_y])
+                .with_colors([[170, 170, 175]])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        rec.log_static(
+            self.path("spindle/bearings"),
+            &Cylinders3D::from_lengths_and_radii([0.04, 0.04], [0.035, 0.035])
+                .with_centers([v3(0.0, l3, 0.0), v3(0.0, -l3, 0.0)])
+                .with_rotation_axis_angles([along_y, along_y])
+                .with_colors([[90, 90, 95]])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        rec.log_static(
+            self.path("spindle/pulley"),
+            &Cylinders3D::from_lengths_and_radii([0.03], [0.05])
+                .with_centers([v3(0.0, -l5, 0.0)])
+                .with_rotation_axis_angles([along_y])
+                .with_colors([[110, 110, 120]])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        rec.log_static(
+            self.path("spindle/wheel"),
+            &Transform3D::from_translation(v3(0.0, l4, 0.0)),
+        )?;
+        rec.log_static(
+            self.path("spindle/wheel/disc"),
+            &Cylinders3D::from_lengths_and_radii([b as f32], [r as f32])
+                .with_rotation_axis_angles([along_y])
+                .with_colors([shade(self.mode, 1.0)])
+                .with_fill_mode(FillMode::Solid),
+        )?;
+        let face = 0.5 * b + 0.001;
+        rec.log_static(
+            self.path("spindle/wheel/rotor/mark"),
+            &LineStrips3D::new([[v3(0.0, face, 0.0), v3(0.0, face, -0.97 * r)]])
+                .with_radii([0.006])
+                .with_colors([[250, 250, 250]]),
+        )?;
+        // The undeflected spindle, for comparison.
+        rec.log_static(
+            self.path("ghost"),
+            &Cylinders3D::from_lengths_and_radii([(l4 + l5) as f32, b as f32], [0.018, r as f32])
+                .with_centers([v3(0.0, -l4 + 0.5 * (l4 - l5), zc), v3(0.0, 0.0, zc)])
+                .with_rotation_axis_angles([along_y, along_y])
+                .with_colors([[255, 255, 255, 90]])
+                .with_fill_mode(FillMode::MajorWireframe),
+        )?;
+        Ok(())
+    }
+
+    /// Where the surface point of this sample lies along the workpiece (true scale).
+    fn along_workpiece(&self, s: &Sample) -> f64 {
+        let in_pass = s.t_s - f64::from(s.pass) * self.pass_period_s;
+        0.5 * self.length - self.feed_m_per_s * in_pass
+    }
+
+    /// Nominal level of pass `k`'s cut below the stock surface.
+    fn nominal_m(&self, pass: u32) -> f64 {
+        f64::from((pass + 1).min(self.grinding_passes)) * self.depth_of_cut_m
+    }
+
+    /// Adds the sample to the surface profile being ground.
+    pub fn record_surface(&mut self, s: &Sample) {
+        if s.pass != self.surface_pass {
+            self.surface_pass = s.pass;
+            self.surface.clear();
+            self.next_surface_s = 0.0;
+        }
+        if s.t_s < self.next_surface_s {
+            return;
+        }
+        self.next_surface_s = s.t_s + self.pass_period_s / SURFACE_POINTS_PER_PASS;
+        let height = s.surface_m - self.nominal_m(s.pass);
+        let top = 0.02 + 2.0 * f64::from(WORKPIECE_HALF_HEIGHT);
+        self.surface.push(v3(
+            self.along_workpiece(s),
+            -0.5 * self.width - 0.002,
+            top + self.ex * height,
+        ));
+    }
+
+    /// Logs the moving parts at the sample's time.
+    pub fn log_frame(&self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
+        let e = self.ex;
+        let q = &s.q;
+        rec.set_duration_secs("sim_time", s.t_s);
+        let u1 = q[dof::U1] - self.feed_m_per_s * s.t_s;
+        let u2 = q[dof::U2] - self.feed_m_per_s * s.t_s;
+        let table_x = -self.along_workpiece(s) + e * u1;
+        rec.log(
+            self.path("table"),
+            &Transform3D::from_translation(v3(table_x, 0.0, 0.0)),
+        )?;
+        // Tilting by −α2y raises the contact side by l1·α2y, as in z_c = z2 + l1·α2y.
+        let osc = Transform3D::from_translation_rotation(
+            v3(e * (u2 - u1), 0.0, f64::from(OSC_PIVOT_Z) + e * q[dof::Z2]),
+            Quat::from_rotation_y(-(e * q[dof::A2Y]) as f32),
+        );
+        rec.log(self.path("table/osc"), &osc)?;
+        let spindle = Transform3D::from_translation_rotation(
+            v3(
+                e * q[dof::X4],
+                -self.l4,
+                self.wheel_centre_z() + e * q[dof::Z4],
+            ),
+            Quat::from_rotation_z(-(e * q[dof::A4Z]) as f32)
+                * Quat::from_rotation_x((e * q[dof::A4X]) as f32),
+        );
+        rec.log(self.path("spindle"), &spindle)?;
+        rec.log(
+            self.path("spindle/wheel/rotor"),
+            &Transform3D::from_rotation(Quat::from_rotation_y((self.omega0 * s.t_s) as f32)),
+        )?;
+        if self.surface.len() > 1 {
+            rec.log(
+                self.path(&format!("table/osc/surface/pass_{}", s.pass)),
+                &LineStrips3D::new([self.surface.clone()])
+                    .with_radii([0.0012])
+                    .with_colors([shade(self.mode, 0.6 + 0.1 * (s.pass % 5) as f32)]),
+            )?;
+        }
+        self.log_forces(rec, s)
+    }
+
+    fn log_forces(&self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
+        let e = self.ex;
+        let q = &s.q;
+        // In front of the wheel's outer face, where the camera sees them.
+        let front = (0.5 * self.wheel_width + 0.015) as f32;
+        let contact = Vec3::new((e * s.x3_m) as f32, front, CONTACT_Z + (e * s.z3_m) as f32);
+        let wheel = Vec3::new(
+            (e * (q[dof::X4] + self.l4 * q[dof::A4Z])) as f32,
+            front,
+            (self.wheel_centre_z() + e * (q[dof::Z4] + self.l4 * q[dof::A4X])) as f32,
+        );
+        let u2 = q[dof::U2] - self.feed_m_per_s * s.t_s;
+        let exciter = Vec3::new(
+            (-self.along_workpiece(s) + e * u2 - 0.07) as f32,
+            front,
+            OSC_PIVOT_Z,
+        );
+        let arrows = [
+            (
+                contact,
+                [0.0, 0.0, s.f_n_n * GRINDING_SCALE],
+                format!("F_n {:.2} N", s.f_n_n),
+                [220, 40, 40],
+            ),
+            (
+                contact,
+                [s.f_t_n * GRINDING_SCALE, 0.0, 0.0],
+                format!("F_t {:.2} N", s.f_t_n),
+                [240, 170, 30],
+            ),
+            (
+                wheel,
+                [
+                    s.f_w1x_n * UNBALANCE_SCALE,
+                    0.0,
+                    s.f_w1z_n * UNBALANCE_SCALE,
+                ],
+                format!("unbalance {:.2} N", s.f_w1x_n.hypot(s.f_w1z_n)),
+                [160, 60, 200],
+            ),
+            (
+                wheel,
+                [s.f_gx_n * GYRO_SCALE, 0.0, s.f_gz_n * GYRO_SCALE],
+                format!("gyro {:.1e} N", s.f_gx_n.hypot(s.f_gz_n)),
+                [40, 180, 170],
+            ),
+            (
+                exciter,
+                [-s.f_w2_n * EXCITER_SCALE, 0.0, 0.0],
+                format!("exciter {:.1} N", -s.f_w2_n),
+                [200, 60, 60],
+            ),
+        ];
+        let shown: Vec<_> = arrows
+            .into_iter()
+            .filter(|(_, v, _, _)| v.iter().any(|c| c.abs() > 1e-5))
+            .collect();
+        rec.log(
+            self.path("forces"),
+            &Arrows3D::from_vectors(shown.iter().map(|(_, v, _, _)| v3(v[0], v[1], v[2])))
+                .with_origins(shown.iter().map(|(o, ..)| *o))
+                .with_labels(shown.iter().map(|(_, _, l, _)| l.clone()))
+                .with_show_labels(false)
+                .with_colors(shown.iter().map(|(.., c)| *c))
+                .with_radii([0.003]),
+        )
+    }
+}

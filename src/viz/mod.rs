@@ -1,0 +1,299 @@
+//! The viewer side: the only module that imports rerun. It opens the recording
+//! (a spawned or running viewer, a file, or standard output), and its logger turns
+//! the simulation's plain [`Frame`]s into the 3D machine, the plots and the text.
+
+mod layout;
+mod machine;
+mod plots;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use crossbeam_channel::Receiver;
+use rerun::{RecordingStream, RecordingStreamBuilder};
+use thiserror::Error;
+
+use crate::scene::{Mode, Scene};
+use crate::sim::{Frame, SimError, StreamOptions, Streamed};
+
+/// Application id of every vibrogrind recording.
+pub const APP_ID: &str = "vibrogrind";
+
+/// The hint printed when no viewer can be spawned or reached.
+pub const VIEWER_HINT: &str =
+    "install the matching viewer with `pip install rerun-sdk==0.36.3` (it provides `rerun`)";
+
+#[derive(Debug, Error)]
+pub enum VizError {
+    #[error("cannot open the recording: {0}")]
+    Open(#[from] rerun::RecordingStreamError),
+    #[error("cannot write {path}: {source}", path = .path.display())]
+    File {
+        path: PathBuf,
+        source: rerun::sink::FileSinkError,
+    },
+    #[error("cannot create the folder for {path}: {source}", path = .path.display())]
+    Folder {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot log to the recording: {0}")]
+    Log(String),
+    #[error("the viewer URL `{0}` is not valid")]
+    Url(String),
+}
+
+fn log_error(e: impl std::fmt::Display) -> VizError {
+    VizError::Log(e.to_string())
+}
+
+/// Where the recording goes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Target {
+    /// Spawn a viewer (or use one already listening) and keep a copy in the file.
+    Spawn { copy: PathBuf },
+    /// Stream to a running viewer at this URL and keep a copy in the file.
+    Connect { url: String, copy: PathBuf },
+    /// Only write the file.
+    Save(PathBuf),
+    /// Write the recording to standard output.
+    Stdout,
+}
+
+/// An open recording and where it is saved.
+pub struct Recording {
+    pub stream: RecordingStream,
+    /// The .rrd file being written, if any.
+    pub file: Option<PathBuf>,
+    /// Set when the viewer could not be reached and the recording only goes to file.
+    pub fallback: Option<String>,
+}
+
+/// Opens the recording for `modes`, with the default layout. A viewer that cannot be
+/// spawned or reached is not an error: the recording then goes to its file only, and
+/// `fallback` says why.
+pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
+    let builder = || RecordingStreamBuilder::new(APP_ID).with_blueprint(layout::blueprint(modes));
+    let save = |path: &Path, fallback: Option<String>| -> Result<Recording, VizError> {
+        create_parent(path)?;
+        Ok(Recording {
+            stream: builder().save(path)?,
+            file: Some(path.to_path_buf()),
+            fallback,
+        })
+    };
+    let live = |url: &str, copy: &Path| -> Result<Recording, VizError> {
+        create_parent(copy)?;
+        let uri = rerun::external::re_uri::ProxyUri::from_str(url)
+            .map_err(|_| VizError::Url(url.to_string()))?;
+        let file = rerun::sink::FileSink::new(copy).map_err(|source| VizError::File {
+            path: copy.to_path_buf(),
+            source,
+        })?;
+        Ok(Recording {
+            stream: builder().set_sinks((rerun::sink::GrpcSink::new(uri), file))?,
+            file: Some(copy.to_path_buf()),
+            fallback: None,
+        })
+    };
+    match target {
+        Target::Save(path) => save(path, None),
+        Target::Stdout => Ok(Recording {
+            stream: builder().stdout()?,
+            file: None,
+            fallback: None,
+        }),
+        Target::Spawn { copy } => {
+            let opts = rerun::SpawnOptions::default();
+            match rerun::spawn(&opts) {
+                Ok(info) => live(&format!("rerun+http://127.0.0.1:{}/proxy", info.port), copy),
+                Err(e) => save(
+                    copy,
+                    Some(format!("no Rerun viewer could be started ({e})")),
+                ),
+            }
+        }
+        Target::Connect { url, copy } => {
+            if reachable(url) {
+                live(url, copy)
+            } else {
+                save(copy, Some(format!("no Rerun viewer answers at {url}")))
+            }
+        }
+    }
+}
+
+fn create_parent(path: &Path) -> Result<(), VizError> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => {
+            std::fs::create_dir_all(dir).map_err(|source| VizError::Folder {
+                path: path.to_path_buf(),
+                source,
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Whether something listens at the host and port of a `rerun+http://host:port/…` URL.
+fn reachable(url: &str) -> bool {
+    use std::net::ToSocketAddrs;
+    let authority = url
+        .split("://")
+        .nth(1)
+        .and_then(|rest| rest.split('/').next())
+        .unwrap_or_default();
+    authority.to_socket_addrs().is_ok_and(|mut addrs| {
+        addrs.any(|a| {
+            std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_millis(500)).is_ok()
+        })
+    })
+}
+
+/// How the recording shows the machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VizOptions {
+    /// Factor on every deflection in the 3D view (the table feed stays true to scale).
+    pub exaggerate: f64,
+    /// Geometry frames per simulated second.
+    pub geometry_fps: f64,
+}
+
+impl Default for VizOptions {
+    fn default() -> Self {
+        Self {
+            exaggerate: 2000.0,
+            geometry_fps: 500.0,
+        }
+    }
+}
+
+/// Logs every frame from `frames` until the sender hangs up, then flushes.
+fn log_frames(
+    rec: &RecordingStream,
+    frames: &Receiver<Frame>,
+    opts: &VizOptions,
+) -> Result<(), VizError> {
+    let mut lanes: BTreeMap<&'static str, Lane> = BTreeMap::new();
+    let mut means: BTreeMap<&'static str, f64> = BTreeMap::new();
+    let mut summaries: BTreeMap<&'static str, crate::sim::RunMetrics> = BTreeMap::new();
+    let mut scene = None;
+    layout::log_styles(rec).map_err(log_error)?;
+    for frame in frames {
+        match frame {
+            Frame::Begin { mode, scene: s } => {
+                let machine = machine::Machine::new(&s, mode, opts.exaggerate);
+                machine.log_static(rec).map_err(log_error)?;
+                if scene.is_none() {
+                    layout::log_scene_text(rec, &s, opts).map_err(log_error)?;
+                }
+                lanes.insert(
+                    mode.name(),
+                    Lane {
+                        machine,
+                        series: plots::Series::new(mode),
+                        next_geometry_s: 0.0,
+                    },
+                );
+                scene = Some(s);
+            }
+            Frame::Sample { mode, sample } => {
+                let Some(lane) = lanes.get_mut(mode.name()) else {
+                    continue;
+                };
+                let mean = lane.series.push(&sample);
+                means.insert(mode.name(), mean);
+                if mode == Mode::Vibratory
+                    && let Some(&conventional) = means.get(Mode::Conventional.name())
+                    && conventional > 0.0
+                {
+                    lane.series.push_beta(sample.t_s, mean / conventional);
+                }
+                lane.machine.record_surface(&sample);
+                if sample.t_s >= lane.next_geometry_s {
+                    lane.next_geometry_s = sample.t_s + 1.0 / opts.geometry_fps;
+                    lane.machine.log_frame(rec, &sample).map_err(log_error)?;
+                }
+                if lane.series.len() >= plots::BATCH {
+                    lane.series.flush(rec).map_err(log_error)?;
+                }
+            }
+            Frame::Event {
+                t_s,
+                message,
+                warning,
+                ..
+            } => layout::log_event(rec, t_s, &message, warning).map_err(log_error)?,
+            Frame::End {
+                mode,
+                metrics,
+                interrupted,
+            } => {
+                if let Some(lane) = lanes.get_mut(mode.name()) {
+                    lane.series.flush(rec).map_err(log_error)?;
+                }
+                if interrupted {
+                    let text = format!(
+                        "{}: run interrupted at t = {:.4} s",
+                        mode.name(),
+                        metrics.sim_time_s
+                    );
+                    layout::log_event(rec, metrics.sim_time_s, &text, true).map_err(log_error)?;
+                }
+                summaries.insert(mode.name(), *metrics);
+                if let Some(s) = &scene
+                    && summaries.len() == lanes.len()
+                {
+                    layout::log_summary(rec, s, opts, &summaries).map_err(log_error)?;
+                }
+            }
+        }
+    }
+    for lane in lanes.values_mut() {
+        lane.series.flush(rec).map_err(log_error)?;
+    }
+    rec.flush_blocking().map_err(log_error)
+}
+
+/// A run that failed in the simulation or in the logger.
+#[derive(Debug, Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Viz(#[from] VizError),
+}
+
+/// Frames the simulation may run ahead of the logger.
+pub const QUEUE_FRAMES: usize = 8192;
+
+/// Runs `scene` in a simulation thread and logs its frames to `rec` from this one,
+/// then flushes. Whatever happens, what was logged before is kept.
+pub fn record(
+    rec: &RecordingStream,
+    scene: &Scene,
+    opts: &StreamOptions,
+    viz: &VizOptions,
+) -> Result<Streamed, RunError> {
+    let (tx, rx) = crossbeam_channel::bounded(QUEUE_FRAMES);
+    let (streamed, logged) = std::thread::scope(|s| {
+        let sim = s.spawn(move || crate::sim::stream(scene, opts, &tx));
+        let logged = log_frames(rec, &rx, viz);
+        // If logging failed, draining lets the simulation thread finish.
+        for _ in rx.iter() {}
+        (sim.join(), logged)
+    });
+    let streamed = match streamed {
+        Ok(result) => result?,
+        Err(panic) => std::panic::resume_unwind(panic),
+    };
+    logged?;
+    Ok(streamed)
+}
+
+struct Lane {
+    machine: machine::Machine,
+    series: plots::Series,
+    next_geometry_s: f64,
+}

@@ -1,0 +1,148 @@
+//! Time series at full simulation rate, buffered per run and sent in columns.
+
+use rerun::{RecordingStream, Scalars, TimeColumn};
+
+use crate::scene::Mode;
+use crate::sim::Sample;
+
+/// Samples gathered before a batch goes out.
+pub const BATCH: usize = 1000;
+
+/// One plotted quantity: entity name, legend with unit, and its value in a sample.
+pub struct Quantity {
+    pub name: &'static str,
+    pub legend: &'static str,
+    pub value: fn(&Sample) -> f64,
+}
+
+/// Everything plotted for each run, in the order of the layout.
+pub const QUANTITIES: [Quantity; 8] = [
+    Quantity {
+        name: "z_rel",
+        legend: "wheel − workpiece, z (µm)",
+        value: |s| s.z_rel_m * 1e6,
+    },
+    Quantity {
+        name: "x_rel",
+        legend: "wheel − workpiece, x (µm)",
+        value: |s| s.x_rel_m * 1e6,
+    },
+    Quantity {
+        name: "wheel_z",
+        legend: "wheel at the contact z3 (µm)",
+        value: |s| s.z3_m * 1e6,
+    },
+    Quantity {
+        name: "workpiece_z",
+        legend: "workpiece at the contact (µm)",
+        value: |s| s.z_work_m * 1e6,
+    },
+    Quantity {
+        name: "f_n",
+        legend: "normal force F_n (N)",
+        value: |s| s.f_n_n,
+    },
+    Quantity {
+        name: "f_t",
+        legend: "tangential force F_t (N)",
+        value: |s| s.f_t_n,
+    },
+    Quantity {
+        name: "depth",
+        legend: "actual depth of cut (µm)",
+        value: |s| s.depth_m * 1e6,
+    },
+    Quantity {
+        name: "v_w",
+        legend: "workpiece speed (m/min)",
+        value: |s| s.v_w_m_per_s * 60.0,
+    },
+];
+
+/// Derived series: the running mean of F_n, and in compare mode the running β.
+pub const MEAN_FN: &str = "mean_f_n";
+pub const BETA: &str = "beta";
+
+/// Entity path of a plotted series of one run.
+pub fn path(name: &str, mode: Mode) -> String {
+    format!("plots/{name}/{}", mode.name())
+}
+
+/// Buffered series of one run.
+pub struct Series {
+    mode: Mode,
+    times: Vec<f64>,
+    values: Vec<Vec<f64>>,
+    mean: Vec<f64>,
+    beta_times: Vec<f64>,
+    beta: Vec<f64>,
+    /// ∫F_n dt so far, for the running mean.
+    impulse: f64,
+    last: Option<(f64, f64)>,
+}
+
+impl Series {
+    pub fn new(mode: Mode) -> Self {
+        Self {
+            mode,
+            times: Vec::with_capacity(BATCH),
+            values: QUANTITIES
+                .iter()
+                .map(|_| Vec::with_capacity(BATCH))
+                .collect(),
+            mean: Vec::with_capacity(BATCH),
+            beta_times: Vec::new(),
+            beta: Vec::new(),
+            impulse: 0.0,
+            last: None,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Buffers a sample; returns the running mean of F_n up to it.
+    pub fn push(&mut self, s: &Sample) -> f64 {
+        if let Some((t, f)) = self.last {
+            self.impulse += 0.5 * (f + s.f_n_n) * (s.t_s - t);
+        }
+        self.last = Some((s.t_s, s.f_n_n));
+        let mean = if s.t_s > 0.0 {
+            self.impulse / s.t_s
+        } else {
+            s.f_n_n
+        };
+        self.times.push(s.t_s);
+        for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
+            v.push((q.value)(s));
+        }
+        self.mean.push(mean);
+        mean
+    }
+
+    pub fn push_beta(&mut self, t_s: f64, beta: f64) {
+        self.beta_times.push(t_s);
+        self.beta.push(beta);
+    }
+
+    pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {
+        if !self.times.is_empty() {
+            let time = || TimeColumn::new_duration_secs("sim_time", self.times.iter().copied());
+            for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
+                let column = Scalars::new(std::mem::take(v)).columns_of_unit_batches()?;
+                rec.send_columns(path(q.name, self.mode), [time()], column)?;
+            }
+            let column = Scalars::new(std::mem::take(&mut self.mean)).columns_of_unit_batches()?;
+            rec.send_columns(path(MEAN_FN, self.mode), [time()], column)?;
+            self.times.clear();
+        }
+        if !self.beta.is_empty() {
+            let time =
+                TimeColumn::new_duration_secs("sim_time", std::mem::take(&mut self.beta_times));
+            let column = Scalars::new(std::mem::take(&mut self.beta)).columns_of_unit_batches()?;
+            rec.send_columns(format!("plots/{BETA}"), [time], column)?;
+        }
+        Ok(())
+    }
+}

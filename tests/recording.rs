@@ -1,0 +1,269 @@
+//! Recordings read back with rerun's own decoder: the entities are there, the series
+//! hold every sample with the simulation's own values, compare mode holds both
+//! machines, an interrupted run still decodes, and the pinned CLI verifies the files.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rerun::{ChunkStore, ChunkStoreConfig, RecordingStreamBuilder, Scalars};
+use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::sim::{self, Pace, StreamOptions, Streamed};
+use vibrogrind::viz::{self, VizOptions};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scene(name: &str, t_end_s: f64) -> Scene {
+    let mut s = Scene::load(&root().join("scenes").join(name)).unwrap();
+    s.t_end_s = t_end_s;
+    s
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join("vibrogrind-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions {
+    StreamOptions {
+        modes,
+        pace,
+        stop,
+        progress: false,
+    }
+}
+
+/// Records `scene` headless into `file`.
+fn record(scene: &Scene, opts: &StreamOptions, file: &Path) -> Streamed {
+    let rec = RecordingStreamBuilder::new(viz::APP_ID).save(file).unwrap();
+    let streamed = viz::record(&rec, scene, opts, &VizOptions::default()).unwrap();
+    drop(rec);
+    streamed
+}
+
+/// The recording (not the blueprint) in an .rrd file.
+fn load(file: &Path) -> ChunkStore {
+    let mut f = std::fs::File::open(file).unwrap();
+    let stores = ChunkStore::from_rrd_reader(&ChunkStoreConfig::DEFAULT, &mut f).unwrap();
+    stores
+        .into_values()
+        .find(|s| s.id().kind() == rerun::StoreKind::Recording)
+        .expect("a recording store")
+}
+
+fn entities(store: &ChunkStore) -> BTreeSet<String> {
+    store
+        .all_entities()
+        .iter()
+        .map(|e| e.to_string().trim_start_matches('/').to_string())
+        .collect()
+}
+
+/// `(sim_time in s, value)` of a scalar series, in time order.
+fn series(store: &ChunkStore, entity: &str) -> Vec<(f64, f64)> {
+    let component = Scalars::descriptor_scalars().component;
+    let mut out = Vec::new();
+    for chunk in store.iter_physical_chunks() {
+        if chunk.entity_path().to_string().trim_start_matches('/') != entity {
+            continue;
+        }
+        let times: Vec<f64> = chunk
+            .iter_component_indices("sim_time".into(), component)
+            .map(|(t, _)| t.as_i64() as f64 * 1e-9)
+            .collect();
+        let values: Vec<f64> = chunk.iter_slices::<f64>(component).map(|v| v[0]).collect();
+        out.extend(times.into_iter().zip(values));
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+#[test]
+fn a_headless_recording_holds_the_machine_and_every_sample_of_each_series() {
+    let sc = scene("paper-conventional.toml", 0.2);
+    let file = temp("conventional.rrd");
+    let streamed = record(
+        &sc,
+        &options(vec![Mode::Conventional], Arc::default(), Pace::Max),
+        &file,
+    );
+    assert!(streamed.interrupted_at_s.is_none());
+
+    let mut expected = Vec::new();
+    sim::run(&sc, Mode::Conventional, 1, |s| expected.push(*s)).unwrap();
+
+    let store = load(&file);
+    let names = entities(&store);
+    for e in [
+        "machine/conventional/base",
+        "machine/conventional/table",
+        "machine/conventional/table/osc/workpiece",
+        "machine/conventional/spindle",
+        "machine/conventional/spindle/wheel/rotor",
+        "machine/conventional/ghost",
+        "machine/conventional/forces",
+        "machine/conventional/table/osc/surface/pass_1",
+        "plots/z_rel/conventional",
+        "plots/f_n/conventional",
+        "plots/mean_f_n/conventional",
+        "info",
+        "events",
+    ] {
+        assert!(names.contains(e), "missing {e} in {names:?}");
+    }
+    let f_n = series(&store, "plots/f_n/conventional");
+    assert_eq!(f_n.len(), expected.len());
+    for i in [0, 1, 777, expected.len() / 2, expected.len() - 1] {
+        let (t, v) = f_n[i];
+        assert!((t - expected[i].t_s).abs() < 1e-9, "time at {i}");
+        assert_eq!(v, expected[i].f_n_n, "F_n at t = {t}");
+    }
+    let depth = series(&store, "plots/depth/conventional");
+    assert_eq!(depth.len(), expected.len());
+    assert!((depth[500].1 - expected[500].depth_m * 1e6).abs() < 1e-12);
+}
+
+#[test]
+fn compare_mode_records_both_machines_and_the_running_relief() {
+    let sc = scene("paper-compare.toml", 0.16);
+    let file = temp("compare.rrd");
+    let modes = vec![Mode::Conventional, Mode::Vibratory];
+    let streamed = record(&sc, &options(modes, Arc::default(), Pace::Max), &file);
+    assert_eq!(streamed.metrics.len(), 2);
+    let store = load(&file);
+    let names = entities(&store);
+    for e in [
+        "machine/conventional/spindle",
+        "machine/vibratory/spindle",
+        "plots/f_n/vibratory",
+        "plots/beta",
+    ] {
+        assert!(names.contains(e), "missing {e}");
+    }
+    let beta = series(&store, "plots/beta");
+    let last = beta.last().unwrap().1;
+    let expected = streamed.metrics[1].mean_fn_n / streamed.metrics[0].mean_fn_n;
+    assert!(
+        (last - expected).abs() < 1e-3,
+        "running β {last} vs {expected}"
+    );
+    assert_eq!(
+        series(&store, "plots/z_rel/conventional").len(),
+        series(&store, "plots/z_rel/vibratory").len()
+    );
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_recording_that_decodes() {
+    let sc = scene("paper-conventional.toml", 1.0);
+    let file = temp("interrupted.rrd");
+    let stop = Arc::new(AtomicBool::new(false));
+    let opts = options(
+        vec![Mode::Conventional],
+        Arc::clone(&stop),
+        Pace::Speed(1.0),
+    );
+    let stopper = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        stop.store(true, Ordering::Relaxed);
+    });
+    let streamed = record(&sc, &opts, &file);
+    stopper.join().unwrap();
+    let t = streamed.interrupted_at_s.expect("the run was stopped");
+    assert!(t > 0.0 && t < 1.0);
+    let store = load(&file);
+    let f_n = series(&store, "plots/f_n/conventional");
+    assert!(!f_n.is_empty());
+    assert!(f_n.last().unwrap().0 <= t + 1e-9);
+    assert!(verify(&file));
+}
+
+/// The pinned viewer's CLI, if installed (CI installs it into .venv).
+fn rerun_cli() -> Option<PathBuf> {
+    let venv = root().join(".venv/bin/rerun");
+    if venv.exists() {
+        return Some(venv);
+    }
+    Command::new("rerun")
+        .arg("--version")
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|_| "rerun".into())
+}
+
+/// `rerun rrd verify` passes, or no CLI is installed.
+fn verify(file: &Path) -> bool {
+    match rerun_cli() {
+        None => true,
+        Some(cli) => Command::new(cli)
+            .args(["rrd", "verify"])
+            .arg(file)
+            .env("RERUN_ANALYTICS", "off")
+            .status()
+            .is_ok_and(|s| s.success()),
+    }
+}
+
+#[test]
+fn the_pinned_rerun_cli_verifies_a_compare_recording() {
+    let sc = scene("paper-compare.toml", 0.05);
+    let file = temp("verify.rrd");
+    record(
+        &sc,
+        &options(
+            vec![Mode::Conventional, Mode::Vibratory],
+            Arc::default(),
+            Pace::Max,
+        ),
+        &file,
+    );
+    if rerun_cli().is_none() {
+        eprintln!("rerun CLI not installed; `rerun rrd verify` skipped");
+    }
+    assert!(
+        verify(&file),
+        "rerun rrd verify failed on {}",
+        file.display()
+    );
+}
+
+#[test]
+fn without_a_viewer_the_run_says_so_in_one_line_and_saves_the_recording() {
+    let dir = temp("fallback");
+    std::fs::create_dir_all(dir.join("scenes")).unwrap();
+    let scene_file = dir.join("scenes/short.toml");
+    std::fs::write(
+        &scene_file,
+        format!(
+            "extends = \"{}\"\nt_end_s = 0.02\n",
+            root().join("scenes/paper-compare.toml").display()
+        ),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
+        .args([
+            "run",
+            "scenes/short.toml",
+            "--connect",
+            "rerun+http://127.0.0.1:9/proxy",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{err}");
+    let hint: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("pip install rerun-sdk==0.36.3"))
+        .collect();
+    assert_eq!(hint.len(), 1, "{err}");
+    assert!(hint[0].contains("recordings/short.rrd"), "{err}");
+    let saved = dir.join("recordings/short.rrd");
+    assert!(!series(&load(&saved), "plots/f_n/vibratory").is_empty());
+}
