@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 
-use vibrogrind::analysis::{frf, relief};
+use vibrogrind::analysis::{frf, relief, report, reproduce};
 use vibrogrind::model::{Axis, Model};
 use vibrogrind::scene::{Mode, Scene};
 use vibrogrind::sim::{self, Pace, RunMetrics, Sample, Simulation, StreamOptions};
@@ -68,6 +68,18 @@ enum Command {
         /// Write the table to this file instead of standard output.
         #[arg(long)]
         csv: Option<PathBuf>,
+    },
+    /// Run the paper's cases and write a report with plots, CSV files and one .rrd.
+    Reproduce {
+        /// Folder for report.md, the figures, the CSV files and reproduce.rrd.
+        #[arg(long, default_value = "reproduction")]
+        out: PathBuf,
+        /// A reduced set of cases (seconds instead of minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Folder with the shipped scenes.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
     },
     /// Time the simulation alone, without output.
     Bench {
@@ -151,6 +163,7 @@ pub fn main() -> Result<ExitCode> {
             csv,
         } => frequency_response(&scene, axis, from, to, step, csv.as_deref()),
         Command::Bench { scene, repeat } => bench(&scene, repeat),
+        Command::Reproduce { out, quick, scenes } => reproduce(&out, quick, &scenes),
     }
     .map(|()| ExitCode::SUCCESS)
     .or_else(|e| match e.downcast_ref::<Interrupted>() {
@@ -482,6 +495,31 @@ fn frequency_response(
             out.write_all(peaks.as_bytes())?;
         }
     }
+    Ok(())
+}
+
+fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
+    let opts = reproduce::Options {
+        quick,
+        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        progress: true,
+    };
+    let rep = reproduce::reproduce(scenes, opts)?;
+    report::write_report(&rep, out)
+        .with_context(|| format!("cannot write the report into {}", out.display()))?;
+    let rrd = out.join("reproduce.rrd");
+    viz::save_reproduction(&rep, &rrd)?;
+    for c in &rep.claims {
+        println!("{:<22} {} — model: {}", c.verdict.text(), c.claim, c.model);
+    }
+    for (case, t) in &rep.timings {
+        println!("{t:>8.2} s  {case}");
+    }
+    println!(
+        "{:>8.2} s  in all; report in {}",
+        rep.wall_s,
+        out.join("report.md").display()
+    );
     Ok(())
 }
 

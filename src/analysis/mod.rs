@@ -1,5 +1,9 @@
 //! Analyses built on the model, solver and simulation: the frequency response of
-//! the idle machine and the dynamic relief between the two modes.
+//! the idle machine, the dynamic relief between the two modes, and the reproduction
+//! of the paper's cases with its report.
 
 pub mod frf;
 pub mod relief;
+pub mod report;
+pub mod reproduce;
+pub mod svg;

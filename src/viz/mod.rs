@@ -5,6 +5,9 @@
 mod layout;
 mod machine;
 mod plots;
+mod reproduction;
+
+pub use reproduction::save_reproduction;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

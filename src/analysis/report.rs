@@ -1,0 +1,527 @@
+//! The reproduction report: `report.md`, an SVG per figure and a CSV of every plotted
+//! series, written into one folder.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::reproduce::{Reproduction, Run, paper};
+use super::svg::{HeatMap, Line, Plot};
+use crate::sim::Sample;
+
+const CONVENTIONAL: &str = "#d95f02";
+const VIBRATORY: &str = "#1f78b4";
+const PALETTE: [&str; 6] = [
+    "#1f78b4", "#33a02c", "#6a3d9a", "#e31a1c", "#b15928", "#a6cee3",
+];
+
+fn write(out: &Path, name: &str, text: &str) -> std::io::Result<()> {
+    std::fs::write(out.join(name), text)
+}
+
+fn series(run: &Run, f: fn(&Sample) -> f64) -> Vec<(f64, f64)> {
+    run.samples.iter().map(|s| (s.t_s, f(s))).collect()
+}
+
+fn time_plot(
+    out: &Path,
+    name: &str,
+    title: &str,
+    y_label: &str,
+    r: &Reproduction,
+    f: fn(&Sample) -> f64,
+) -> std::io::Result<()> {
+    let plot = Plot {
+        title,
+        x_label: "t (s)",
+        y_label,
+        lines: vec![
+            Line {
+                label: "conventional",
+                color: CONVENTIONAL,
+                points: series(&r.conventional, f),
+                dashed: false,
+            },
+            Line {
+                label: "vibratory",
+                color: VIBRATORY,
+                points: series(&r.vibratory, f),
+                dashed: false,
+            },
+        ],
+        markers: Vec::new(),
+        log_y: false,
+    };
+    write(out, name, &plot.to_svg())
+}
+
+/// Writes the report and its files into `out` (created if missing).
+pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(out)?;
+
+    // Fig. 7: frequency response.
+    let mut csv = String::from(
+        "freq_hz,amp_sweep_x_m_per_n,amp_modal_x_m_per_n,amp_sweep_z_m_per_n,amp_modal_z_m_per_n\n",
+    );
+    for (x, z) in r.frf_x.points.iter().zip(&r.frf_z.points) {
+        let _ = writeln!(
+            csv,
+            "{},{:e},{:e},{:e},{:e}",
+            x.freq_hz,
+            x.amp_sweep_m_per_n,
+            x.amp_modal_m_per_n,
+            z.amp_sweep_m_per_n,
+            z.amp_modal_m_per_n
+        );
+    }
+    write(out, "frf.csv", &csv)?;
+    let pts = |f: &super::frf::Frf, sweep: bool| -> Vec<(f64, f64)> {
+        f.points
+            .iter()
+            .map(|p| {
+                (
+                    p.freq_hz,
+                    if sweep {
+                        p.amp_sweep_m_per_n
+                    } else {
+                        p.amp_modal_m_per_n
+                    },
+                )
+            })
+            .collect()
+    };
+    let frf = Plot {
+        title: "Fig. 7: idle spindle, response at the contact point",
+        x_label: "frequency (Hz)",
+        y_label: "amplitude per force (m/N)",
+        lines: vec![
+            Line {
+                label: "x, time-domain sweep",
+                color: CONVENTIONAL,
+                points: pts(&r.frf_x, true),
+                dashed: false,
+            },
+            Line {
+                label: "x, receptance",
+                color: "#7f2704",
+                points: pts(&r.frf_x, false),
+                dashed: true,
+            },
+            Line {
+                label: "z, time-domain sweep",
+                color: VIBRATORY,
+                points: pts(&r.frf_z, true),
+                dashed: false,
+            },
+            Line {
+                label: "z, receptance",
+                color: "#08306b",
+                points: pts(&r.frf_z, false),
+                dashed: true,
+            },
+        ],
+        markers: vec![
+            (paper::RESONANCE_X_HZ, "paper x 140 Hz".into()),
+            (paper::RESONANCE_Z_HZ, "paper z 160 Hz".into()),
+            (
+                r.frf_x.peak_modal_hz,
+                format!("model x {:.1}", r.frf_x.peak_modal_hz),
+            ),
+            (
+                r.frf_z.peak_modal_hz,
+                format!("model z {:.1}", r.frf_z.peak_modal_hz),
+            ),
+        ],
+        log_y: true,
+    };
+    write(out, "frf.svg", &frf.to_svg())?;
+
+    // Figs. 9–11: the paper's runs.
+    time_plot(
+        out,
+        "fig9-wheel-z.svg",
+        "Fig. 9: wheel at the contact, z3",
+        "z3 (µm)",
+        r,
+        |s| s.z3_m * 1e6,
+    )?;
+    time_plot(
+        out,
+        "fig10-workpiece-z.svg",
+        "Fig. 10: workpiece at the contact, z",
+        "z (µm)",
+        r,
+        |s| s.z_work_m * 1e6,
+    )?;
+    time_plot(
+        out,
+        "fig11-relative-z.svg",
+        "Fig. 11: wheel relative to workpiece, z",
+        "z3 − z_work (µm)",
+        r,
+        |s| s.z_rel_m * 1e6,
+    )?;
+    let mut csv = String::from(
+        "t_s,pass,conv_z3_m,conv_z_work_m,conv_z_rel_m,conv_f_n_n,vib_z3_m,vib_z_work_m,vib_z_rel_m,vib_f_n_n\n",
+    );
+    for (c, v) in r.conventional.samples.iter().zip(&r.vibratory.samples) {
+        let _ = writeln!(
+            csv,
+            "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            c.t_s,
+            c.pass,
+            c.z3_m,
+            c.z_work_m,
+            c.z_rel_m,
+            c.f_n_n,
+            v.z3_m,
+            v.z_work_m,
+            v.z_rel_m,
+            v.f_n_n
+        );
+    }
+    write(out, "paper-runs.csv", &csv)?;
+    let mut passes = String::from(
+        "pass,conv_rms_z_rel_um,conv_p2p_z_rel_um,vib_rms_z_rel_um,vib_p2p_z_rel_um,conv_gyro_off_rms_um,vib_gyro_off_rms_um,conv_mean_fn_n,vib_mean_fn_n\n",
+    );
+    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
+    for (k, (c, v)) in cm.passes.iter().zip(&vm.passes).enumerate() {
+        let go = |m: &crate::sim::RunMetrics| m.passes.get(k).map_or(f64::NAN, |p| p.rms_z_rel_um);
+        let _ = writeln!(
+            passes,
+            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4}",
+            c.pass,
+            c.rms_z_rel_um,
+            c.p2p_z_rel_um,
+            v.rms_z_rel_um,
+            v.p2p_z_rel_um,
+            go(&r.gyro_off_conventional),
+            go(&r.gyro_off_vibratory),
+            c.mean_fn_n,
+            v.mean_fn_n
+        );
+    }
+    write(out, "passes.csv", &passes)?;
+
+    // Figs. 12–15: depth-of-cut sweep.
+    let sw = &r.depth_sweep;
+    let width_mm = 20.0;
+    let mut csv = String::from(
+        "depth_um,frequency_hz,mode,mean_fn_n,specific_fn_n_per_mm,beta,actual_depth_um,material_removed_mm3\n",
+    );
+    for (d, c) in sw.depths_um.iter().zip(&sw.conventional) {
+        let _ = writeln!(
+            csv,
+            "{d},,conventional,{:.5},{:.5},1,{:.5},{:.5}",
+            c.mean_fn_n,
+            c.mean_fn_n / width_mm,
+            c.actual_depth_um,
+            c.material_removed_mm3
+        );
+    }
+    for (f, row) in sw.frequencies_hz.iter().zip(&sw.vibratory) {
+        for ((d, v), c) in sw.depths_um.iter().zip(row).zip(&sw.conventional) {
+            let _ = writeln!(
+                csv,
+                "{d},{f},vibratory,{:.5},{:.5},{:.6},{:.5},{:.5}",
+                v.mean_fn_n,
+                v.mean_fn_n / width_mm,
+                v.mean_fn_n / c.mean_fn_n,
+                v.actual_depth_um,
+                v.material_removed_mm3
+            );
+        }
+    }
+    write(out, "depth-sweep.csv", &csv)?;
+    let sweep_plot =
+        |name: &str,
+         title: &str,
+         y_label: &str,
+         conv: Option<fn(&crate::sim::RunMetrics) -> f64>,
+         vib: &dyn Fn(&crate::sim::RunMetrics, &crate::sim::RunMetrics) -> f64| {
+            let mut lines = Vec::new();
+            if let Some(f) = conv {
+                lines.push(Line {
+                    label: "conventional",
+                    color: CONVENTIONAL,
+                    points: sw
+                        .depths_um
+                        .iter()
+                        .zip(&sw.conventional)
+                        .map(|(d, c)| (*d, f(c)))
+                        .collect(),
+                    dashed: false,
+                });
+            }
+            let labels: Vec<String> = sw
+                .frequencies_hz
+                .iter()
+                .map(|f| format!("vibratory {f:.0} Hz"))
+                .collect();
+            for (k, row) in sw.vibratory.iter().enumerate() {
+                lines.push(Line {
+                    label: &labels[k],
+                    color: PALETTE[k % PALETTE.len()],
+                    points: sw
+                        .depths_um
+                        .iter()
+                        .zip(row)
+                        .zip(&sw.conventional)
+                        .map(|((d, v), c)| (*d, vib(v, c)))
+                        .collect(),
+                    dashed: true,
+                });
+            }
+            let plot = Plot {
+                title,
+                x_label: "set depth of cut (µm)",
+                y_label,
+                lines,
+                markers: Vec::new(),
+                log_y: false,
+            };
+            write(out, name, &plot.to_svg())
+        };
+    sweep_plot(
+        "fig12-specific-force.svg",
+        "Fig. 12: specific normal force, one pass, 35 m/s",
+        "F_n / b_D (N/mm)",
+        Some(|c| c.mean_fn_n / 20.0),
+        &|v, _| v.mean_fn_n / 20.0,
+    )?;
+    sweep_plot(
+        "fig13-beta.svg",
+        "Fig. 13: dynamic relief β",
+        "β = F_n vib / F_n conv",
+        None,
+        &|v, c| v.mean_fn_n / c.mean_fn_n,
+    )?;
+    sweep_plot(
+        "fig14-actual-depth.svg",
+        "Fig. 14: actual depth of cut removed in the pass",
+        "actual depth (µm)",
+        Some(|c| c.actual_depth_um),
+        &|v, _| v.actual_depth_um,
+    )?;
+    sweep_plot(
+        "fig15-material.svg",
+        "Fig. 15: material removed in the pass",
+        "material removed (mm³)",
+        Some(|c| c.material_removed_mm3),
+        &|v, _| v.material_removed_mm3,
+    )?;
+
+    // Fig. 16: wheel life.
+    let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
+    let mut csv = String::from(
+        "mode,passes,set_depth_um,actual_depth_um,material_removed_mm3,wheel_wear_mm3,g_ratio\n",
+    );
+    for m in [lc, lv] {
+        let _ = writeln!(
+            csv,
+            "{},{},{:.3},{:.3},{:.4},{:.6},{:.4}",
+            m.mode,
+            r.wheel_life_passes,
+            m.set_depth_um,
+            m.actual_depth_um,
+            m.material_removed_mm3,
+            m.wheel_wear_mm3,
+            m.g_ratio.unwrap_or(f64::NAN)
+        );
+    }
+    write(out, "wheel-life.csv", &csv)?;
+
+    // β map.
+    let bm = &r.beta_map;
+    let mut csv = String::from("amplitude_um,frequency_hz,beta,final_rms_z_rel_um\n");
+    for (a, (brow, rrow)) in bm
+        .amplitudes_um
+        .iter()
+        .zip(bm.beta.iter().zip(&bm.final_rms_z_um))
+    {
+        for (f, (b, rms)) in bm.frequencies_hz.iter().zip(brow.iter().zip(rrow)) {
+            let _ = writeln!(csv, "{a},{f},{b:.6},{rms:.6}");
+        }
+    }
+    write(out, "beta-map.csv", &csv)?;
+    let map = |name: &str, title: &str, label: &str, values: &Vec<Vec<f64>>| {
+        let h = HeatMap {
+            title,
+            x_label: "vibration frequency (Hz)",
+            y_label: "vibration amplitude (µm)",
+            xs: bm.frequencies_hz.clone(),
+            ys: bm.amplitudes_um.clone(),
+            values: values.clone(),
+            value_label: label,
+        };
+        write(out, name, &h.to_svg())
+    };
+    map(
+        "beta-map.svg",
+        "β over vibration frequency and amplitude (paper settings)",
+        "β",
+        &bm.beta,
+    )?;
+    map(
+        "rms-map.svg",
+        "final RMS of relative z over vibration frequency and amplitude",
+        "RMS (µm)",
+        &bm.final_rms_z_um,
+    )?;
+
+    write(out, "report.md", &markdown(r))
+}
+
+fn markdown(r: &Reproduction) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# vibrogrind against the paper\n");
+    let _ = writeln!(
+        md,
+        "Made by `vibrogrind reproduce{}` in {:.1} s on {} cores from the shipped scenes. \
+         Every figure has its CSV beside it, and `reproduce.rrd` holds all cases for the viewer. \
+         Model and parameters: `docs/model.md`.\n",
+        if r.quick { " --quick" } else { "" },
+        r.wall_s,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    let _ = writeln!(md, "## The paper's claims and what the model gives\n");
+    let _ = writeln!(md, "| claim | paper | model | verdict |\n|---|---|---|---|");
+    for c in &r.claims {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | **{}** |",
+            c.claim,
+            c.paper,
+            c.model,
+            c.verdict.text()
+        );
+    }
+    let _ = writeln!(md, "\nWhy:\n");
+    for c in &r.claims {
+        let _ = writeln!(md, "* **{}** — {}", c.claim, c.reason);
+    }
+    let _ = writeln!(
+        md,
+        "\nThe defaults are never tuned to match. The verdicts follow fixed thresholds: a \
+         frequency agrees within 5 Hz and qualitatively within 20 %; growth means the last \
+         complete pass has 1.2× the RMS of the first spark-out pass; a difference between the \
+         modes counts above 1 %.\n"
+    );
+
+    let _ = writeln!(md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
+    let _ = writeln!(
+        md,
+        "Idle, non-rotating spindle, unit harmonic force at the contact point; time-domain sweep \
+         (steady-state amplitude of the full model) and receptance of the same M, C, K. Peaks: \
+         x {:.2} Hz (sweep {:.2} Hz), z {:.2} Hz (sweep {:.2} Hz); the paper: 140 Hz (x), 160 Hz (z).\n",
+        r.frf_x.peak_modal_hz, r.frf_x.peak_sweep_hz, r.frf_z.peak_modal_hz, r.frf_z.peak_sweep_hz
+    );
+
+    let _ = writeln!(md, "## Conventional and vibratory runs (Figs. 9–11)\n");
+    let _ = writeln!(
+        md,
+        "A_0 = 10 µm, v0 = 10 m/min, a_n = 5 µm, d_s = 200 mm; vibratory: 9 µm at 140 Hz. One pass at full depth, then spark-out to t = 1 s.\n"
+    );
+    let _ = writeln!(
+        md,
+        "![Fig. 9](fig9-wheel-z.svg)\n\n![Fig. 10](fig10-workpiece-z.svg)\n\n![Fig. 11](fig11-relative-z.svg)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| pass | RMS z_rel conv (µm) | p-p conv (µm) | RMS z_rel vib (µm) | p-p vib (µm) | RMS conv, gyro off | RMS vib, gyro off |\n|---|---|---|---|---|---|---|"
+    );
+    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
+    for (k, (c, v)) in cm.passes.iter().zip(&vm.passes).enumerate() {
+        let go = |m: &crate::sim::RunMetrics| m.passes.get(k).map_or(f64::NAN, |p| p.rms_z_rel_um);
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            c.pass,
+            c.rms_z_rel_um,
+            c.p2p_z_rel_um,
+            v.rms_z_rel_um,
+            v.p2p_z_rel_um,
+            go(&r.gyro_off_conventional),
+            go(&r.gyro_off_vibratory)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",
+        cm.mean_fn_n,
+        vm.mean_fn_n,
+        vm.mean_fn_n / cm.mean_fn_n,
+        cm.actual_depth_um,
+        vm.actual_depth_um
+    );
+
+    let sw = &r.depth_sweep;
+    let _ = writeln!(
+        md,
+        "## Depth-of-cut sweep (Figs. 12–15)\n\nOne pass at each set depth, wheel {} m/s, vibration {} µm at {}.\n",
+        sw.wheel_speed_m_per_s,
+        sw.amplitude_um,
+        sw.frequencies_hz
+            .iter()
+            .map(|f| format!("{f:.0}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+            + " Hz"
+    );
+    let _ = writeln!(
+        md,
+        "![Fig. 12](fig12-specific-force.svg)\n\n![Fig. 13](fig13-beta.svg)\n\n![Fig. 14](fig14-actual-depth.svg)\n\n![Fig. 15](fig15-material.svg)\n"
+    );
+
+    let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
+    let _ = writeln!(
+        md,
+        "## Wheel life (Fig. 16)\n\n{} passes of 10 µm (35 m/s; vibratory 15 µm at 200 Hz), Archard wear law of `docs/model.md`.\n",
+        r.wheel_life_passes
+    );
+    let _ = writeln!(
+        md,
+        "| mode | set (µm) | removed (µm) | material (mm³) | wheel wear (mm³) | G-ratio |\n|---|---|---|---|---|---|"
+    );
+    for m in [lc, lv] {
+        let _ = writeln!(
+            md,
+            "| {} | {:.1} | {:.2} | {:.3} | {:.5} | {:.3} |",
+            m.mode,
+            m.set_depth_um,
+            m.actual_depth_um,
+            m.material_removed_mm3,
+            m.wheel_wear_mm3,
+            m.g_ratio.unwrap_or(f64::NAN)
+        );
+    }
+
+    let bm = &r.beta_map;
+    let _ = writeln!(
+        md,
+        "\n## β and final vibration over frequency × amplitude\n\nPaper process settings (1 s, one pass at 5 µm, spark-out). The conventional run's final RMS is {:.4} µm.\n\n![β map](beta-map.svg)\n\n![RMS map](rms-map.svg)\n",
+        bm.conventional_final_rms_z_um
+    );
+
+    let (wc, wv) = (&r.what_if_conventional, &r.what_if_vibratory);
+    let _ = writeln!(
+        md,
+        "## What if the bearings damped less?\n\n`scenes/{}`: bearing damping 400 N·s/m instead of Table 1's 485/920 N·s/m.\n\n| pass | RMS z_rel conv (µm) | RMS z_rel vib (µm) |\n|---|---|---|",
+        super::reproduce::WHAT_IF_SCENE
+    );
+    for (c, v) in wc.passes.iter().zip(&wv.passes) {
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.4} |",
+            c.pass, c.rms_z_rel_um, v.rms_z_rel_um
+        );
+    }
+    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "## Time per case\n\n| case | wall time summed over its runs (s) |\n|---|---|"
+    );
+    for (case, t) in &r.timings {
+        let _ = writeln!(md, "| {case} | {t:.2} |");
+    }
+    md
+}

@@ -1,0 +1,694 @@
+//! The paper's cases run on our model, side by side with what the paper reports:
+//! frequency response (Fig. 7), the conventional and vibratory runs (Figs. 9–11), the
+//! gyroscopic term, the depth-of-cut sweep (Figs. 12–15), wheel life (Fig. 16) and a
+//! map of β over vibration frequency and amplitude. Each case is a job; jobs run on
+//! all cores. The verdicts are computed from the results with the thresholds below.
+
+use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use serde::Serialize;
+use thiserror::Error;
+
+use super::frf::{self, Frf, FrfError};
+use crate::model::Axis;
+use crate::scene::{Mode, Scene, SceneError};
+use crate::sim::{self, RunMetrics, Sample, SimError};
+
+#[derive(Debug, Error)]
+pub enum ReproduceError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Frf(#[from] FrfError),
+    #[error("a case of the reproduction did not report back (a worker thread failed)")]
+    Incomplete,
+}
+
+/// What the paper reports, as numbers to compare with.
+pub mod paper {
+    pub const RESONANCE_X_HZ: f64 = 140.0;
+    pub const RESONANCE_Z_HZ: f64 = 160.0;
+    pub const BETA: f64 = 0.5;
+}
+
+/// How the cases are run.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// A reduced set of cases, for the tests.
+    pub quick: bool,
+    pub threads: usize,
+    pub progress: bool,
+}
+
+/// A run with its samples (every `SAMPLE_EVERY`-th, for plots and CSV).
+#[derive(Debug, Clone, Serialize)]
+pub struct Run {
+    pub metrics: RunMetrics,
+    #[serde(skip)]
+    pub samples: Vec<Sample>,
+}
+
+const SAMPLE_EVERY: usize = 5;
+
+/// The depth-of-cut sweep at the experimental settings.
+#[derive(Debug, Clone, Serialize)]
+pub struct DepthSweep {
+    pub depths_um: Vec<f64>,
+    pub frequencies_hz: Vec<f64>,
+    pub amplitude_um: f64,
+    pub wheel_speed_m_per_s: f64,
+    pub conventional: Vec<RunMetrics>,
+    /// `[frequency][depth]`.
+    pub vibratory: Vec<Vec<RunMetrics>>,
+}
+
+/// β and the final relative vibration over vibration frequency × amplitude.
+#[derive(Debug, Clone, Serialize)]
+pub struct BetaMap {
+    pub frequencies_hz: Vec<f64>,
+    pub amplitudes_um: Vec<f64>,
+    /// `[amplitude][frequency]`.
+    pub beta: Vec<Vec<f64>>,
+    pub final_rms_z_um: Vec<Vec<f64>>,
+    pub conventional_final_rms_z_um: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Verdict {
+    Agrees,
+    AgreesQualitatively,
+    Disagrees,
+}
+
+impl Verdict {
+    pub fn text(self) -> &'static str {
+        match self {
+            Verdict::Agrees => "agrees",
+            Verdict::AgreesQualitatively => "agrees qualitatively",
+            Verdict::Disagrees => "disagrees",
+        }
+    }
+}
+
+/// One claim of the paper beside what the model gives.
+#[derive(Debug, Clone, Serialize)]
+pub struct Claim {
+    pub claim: &'static str,
+    pub paper: String,
+    pub model: String,
+    pub verdict: Verdict,
+    /// Why, where the model does not agree.
+    pub reason: String,
+}
+
+/// Everything the report shows.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reproduction {
+    pub quick: bool,
+    pub frf_x: Frf,
+    pub frf_z: Frf,
+    pub conventional: Run,
+    pub vibratory: Run,
+    pub gyro_off_conventional: RunMetrics,
+    pub gyro_off_vibratory: RunMetrics,
+    pub depth_sweep: DepthSweep,
+    pub wheel_life_passes: u32,
+    pub wheel_life_conventional: RunMetrics,
+    pub wheel_life_vibratory: RunMetrics,
+    pub beta_map: BetaMap,
+    /// The paper runs with less bearing damping (`scenes/what-if-low-bearing-damping.toml`).
+    pub what_if_conventional: RunMetrics,
+    pub what_if_vibratory: RunMetrics,
+    /// Wall time per case, summed over its jobs (s).
+    pub timings: Vec<(String, f64)>,
+    pub wall_s: f64,
+    pub claims: Vec<Claim>,
+}
+
+enum Job {
+    Frf(Axis),
+    Paper(Mode),
+    GyroOff(Mode),
+    Depth {
+        mode: Mode,
+        freq: usize,
+        depth: usize,
+    },
+    WheelLife(Mode),
+    Map {
+        amp: usize,
+        freq: usize,
+    },
+    MapReference,
+    WhatIf(Mode),
+}
+
+/// A finished job and its wall time (s).
+type Finished = (Result<Done, ReproduceError>, f64);
+
+enum Done {
+    Frf(Frf),
+    Run(Run),
+    Metrics(RunMetrics),
+}
+
+impl Job {
+    fn case(&self) -> &'static str {
+        match self {
+            Job::Frf(_) => "frequency response (Fig. 7)",
+            Job::Paper(_) => "paper runs (Figs. 9-11)",
+            Job::GyroOff(_) => "gyroscopic term off",
+            Job::Depth { .. } => "depth-of-cut sweep (Figs. 12-15)",
+            Job::WheelLife(_) => "wheel life (Fig. 16)",
+            Job::Map { .. } | Job::MapReference => "beta map",
+            Job::WhatIf(_) => "what-if: low bearing damping",
+        }
+    }
+}
+
+/// The documented alternative scene that shows conventional chatter growing.
+pub const WHAT_IF_SCENE: &str = "what-if-low-bearing-damping.toml";
+
+struct Plan {
+    base: Scene,
+    idle: Scene,
+    what_if: Scene,
+    freqs_frf: Vec<f64>,
+    depths_um: Vec<f64>,
+    sweep_freqs_hz: Vec<f64>,
+    life_passes: u32,
+    map_freqs_hz: Vec<f64>,
+    map_amps_um: Vec<f64>,
+}
+
+/// Experimental settings of section 6: 35 m/s wheel, 15 µm vibration.
+const EXPERIMENT_WHEEL_SPEED: f64 = 35.0;
+const EXPERIMENT_AMPLITUDE_UM: f64 = 15.0;
+/// Wheel life: 10 µm passes to 1 mm; vibration at 200 Hz, 15 µm (the paper does not
+/// name the frequency of Fig. 16; 200 Hz is the middle of its 100–300 Hz range).
+const LIFE_DEPTH_MM: f64 = 0.010;
+const LIFE_FREQUENCY_HZ: f64 = 200.0;
+
+impl Plan {
+    fn new(scenes: &Path, quick: bool) -> Result<Self, SceneError> {
+        let base = Scene::load(&scenes.join("paper-conventional.toml"))?;
+        let idle = Scene::load(&scenes.join("idle-spindle.toml"))?;
+        let what_if = Scene::load(&scenes.join(WHAT_IF_SCENE))?;
+        Ok(if quick {
+            Self {
+                base,
+                idle,
+                what_if,
+                freqs_frf: frf::frequency_grid(120.0, 200.0, 1.0).unwrap_or_default(),
+                depths_um: vec![5.0, 20.0, 40.0],
+                sweep_freqs_hz: vec![140.0, 300.0],
+                life_passes: 6,
+                map_freqs_hz: vec![100.0, 300.0],
+                map_amps_um: vec![0.0, 15.0],
+            }
+        } else {
+            Self {
+                base,
+                idle,
+                what_if,
+                freqs_frf: frf::frequency_grid(1.0, 500.0, 1.0).unwrap_or_default(),
+                depths_um: vec![5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0],
+                sweep_freqs_hz: vec![100.0, 140.0, 200.0, 250.0, 300.0],
+                life_passes: 100,
+                map_freqs_hz: (1..=8).map(|k| 50.0 * f64::from(k)).collect(),
+                map_amps_um: (0..=6).map(|k| 5.0 * f64::from(k)).collect(),
+            }
+        })
+    }
+
+    fn jobs(&self) -> Vec<Job> {
+        let mut jobs = vec![Job::Frf(Axis::X), Job::Frf(Axis::Z)];
+        for mode in [Mode::Conventional, Mode::Vibratory] {
+            jobs.extend([
+                Job::Paper(mode),
+                Job::GyroOff(mode),
+                Job::WheelLife(mode),
+                Job::WhatIf(mode),
+            ]);
+        }
+        for depth in 0..self.depths_um.len() {
+            jobs.push(Job::Depth {
+                mode: Mode::Conventional,
+                freq: 0,
+                depth,
+            });
+            for freq in 0..self.sweep_freqs_hz.len() {
+                jobs.push(Job::Depth {
+                    mode: Mode::Vibratory,
+                    freq,
+                    depth,
+                });
+            }
+        }
+        jobs.push(Job::MapReference);
+        for amp in 0..self.map_amps_um.len() {
+            for freq in 0..self.map_freqs_hz.len() {
+                jobs.push(Job::Map { amp, freq });
+            }
+        }
+        jobs
+    }
+
+    /// One pass at `depth_um` at the experimental settings.
+    fn sweep_scene(&self, depth_um: f64, freq_hz: f64) -> Scene {
+        let mut s = self.base.clone();
+        s.wheel.speed_m_per_s = EXPERIMENT_WHEEL_SPEED;
+        s.process.depth_of_cut_mm = depth_um * 1e-3;
+        s.process.grinding_passes = 1;
+        s.t_end_s = s.workpiece_delay_s();
+        s.exciter.frequency_hz = freq_hz;
+        s.exciter.displacement_amplitude_um = Some(EXPERIMENT_AMPLITUDE_UM);
+        s.exciter.force_amplitude_n = None;
+        s
+    }
+
+    fn life_scene(&self) -> Scene {
+        let mut s = self.base.clone();
+        s.wheel.speed_m_per_s = EXPERIMENT_WHEEL_SPEED;
+        s.process.depth_of_cut_mm = LIFE_DEPTH_MM;
+        s.process.grinding_passes = self.life_passes;
+        s.t_end_s = f64::from(self.life_passes) * s.workpiece_delay_s();
+        s.exciter.frequency_hz = LIFE_FREQUENCY_HZ;
+        s.exciter.displacement_amplitude_um = Some(EXPERIMENT_AMPLITUDE_UM);
+        s.exciter.force_amplitude_n = None;
+        s
+    }
+
+    fn map_scene(&self, amp_um: f64, freq_hz: f64) -> Scene {
+        let mut s = self.base.clone();
+        s.exciter.frequency_hz = freq_hz;
+        s.exciter.displacement_amplitude_um = Some(amp_um);
+        s.exciter.force_amplitude_n = None;
+        s
+    }
+
+    fn run(&self, job: &Job) -> Result<Done, ReproduceError> {
+        let metrics = |scene: &Scene, mode| -> Result<RunMetrics, ReproduceError> {
+            scene.validate()?;
+            Ok(sim::run(scene, mode, usize::MAX, |_| {})?)
+        };
+        Ok(match *job {
+            Job::Frf(axis) => Done::Frf(frf::frequency_response(
+                &self.idle,
+                axis,
+                &self.freqs_frf,
+                1,
+            )?),
+            Job::Paper(mode) => {
+                let mut samples = Vec::new();
+                let metrics = sim::run(&self.base, mode, SAMPLE_EVERY, |s| samples.push(*s))?;
+                Done::Run(Run { metrics, samples })
+            }
+            Job::GyroOff(mode) => {
+                let mut s = self.base.clone();
+                s.spindle.gyroscopic = false;
+                Done::Metrics(metrics(&s, mode)?)
+            }
+            Job::Depth { mode, freq, depth } => Done::Metrics(metrics(
+                &self.sweep_scene(self.depths_um[depth], self.sweep_freqs_hz[freq]),
+                mode,
+            )?),
+            Job::WheelLife(mode) => Done::Metrics(metrics(&self.life_scene(), mode)?),
+            Job::Map { amp, freq } => Done::Metrics(metrics(
+                &self.map_scene(self.map_amps_um[amp], self.map_freqs_hz[freq]),
+                Mode::Vibratory,
+            )?),
+            Job::MapReference => Done::Metrics(metrics(&self.base, Mode::Conventional)?),
+            Job::WhatIf(mode) => Done::Metrics(metrics(&self.what_if, mode)?),
+        })
+    }
+}
+
+/// RMS of the relative z motion in the last complete pass.
+fn final_rms(m: &RunMetrics) -> f64 {
+    let full = m.passes.iter().map(|p| p.duration_s).fold(0.0, f64::max);
+    m.passes
+        .iter()
+        .rev()
+        .find(|p| p.duration_s >= 0.99 * full)
+        .map_or(f64::NAN, |p| p.rms_z_rel_um)
+}
+
+/// Runs every case with the scenes in `scenes` (the shipped `scenes/` folder).
+pub fn reproduce(scenes: &Path, opts: Options) -> Result<Reproduction, ReproduceError> {
+    let start = Instant::now();
+    let plan = Plan::new(scenes, opts.quick)?;
+    let jobs = plan.jobs();
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Finished>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..opts.threads.max(1) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(i) else { break };
+                    let t = Instant::now();
+                    let done = plan.run(job);
+                    let wall = t.elapsed().as_secs_f64();
+                    if let Ok(mut r) = results.lock() {
+                        r[i] = Some((done, wall));
+                    }
+                    let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                    if opts.progress && (n * 30 / jobs.len() != (n - 1) * 30 / jobs.len()) {
+                        let filled = n * 30 / jobs.len();
+                        eprint!(
+                            "\r[{}{}] {n}/{} cases",
+                            "#".repeat(filled),
+                            " ".repeat(30 - filled),
+                            jobs.len()
+                        );
+                    }
+                }
+            });
+        }
+    });
+    if opts.progress {
+        eprintln!();
+    }
+    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    assemble(&plan, &jobs, results, start.elapsed().as_secs_f64())
+}
+
+fn assemble(
+    plan: &Plan,
+    jobs: &[Job],
+    results: Vec<Option<Finished>>,
+    wall_s: f64,
+) -> Result<Reproduction, ReproduceError> {
+    let mut timings: Vec<(String, f64)> = Vec::new();
+    let mut frfs = (None, None);
+    let mut runs = (None, None);
+    let mut gyro = (None, None);
+    let mut life = (None, None);
+    let mut what_if = (None, None);
+    let mut reference = None;
+    let nd = plan.depths_um.len();
+    let nf = plan.sweep_freqs_hz.len();
+    let mut sweep_conv: Vec<Option<RunMetrics>> = vec![None; nd];
+    let mut sweep_vib: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nd]; nf];
+    let (na, nm) = (plan.map_amps_um.len(), plan.map_freqs_hz.len());
+    let mut map: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nm]; na];
+    for (job, result) in jobs.iter().zip(results) {
+        let Some((done, wall)) = result else { continue };
+        match timings.iter_mut().find(|(c, _)| c == job.case()) {
+            Some((_, t)) => *t += wall,
+            None => timings.push((job.case().to_string(), wall)),
+        }
+        match (job, done?) {
+            (Job::Frf(Axis::X), Done::Frf(f)) => frfs.0 = Some(f),
+            (Job::Frf(Axis::Z), Done::Frf(f)) => frfs.1 = Some(f),
+            (Job::Paper(Mode::Conventional), Done::Run(r)) => runs.0 = Some(r),
+            (Job::Paper(Mode::Vibratory), Done::Run(r)) => runs.1 = Some(r),
+            (Job::GyroOff(Mode::Conventional), Done::Metrics(m)) => gyro.0 = Some(m),
+            (Job::GyroOff(Mode::Vibratory), Done::Metrics(m)) => gyro.1 = Some(m),
+            (Job::WheelLife(Mode::Conventional), Done::Metrics(m)) => life.0 = Some(m),
+            (Job::WheelLife(Mode::Vibratory), Done::Metrics(m)) => life.1 = Some(m),
+            (
+                Job::Depth {
+                    mode: Mode::Conventional,
+                    depth,
+                    ..
+                },
+                Done::Metrics(m),
+            ) => sweep_conv[*depth] = Some(m),
+            (Job::Depth { freq, depth, .. }, Done::Metrics(m)) => {
+                sweep_vib[*freq][*depth] = Some(m)
+            }
+            (Job::Map { amp, freq }, Done::Metrics(m)) => map[*amp][*freq] = Some(m),
+            (Job::MapReference, Done::Metrics(m)) => reference = Some(m),
+            (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => what_if.0 = Some(m),
+            (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => what_if.1 = Some(m),
+            _ => {}
+        }
+    }
+    let missing = || ReproduceError::Incomplete;
+    let all = |v: Vec<Option<RunMetrics>>| {
+        v.into_iter()
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(missing)
+    };
+    let reference = reference.ok_or_else(missing)?;
+    let conv_ref = reference.mean_fn_n;
+    let map: Vec<Vec<RunMetrics>> = map.into_iter().map(all).collect::<Result<_, _>>()?;
+    let beta_map = BetaMap {
+        frequencies_hz: plan.map_freqs_hz.clone(),
+        amplitudes_um: plan.map_amps_um.clone(),
+        beta: map
+            .iter()
+            .map(|row| row.iter().map(|m| m.mean_fn_n / conv_ref).collect())
+            .collect(),
+        final_rms_z_um: map
+            .iter()
+            .map(|row| row.iter().map(final_rms).collect())
+            .collect(),
+        conventional_final_rms_z_um: final_rms(&reference),
+    };
+    let mut rep = Reproduction {
+        quick: plan.freqs_frf.len() < 500,
+        frf_x: frfs.0.ok_or_else(missing)?,
+        frf_z: frfs.1.ok_or_else(missing)?,
+        conventional: runs.0.ok_or_else(missing)?,
+        vibratory: runs.1.ok_or_else(missing)?,
+        gyro_off_conventional: gyro.0.ok_or_else(missing)?,
+        gyro_off_vibratory: gyro.1.ok_or_else(missing)?,
+        depth_sweep: DepthSweep {
+            depths_um: plan.depths_um.clone(),
+            frequencies_hz: plan.sweep_freqs_hz.clone(),
+            amplitude_um: EXPERIMENT_AMPLITUDE_UM,
+            wheel_speed_m_per_s: EXPERIMENT_WHEEL_SPEED,
+            conventional: all(sweep_conv)?,
+            vibratory: sweep_vib.into_iter().map(all).collect::<Result<_, _>>()?,
+        },
+        wheel_life_passes: plan.life_passes,
+        wheel_life_conventional: life.0.ok_or_else(missing)?,
+        wheel_life_vibratory: life.1.ok_or_else(missing)?,
+        beta_map,
+        what_if_conventional: what_if.0.ok_or_else(missing)?,
+        what_if_vibratory: what_if.1.ok_or_else(missing)?,
+        timings,
+        wall_s,
+        claims: Vec::new(),
+    };
+    rep.claims = claims(&rep);
+    Ok(rep)
+}
+
+/// RMS of the last complete pass over that of the first spark-out pass.
+fn growth(m: &RunMetrics) -> f64 {
+    final_rms(m) / m.passes.get(1).map_or(f64::NAN, |p| p.rms_z_rel_um)
+}
+
+/// Relative change `(b − a) / a`.
+fn change(a: f64, b: f64) -> f64 {
+    (b - a) / a
+}
+
+/// A pass-by-pass growth counts when the RMS of the last complete pass exceeds that
+/// of the first spark-out pass by this factor.
+const GROWTH: f64 = 1.2;
+/// A frequency agrees within this much, and qualitatively within `FREQ_ROUGH`.
+const FREQ_CLOSE_HZ: f64 = 5.0;
+const FREQ_ROUGH: f64 = 0.2;
+/// A difference between the modes counts when it exceeds this fraction.
+const SIGNIFICANT: f64 = 0.01;
+
+fn claims(r: &Reproduction) -> Vec<Claim> {
+    let mut out = Vec::new();
+    for (axis, frf, paper_hz) in [
+        ("x", &r.frf_x, paper::RESONANCE_X_HZ),
+        ("z", &r.frf_z, paper::RESONANCE_Z_HZ),
+    ] {
+        let d = (frf.peak_modal_hz - paper_hz).abs();
+        let verdict = if d <= FREQ_CLOSE_HZ {
+            Verdict::Agrees
+        } else if d <= FREQ_ROUGH * paper_hz {
+            Verdict::AgreesQualitatively
+        } else {
+            Verdict::Disagrees
+        };
+        out.push(Claim {
+            claim: if axis == "x" { "resonance of the idle spindle in x (Fig. 7a)" } else { "resonance of the idle spindle in z (Fig. 7b)" },
+            paper: format!("{paper_hz:.0} Hz"),
+            model: format!("{:.1} Hz (sweep {:.1} Hz)", frf.peak_modal_hz, frf.peak_sweep_hz),
+            verdict,
+            reason: "The peak is the spindle tilt mode, √(2k·l3²/Bz)/2π with Table 1's bearing \
+                     stiffness: 170.5 Hz in x (k = 8.72e6 N/m) and 154.9 Hz in z (k = 7.2e6 N/m). \
+                     With these values the x mode must lie above the z mode; the paper's order is \
+                     the reverse, so its labels may be swapped or its model used values not in Table 1."
+                .into(),
+        });
+    }
+    let (gc, gv) = (
+        growth(&r.conventional.metrics),
+        growth(&r.vibratory.metrics),
+    );
+    let (wc, wv) = (
+        growth(&r.what_if_conventional),
+        growth(&r.what_if_vibratory),
+    );
+    let what_if = format!(
+        " In `scenes/{WHAT_IF_SCENE}` (bearing damping 400 N·s/m, tilt-mode damping ratio \
+         ≈ 0.027, within the 0.02–0.05 of rolling spindle bearings) the conventional spark-out \
+         grows {wc:.2}× from the first spark-out pass to the last complete one, and the \
+         vibratory {wv:.2}×: the chatter the paper shows appears, but the vibration does not \
+         suppress it in the model."
+    );
+    out.push(Claim {
+        claim: "conventional spark-out: relative z vibration grows pass by pass (Figs. 9a, 11a)",
+        paper: "grows, with beating".into(),
+        model: format!("last/first spark-out pass RMS = {gc:.2}"),
+        verdict: if gc > GROWTH {
+            Verdict::Agrees
+        } else {
+            Verdict::Disagrees
+        },
+        reason: "With Table 1's damping the regenerative loop is only weakly unstable: the \
+                 linearised loop gives at most ~15 % growth per pass near 186 Hz, while the \
+                 spark-out depth, and with it the process stiffness, falls pass by pass."
+            .to_string()
+            + &what_if,
+    });
+    out.push(Claim {
+        claim: "vibratory: relative z vibration stays at the same level (Figs. 9b, 11b)",
+        paper: "bounded, lower than conventional".into(),
+        model: format!(
+            "last/first spark-out pass RMS = {gv:.2}; final RMS {:.3} µm vs conventional {:.3} µm",
+            final_rms(&r.vibratory.metrics),
+            final_rms(&r.conventional.metrics)
+        ),
+        verdict: if gv <= GROWTH && final_rms(&r.vibratory.metrics) < final_rms(&r.conventional.metrics) {
+            Verdict::Agrees
+        } else if gv <= GROWTH {
+            Verdict::AgreesQualitatively
+        } else {
+            Verdict::Disagrees
+        },
+        reason: "The exciter force also tilts the oscillating table (eq. 8, lever l2), which \
+                 moves the contact in z at the exciter frequency; 0.15 s passes hold a whole number \
+                 of 140 Hz periods, so each pass's waviness meets the next in phase and builds up."
+            .to_string()
+            + &what_if,
+    });
+    let gyro = [
+        change(
+            final_rms(&r.conventional.metrics),
+            final_rms(&r.gyro_off_conventional),
+        ),
+        change(
+            final_rms(&r.vibratory.metrics),
+            final_rms(&r.gyro_off_vibratory),
+        ),
+    ];
+    let worst = gyro.iter().map(|g| g.abs()).fold(0.0, f64::max);
+    out.push(Claim {
+        claim: "the gyroscopic effect is not significant",
+        paper: "no significant effect".into(),
+        model: format!(
+            "switching it off changes the final RMS by {:+.2} % (conventional), {:+.2} % (vibratory)",
+            100.0 * gyro[0],
+            100.0 * gyro[1]
+        ),
+        verdict: if worst < 0.05 { Verdict::Agrees } else { Verdict::Disagrees },
+        reason: "J·ω0/l4² = 52 N·s/m, small against 970–1840 N·s/m of bearing damping.".into(),
+    });
+    let sweep = &r.depth_sweep;
+    let betas: Vec<f64> = sweep
+        .vibratory
+        .iter()
+        .flat_map(|row| {
+            row.iter()
+                .zip(&sweep.conventional)
+                .map(|(v, c)| v.mean_fn_n / c.mean_fn_n)
+        })
+        .collect();
+    let beta_mean = betas.iter().sum::<f64>() / betas.len().max(1) as f64;
+    let beta_min = betas.iter().copied().fold(f64::INFINITY, f64::min);
+    out.push(Claim {
+        claim: "dynamic relief β ≈ 0.5 over the depths of cut (Fig. 13)",
+        paper: format!("β ≈ {}", paper::BETA),
+        model: format!(
+            "β = {beta_mean:.4} on average (lowest {beta_min:.4}), 5–40 µm × 100–300 Hz, 15 µm"
+        ),
+        verdict: if (beta_mean - paper::BETA).abs() < 0.1 {
+            Verdict::Agrees
+        } else if beta_mean < 1.0 - 0.05 {
+            Verdict::AgreesQualitatively
+        } else {
+            Verdict::Disagrees
+        },
+        reason: "Eq. (13) depends on the speed only through (v_w/v_s)^(2ε−1) = (v_w/v_s)^0.6; a \
+                 15 µm oscillation changes v_w by at most ±17 % (300 Hz, v0 = 10 m/min), and the \
+                 mean of (1 + δ sin)^0.6 falls only by ~0.06·δ². At high frequency the exciter's \
+                 moment about the tilt axis (eq. 8, F_w2·l2) drives the oscillating table's tilt \
+                 mode (630 Hz) and moves the contact vertically by micrometres, which raises the \
+                 mean force (β > 1 in the map). The measured relief comes from what the lumped \
+                 model does not contain: chip formation, wheel loading and self-sharpening. No \
+                 parameter of the published model gives β ≈ 0.5 short of an oscillation faster \
+                 than the feed (intermittent cutting)."
+            .into(),
+    });
+    let depth_gain: Vec<f64> = sweep
+        .vibratory
+        .iter()
+        .flat_map(|row| {
+            row.iter()
+                .zip(&sweep.conventional)
+                .map(|(v, c)| change(c.actual_depth_um, v.actual_depth_um))
+        })
+        .collect();
+    let mean_gain = depth_gain.iter().sum::<f64>() / depth_gain.len().max(1) as f64;
+    out.push(Claim {
+        claim: "vibration gives a higher actual depth of cut and more material removed (Figs. 14, 15)",
+        paper: "higher, up to the full set depth above 200 Hz".into(),
+        model: format!("actual depth changes by {:+.3} % on average", 100.0 * mean_gain),
+        verdict: if mean_gain > SIGNIFICANT {
+            Verdict::Agrees
+        } else if mean_gain > 0.0 {
+            Verdict::AgreesQualitatively
+        } else {
+            Verdict::Disagrees
+        },
+        reason: "In the model the extra removal does not come from a lower force (β ≈ 1): the \
+                 exciter's moment about the tilt axis (eq. 8, F_w2·l2) moves the contact vertically \
+                 at the exciter frequency, and the wavier cut removes more of the stock the \
+                 deflected machine left. The paper attributes it to cleaner, sharper grits, which \
+                 the lumped model does not contain."
+            .into(),
+    });
+    let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
+    let g = |m: &RunMetrics| m.g_ratio.unwrap_or(f64::NAN);
+    let g_gain = change(g(lc), g(lv));
+    out.push(Claim {
+        claim: "vibration gives a better G-ratio (Fig. 16)",
+        paper: "higher G-ratio with vibration".into(),
+        model: format!(
+            "G = {:.2} conventional, {:.2} vibratory ({:+.3} %)",
+            g(lc),
+            g(lv),
+            100.0 * g_gain
+        ),
+        verdict: if g_gain > SIGNIFICANT {
+            Verdict::Agrees
+        } else if g_gain > 0.0 {
+            Verdict::AgreesQualitatively
+        } else {
+            Verdict::Disagrees
+        },
+        reason:
+            "The wear law (Archard: wear ∝ F_n·v_s) follows the force, so the G-ratio improves \
+                 only as much as β falls below 1."
+                .into(),
+    });
+    out
+}
