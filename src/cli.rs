@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use vibrogrind::analysis::{frf, relief, report, reproduce};
 use vibrogrind::model::{Axis, Model};
-use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::scene::{self, Mode, Scene};
 use vibrogrind::sim::{self, Pace, RunMetrics, Sample, Simulation, StreamOptions};
 use vibrogrind::viz::{self, Target, VizOptions};
 
@@ -118,6 +118,12 @@ struct RunArgs {
     /// No viewer: save to recordings/<scene>.rrd as fast as possible.
     #[arg(long)]
     headless: bool,
+    /// No control panel in the terminal (there is none without a terminal anyway).
+    #[arg(long)]
+    no_controls: bool,
+    /// Write the changes made during the run as a scene that replays it exactly.
+    #[arg(long, value_name = "FILE.toml")]
+    record_controls: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -238,17 +244,48 @@ fn run(args: &RunArgs) -> Result<()> {
         // Ctrl-C then keeps its default meaning.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
     }
+    use std::io::IsTerminal;
+    let panel =
+        !args.no_controls && std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+    let (command_tx, command_rx) = crossbeam_channel::unbounded();
+    let (status_tx, status_rx) = crossbeam_channel::bounded(1);
     let opts = StreamOptions {
         modes,
         pace,
         stop,
-        progress: !live || recording.fallback.is_some(),
+        progress: !panel && (!live || recording.fallback.is_some()),
+        commands: panel.then_some((command_rx, status_tx)),
     };
     let viz_opts = VizOptions {
         exaggerate: args.exaggerate,
         ..VizOptions::default()
     };
-    let streamed = viz::record(&recording.stream, &scene, &opts, &viz_opts)?;
+    let exaggerate = args.exaggerate;
+    let panel_thread = panel.then(|| {
+        std::thread::spawn(move || crate::panel::run(&command_tx, &status_rx, exaggerate))
+    });
+    let streamed = viz::record(&recording.stream, &scene, &opts, &viz_opts);
+    // The panel ends when the stream's status channel closes.
+    drop(opts);
+    if let Some(handle) = panel_thread {
+        match handle.join() {
+            Ok(Err(e)) => eprintln!("vibrogrind: the control panel stopped: {e}"),
+            Ok(Ok(())) => {}
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    }
+    let streamed = streamed?;
+    if let Some(file) = &args.record_controls {
+        let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
+        std::fs::write(file, scene::recorded_scene(&base, &streamed.applied))
+            .with_context(|| format!("cannot write {}", file.display()))?;
+        eprintln!(
+            "{} changes recorded in {} (replay: vibrogrind run {})",
+            streamed.applied.len(),
+            file.display(),
+            file.display()
+        );
+    }
     drop(recording.stream);
     for m in &streamed.metrics {
         eprintln!(
@@ -268,6 +305,10 @@ fn run(args: &RunArgs) -> Result<()> {
         format!("; recording saved to {}", f.display())
     });
     match streamed.interrupted_at_s {
+        Some(t) if streamed.quit => {
+            eprintln!("quit at t = {t:.4} s{saved}");
+            Ok(())
+        }
         Some(t) => Err(Interrupted(format!("interrupted at t = {t:.4} s{saved}")).into()),
         None => {
             if !saved.is_empty() {

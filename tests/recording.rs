@@ -35,6 +35,7 @@ fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions
         pace,
         stop,
         progress: false,
+        commands: None,
     }
 }
 

@@ -60,6 +60,8 @@ bad_scene! {
     missing_base_file_is_rejected => "missing-base-file.toml",
     extends_cycle_is_rejected => "cycle-a.toml",
     syntax_error_is_rejected => "syntax.toml",
+    event_after_the_end_is_rejected => "event-after-the-end.toml",
+    event_out_of_range_is_rejected => "event-out-of-range.toml",
 }
 
 #[test]

@@ -20,7 +20,7 @@ pub enum FrfError {
     NotIdle,
     #[error("frequencies must be positive and finite, got {0} Hz")]
     BadFrequency(f64),
-    #[error("sweep at {freq_hz} Hz: {source}")]
+    #[error("sweep at {freq_hz} Hz failed")]
     Solver {
         freq_hz: f64,
         #[source]

@@ -224,6 +224,76 @@ impl Structure {
     }
 }
 
+/// The phase of a rotation or oscillation, `phase0 + rate·(t − t0)`; kept continuous
+/// when the rate changes during a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    t0_s: f64,
+    phase0_rad: f64,
+    rate_rad_per_s: f64,
+}
+
+impl Phase {
+    pub fn new(rate_rad_per_s: f64) -> Self {
+        Self {
+            t0_s: 0.0,
+            phase0_rad: 0.0,
+            rate_rad_per_s,
+        }
+    }
+    pub fn at(&self, t: f64) -> f64 {
+        self.phase0_rad + self.rate_rad_per_s * (t - self.t0_s)
+    }
+    /// The same phase at `t`, turning at `rate` from then on.
+    pub fn continued(&self, t: f64, rate_rad_per_s: f64) -> Self {
+        Self {
+            t0_s: t,
+            phase0_rad: self.at(t),
+            rate_rad_per_s,
+        }
+    }
+}
+
+/// Where the passes are: the current one started at `start_s` with `feed`; the one
+/// before it, if any, at `previous`. With the feed constant within a pass, the point
+/// under the wheel at `t` was under it in the previous pass at
+/// `previous.start + (t − start)·feed / previous.feed` (eq. 14's t − τ_p).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassClock {
+    pub start_s: f64,
+    pub feed_m_per_s: f64,
+    /// Drive position x1 − u1 at the pass start (m).
+    pub drive_at_start_m: f64,
+    pub previous: Option<(f64, f64)>,
+}
+
+impl PassClock {
+    /// The time at which the previous pass ground the point now under the wheel.
+    pub fn previous_time(&self, t: f64, length_m: f64) -> f64 {
+        match self.previous {
+            Some((start, feed)) => start + (t - self.start_s) * self.feed_m_per_s / feed,
+            None => t - length_m / self.feed_m_per_s,
+        }
+    }
+    /// The drive's position at `t`.
+    pub fn drive_position(&self, t: f64) -> f64 {
+        self.drive_at_start_m + self.feed_m_per_s * (t - self.start_s)
+    }
+    /// When the current pass ends.
+    pub fn end_s(&self, length_m: f64) -> f64 {
+        self.start_s + length_m / self.feed_m_per_s
+    }
+    /// The clock of the next pass, starting at `t` with `feed`.
+    pub fn next(&self, t: f64, feed_m_per_s: f64) -> Self {
+        Self {
+            start_s: t,
+            feed_m_per_s,
+            drive_at_start_m: self.drive_position(t),
+            previous: Some((self.start_s, self.feed_m_per_s)),
+        }
+    }
+}
+
 /// A harmonic test force at the wheel's contact point, for frequency responses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TestForce {
@@ -274,9 +344,12 @@ pub struct Model {
     in_contact: bool,
     workpiece_regeneration: bool,
     wheel_regeneration: bool,
-    pub feed_m_per_s: f64,
     pub omega0_rad_per_s: f64,
-    /// τ_p (eq. 14).
+    /// The ground length, the distance between passes over one point.
+    pub workpiece_length_m: f64,
+    /// The passes (eq. 14's delay follows from them).
+    pub passes: PassClock,
+    /// τ_p of the current feed, for the history span.
     pub workpiece_delay_s: f64,
     /// τ_s (eq. 15).
     pub wheel_delay_s: f64,
@@ -287,7 +360,8 @@ pub struct Model {
     pub unbalance_n: f64,
     /// A2 of eq. (12); zero in conventional mode.
     pub exciter_n: f64,
-    pub exciter_hz: f64,
+    exciter_phase: Phase,
+    wheel_phase: Phase,
     pub test_force: Option<TestForce>,
     /// The last contact solution, the starting guess of the next solve.
     warm: Cell<Guess>,
@@ -336,20 +410,44 @@ impl Model {
             in_contact: scene.process.in_contact,
             workpiece_regeneration: scene.process.workpiece_regeneration,
             wheel_regeneration: scene.process.wheel_regeneration,
-            feed_m_per_s: feed,
             omega0_rad_per_s: omega0,
+            workpiece_length_m: scene.process.workpiece_length_mm * 1e-3,
+            passes: PassClock {
+                start_s: 0.0,
+                feed_m_per_s: feed,
+                drive_at_start_m: 0.0,
+                previous: None,
+            },
             workpiece_delay_s: scene.workpiece_delay_s(),
             wheel_delay_s: scene.wheel_delay_s(),
             set_depth_m: scene.process.depth_of_cut_mm * 1e-3,
             force_ratio: scene.process.force_ratio,
             unbalance_n: w.mass_kg * w.eccentricity_um * 1e-6 * omega0 * omega0,
             exciter_n,
-            exciter_hz: scene.exciter.frequency_hz,
+            exciter_phase: Phase::new(2.0 * PI * scene.exciter.frequency_hz),
+            wheel_phase: Phase::new(omega0),
             test_force: None,
             warm: Cell::new(Guess::default()),
             structure,
             mode,
         }
+    }
+
+    /// The model of `scene` in `mode`, taking over at `t` from `self`: the past (the
+    /// initial function), the pass clock, the set depth and the phases of the wheel and
+    /// the exciter carry over, so that the state stays continuous.
+    pub fn rebuilt(&self, scene: &Scene, mode: Mode, t: f64) -> Model {
+        let mut m = Model::new(scene, mode);
+        m.equilibrium = self.equilibrium;
+        m.passes = self.passes;
+        m.set_depth_m = self.set_depth_m;
+        m.warm = self.warm.clone();
+        m.test_force = self.test_force;
+        m.exciter_phase = self
+            .exciter_phase
+            .continued(t, 2.0 * PI * scene.exciter.frequency_hz);
+        m.wheel_phase = self.wheel_phase.continued(t, m.omega0_rad_per_s);
+        m
     }
 
     /// The rest state the run starts from (and the initial function before t = 0):
@@ -365,12 +463,15 @@ impl Model {
         let v = Vec8::from_column_slice(&y[NQ..]);
         let wheel_z = s.wheel_z.dot(&q);
         let work_z = s.work_z.dot(&q);
-        let v_w = self.feed_m_per_s + s.work_x.dot(&v) - s.wheel_x.dot(&v);
+        let v_w = self.passes.feed_m_per_s + s.work_x.dot(&v) - s.wheel_x.dot(&v);
 
         let (contact, surface_m, wheel_wear_m) = if self.in_contact {
             // Eq. (14): the surface this pass meets was left one pass earlier.
             let previous_surface = if self.workpiece_regeneration {
-                past.aux(t - self.workpiece_delay_s, aux::SURFACE)
+                past.aux(
+                    self.passes.previous_time(t, self.workpiece_length_m),
+                    aux::SURFACE,
+                )
             } else {
                 0.0
             };
@@ -389,7 +490,7 @@ impl Model {
             (ContactSolution::default(), 0.0, 0.0)
         };
 
-        let (unbalance_sin, unbalance_cos) = (self.omega0_rad_per_s * t).sin_cos();
+        let (unbalance_sin, unbalance_cos) = self.wheel_phase.at(t).sin_cos();
         let test_n = self.test_force.map_or(0.0, |f| {
             f.amplitude_n
                 * if f.frequency_hz == 0.0 {
@@ -406,7 +507,7 @@ impl Model {
             // Eq. (11), with the z component shifted by π/2.
             f_w1x_n: self.unbalance_n * unbalance_sin,
             f_w1z_n: self.unbalance_n * unbalance_cos,
-            f_w2_n: self.exciter_n * (2.0 * PI * self.exciter_hz * t).sin(),
+            f_w2_n: self.exciter_n * self.exciter_phase.at(t).sin(),
             f_gx_n: g_coeff * s.wheel_z.dot(&v),
             f_gz_n: -g_coeff * s.wheel_x.dot(&v),
             test_n,

@@ -5,7 +5,10 @@
 //! the shipped `scenes/paper-conventional.toml` is the one place where the paper's
 //! values and our additions live. Errors name the file, the line and the key.
 
+mod control;
 mod validate;
+
+pub use control::{Control, ControlState, Event, recorded_scene};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -198,6 +201,9 @@ pub struct Scene {
     pub process: Process,
     pub exciter: Exciter,
     pub solver: Solver,
+    /// Timed changes (optional): `[[events]]` with `t_s` and the values they set.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<Event>,
 }
 
 /// Where a key was set: file and 1-based line.
@@ -210,10 +216,10 @@ pub struct Origin {
 /// A scene error, printed as one line that names the file, line and key.
 #[derive(Debug, Error)]
 pub enum SceneError {
-    #[error("{file}: cannot read the scene: {source}", file = .file.display())]
+    #[error("{file}: cannot read the scene: {cause}", file = .file.display())]
     Read {
         file: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("{file}:{line}: {message}", file = .file.display())]
     Syntax {
@@ -331,9 +337,9 @@ fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
     let mut seen: Vec<PathBuf> = Vec::new();
     let mut next = Some(path.to_path_buf());
     while let Some(file) = next.take() {
-        let text = std::fs::read_to_string(&file).map_err(|source| SceneError::Read {
+        let text = std::fs::read_to_string(&file).map_err(|cause| SceneError::Read {
             file: file.clone(),
-            source,
+            cause,
         })?;
         let mut origins = Origins::default();
         record_origins(&file, &text, &mut origins)?;

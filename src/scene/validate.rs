@@ -158,6 +158,32 @@ impl Scene {
                 ),
             ));
         }
+        for (i, e) in self.events.iter().enumerate() {
+            let key = format!("events[{i}]");
+            if !(e.t_s.is_finite() && e.t_s >= 0.0 && e.t_s <= self.t_end_s) {
+                return Err(origins.key_error(
+                    &format!("{key}.t_s"),
+                    format!(
+                        "must lie in 0 … t_end_s = {} s, got {}",
+                        self.t_end_s, e.t_s
+                    ),
+                ));
+            }
+            if e.controls().is_empty() {
+                return Err(
+                    origins.key_error(&key, "sets nothing; give at least one value besides t_s")
+                );
+            }
+            for c in e.controls() {
+                c.check().map_err(|m| origins.key_error(&key, m))?;
+            }
+            if self.compare && e.vibration.is_some() {
+                return Err(origins.key_error(
+                    &format!("{key}.vibration"),
+                    "a compare scene runs both modes; switching the vibration needs compare = false",
+                ));
+            }
+        }
         let f_max = Structure::new(self, self.mode)
             .natural_frequencies_hz()
             .into_iter()

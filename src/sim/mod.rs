@@ -5,19 +5,19 @@ mod metrics;
 mod stream;
 
 pub use metrics::{Metrics, PassMetrics, RunMetrics};
-pub use stream::{Frame, Pace, StreamOptions, Streamed, stream};
+pub use stream::{Command, Frame, Pace, Status, StreamOptions, Streamed, stream};
 
 use std::time::Instant;
 
 use thiserror::Error;
 
 use crate::model::{Model, NQ, Vec8, dof};
-use crate::scene::{Method, Mode, Scene};
+use crate::scene::{Control, Event, Method, Mode, Scene};
 use crate::solver::{Dopri5, SolverError, Stats, StepControl};
 
 #[derive(Debug, Error, PartialEq)]
 pub enum SimError {
-    #[error("{mode} run: {source}")]
+    #[error("{mode} run failed")]
     Solver {
         mode: &'static str,
         #[source]
@@ -26,13 +26,17 @@ pub enum SimError {
 }
 
 /// Everything the model says about one instant, in SI units. Feed coordinates are
-/// absolute here (`x1 = v0·t + u1`); everything else is a displacement from the
+/// absolute here (`x1 = drive + u1`); everything else is a displacement from the
 /// nominal position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
     pub t_s: f64,
     /// Pass index, from 0.
     pub pass: u32,
+    /// When the current pass started, the drive's position (x1 − u1) and the feed.
+    pub pass_start_s: f64,
+    pub drive_m: f64,
+    pub feed_m_per_s: f64,
     /// `x1, x2, z2, α2y, x4, z4, α4z, α4x` (m, rad).
     pub q: [f64; NQ],
     /// Their rates (m/s, rad/s).
@@ -72,13 +76,16 @@ fn pass_depth(pass: u32, grinding_passes: u32, depth_of_cut_m: f64) -> f64 {
 /// One run of one mode.
 pub struct Simulation {
     solver: Dopri5<Model>,
-    t_end_s: f64,
-    pass_period_s: f64,
-    grinding_passes: u32,
-    depth_of_cut_m: f64,
+    /// The parameters in force now (the scene with every change applied so far).
+    scene: Scene,
+    mode: Mode,
     pass: u32,
     /// Set when a step has landed on a pass start that is not yet applied.
     at_pass_start: bool,
+    /// The scene's events not yet applied, latest first.
+    scheduled: Vec<(f64, Control)>,
+    /// Every change applied, with the time it took effect.
+    applied: Vec<Event>,
 }
 
 /// The solver settings of a scene.
@@ -104,21 +111,33 @@ impl Simulation {
     /// A run of a model built from `scene` and then changed (for example with a test
     /// force).
     pub fn with_model(scene: &Scene, mut model: Model) -> Result<Self, SimError> {
-        let mode = model.mode.name();
-        let pass_period_s = model.workpiece_delay_s;
-        let depth_of_cut_m = scene.process.depth_of_cut_mm * 1e-3;
-        let grinding_passes = scene.process.grinding_passes;
-        model.set_depth_m = pass_depth(0, grinding_passes, depth_of_cut_m);
-        let solver = Dopri5::new(model, 0.0, step_control(scene))
-            .map_err(|source| SimError::Solver { mode, source })?;
+        let mode = model.mode;
+        model.set_depth_m = pass_depth(
+            0,
+            scene.process.grinding_passes,
+            scene.process.depth_of_cut_mm * 1e-3,
+        );
+        let solver =
+            Dopri5::new(model, 0.0, step_control(scene)).map_err(|source| SimError::Solver {
+                mode: mode.name(),
+                source,
+            })?;
+        let mut scheduled: Vec<(f64, Control)> = scene
+            .events
+            .iter()
+            .flat_map(|e| e.controls().into_iter().map(move |c| (e.t_s, c)))
+            .collect();
+        // Stable sort: events at the same time keep the file's order; pop from the end.
+        scheduled.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scheduled.reverse();
         Ok(Self {
             solver,
-            t_end_s: scene.t_end_s,
-            pass_period_s,
-            grinding_passes,
-            depth_of_cut_m,
+            scene: scene.clone(),
+            mode,
             pass: 0,
             at_pass_start: false,
+            scheduled,
+            applied: Vec::new(),
         })
     }
 
@@ -126,16 +145,28 @@ impl Simulation {
         self.solver.t()
     }
     pub fn t_end_s(&self) -> f64 {
-        self.t_end_s
+        self.scene.t_end_s
     }
     pub fn done(&self) -> bool {
-        self.solver.t() >= self.t_end_s
+        self.solver.t() >= self.scene.t_end_s
     }
     pub fn pass(&self) -> u32 {
         self.pass
     }
     pub fn model(&self) -> &Model {
         self.solver.system()
+    }
+    /// The parameters in force now.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// The mode in force now.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+    /// Every change applied so far, as scene events at the times they took effect.
+    pub fn applied(&self) -> &[Event] {
+        &self.applied
     }
     pub fn stats(&self) -> Stats {
         self.solver.stats()
@@ -145,30 +176,68 @@ impl Simulation {
         self.solver.history_len()
     }
 
-    fn next_pass_start(&self) -> f64 {
-        f64::from(self.pass + 1) * self.pass_period_s
+    fn error(&self, source: crate::solver::SolverError) -> SimError {
+        SimError::Solver {
+            mode: self.mode.name(),
+            source,
+        }
     }
 
-    /// Advances the run: either starts the next pass at the current instant (a new
-    /// set depth, so the derivative jumps) or takes one solver step. A sample taken
-    /// after each call sees both sides of every pass start.
+    /// Applies a change now, at a step boundary, keeping the state and its past. A new
+    /// feed waits for the next pass start.
+    pub fn control(&mut self, control: Control) -> Result<(), SimError> {
+        let t = self.t();
+        control.apply(&mut self.scene, &mut self.mode);
+        self.applied.push(Event::from_control(t, control));
+        if matches!(control, Control::FeedMPerMin(_)) {
+            return Ok(());
+        }
+        let mut model = self.model().rebuilt(&self.scene, self.mode, t);
+        if matches!(control, Control::DepthOfCutMm(_)) {
+            model.set_depth_m = self.pass_depth();
+        }
+        *self.solver.system_mut() = model;
+        self.solver.restart().map_err(|e| self.error(e))
+    }
+
+    fn pass_depth(&self) -> f64 {
+        let p = &self.scene.process;
+        pass_depth(self.pass, p.grinding_passes, p.depth_of_cut_mm * 1e-3)
+    }
+
+    /// Advances the run: applies the next scene event now due, or starts the next pass at
+    /// the current instant (a new set depth, so the derivative jumps), or takes one
+    /// solver step. A sample taken after each call sees both sides of every change; a
+    /// live control applied between calls, then sampled, gives the same sequence.
     pub fn advance(&mut self) -> Result<(), SimError> {
-        let mode = self.model().mode.name();
+        let t = self.t();
+        // One event per call, so that each is sampled, as each live control is.
+        if let Some(&(at, c)) = self.scheduled.last()
+            && at <= t
+        {
+            self.scheduled.pop();
+            return self.control(c);
+        }
         if self.at_pass_start {
             self.at_pass_start = false;
             self.pass += 1;
-            self.solver.system_mut().set_depth_m =
-                pass_depth(self.pass, self.grinding_passes, self.depth_of_cut_m);
-            return self
-                .solver
-                .restart()
-                .map_err(|source| SimError::Solver { mode, source });
+            let feed = self.scene.process.feed_m_per_min / 60.0;
+            let mut model = self.model().rebuilt(&self.scene, self.mode, t);
+            model.passes = model.passes.next(t, feed);
+            model.set_depth_m = self.pass_depth();
+            *self.solver.system_mut() = model;
+            return self.solver.restart().map_err(|e| self.error(e));
         }
-        let next_pass = self.next_pass_start();
-        self.solver
-            .step(next_pass.min(self.t_end_s))
-            .map_err(|source| SimError::Solver { mode, source })?;
-        self.at_pass_start = self.solver.t() == next_pass && !self.done();
+        let next_pass = self.model().passes.end_s(self.model().workpiece_length_m);
+        let t_end = self.scene.t_end_s;
+        // A pass that ends (up to rounding) with the run is the run's end.
+        let target = if (t_end - next_pass).abs() <= 1e-9 * t_end {
+            t_end
+        } else {
+            next_pass.min(t_end)
+        };
+        self.solver.step(target).map_err(|e| self.error(e))?;
+        self.at_pass_start = self.solver.t() == next_pass && target < t_end;
         Ok(())
     }
 
@@ -183,15 +252,19 @@ impl Simulation {
         let v = Vec8::from_column_slice(&y[NQ..]);
         let (x3, z3) = model.contact_point(&q, &f);
         let (x_work, z_work) = (s.work_x.dot(&q), s.work_z.dot(&q));
+        let clock = model.passes;
         let mut q_abs: [f64; NQ] = q.into();
         let mut v_abs: [f64; NQ] = v.into();
         for i in [dof::U1, dof::U2] {
-            q_abs[i] += model.feed_m_per_s * t;
-            v_abs[i] += model.feed_m_per_s;
+            q_abs[i] += clock.drive_position(t);
+            v_abs[i] += clock.feed_m_per_s;
         }
         Sample {
             t_s: t,
             pass: self.pass,
+            pass_start_s: clock.start_s,
+            drive_m: clock.drive_position(t),
+            feed_m_per_s: clock.feed_m_per_s,
             q: q_abs,
             v: v_abs,
             x3_m: x3,

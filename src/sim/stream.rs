@@ -7,10 +7,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::Sender;
+use std::collections::VecDeque;
+
+use crossbeam_channel::{Receiver, Sender};
 
 use super::{Metrics, RunMetrics, Sample, SimError, Simulation};
-use crate::scene::{Mode, Scene};
+use crate::scene::{Control, ControlState, Event, Mode, Scene};
 
 /// What the simulation thread sends; no viewer types.
 // PERF: samples are nearly all the traffic; boxing them would allocate on every step.
@@ -33,6 +35,18 @@ pub enum Frame {
         message: String,
         warning: bool,
     },
+    /// The controllable parameters of `mode`'s run, at the start and after a change.
+    Controls {
+        mode: Mode,
+        t_s: f64,
+        state: ControlState,
+    },
+    /// The run starts again from t = 0; the recording's time line goes on from `at_s`.
+    Restart {
+        at_s: f64,
+    },
+    /// The 3D view's deflection factor changes.
+    Exaggerate(f64),
     /// The run of `mode` is over (`interrupted` if it was stopped early).
     End {
         mode: Mode,
@@ -50,6 +64,39 @@ pub enum Pace {
     Speed(f64),
 }
 
+/// What a control panel (or a test) can ask of a running stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// A change of the process, applied to every run at the next step boundary.
+    Control(Control),
+    TogglePause,
+    Speed(Pace),
+    /// Start again from t = 0 with the scene's own parameters.
+    Restart,
+    /// A new deflection factor for the 3D view (passed on to the logger).
+    Exaggerate(f64),
+    /// End the run; the recording is completed.
+    Quit,
+}
+
+/// What the stream reports to a control panel, a few times a second.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    pub t_s: f64,
+    pub t_end_s: f64,
+    pub paused: bool,
+    pub pace: Pace,
+    /// Simulated seconds per wall second over the last report interval.
+    pub realtime_factor: f64,
+    /// Per run: its mode, its controls, the RMS of the relative z motion over the last
+    /// wheel revolutions (µm) and the running mean F_n (N).
+    pub runs: Vec<(Mode, ControlState, f64, f64)>,
+    /// Running β in compare mode.
+    pub beta: Option<f64>,
+    /// The answer to the last command, if it was refused.
+    pub message: Option<String>,
+}
+
 /// How a streamed run behaves.
 #[derive(Debug, Clone)]
 pub struct StreamOptions {
@@ -59,6 +106,8 @@ pub struct StreamOptions {
     pub stop: Arc<AtomicBool>,
     /// Draw a progress bar on stderr once the run has taken a second.
     pub progress: bool,
+    /// Commands from a control panel, and where to report the status.
+    pub commands: Option<(Receiver<Command>, Sender<Status>)>,
 }
 
 /// The result of a streamed run.
@@ -69,13 +118,62 @@ pub struct Streamed {
     pub interrupted_at_s: Option<f64>,
     /// The most frames that waited in the channel at once.
     pub queue_peak: usize,
+    /// Every change applied to the (first) run since its last start, as scene events.
+    pub applied: Vec<Event>,
+    /// The run was ended by a Quit command (and not by a stop request).
+    pub quit: bool,
 }
+
+/// Wheel revolutions over which the live RMS is taken.
+const LIVE_RMS_REVOLUTIONS: f64 = 3.0;
 
 struct Lane {
     mode: Mode,
     sim: Simulation,
     metrics: Metrics,
     in_contact: bool,
+    /// Changes already announced.
+    announced: usize,
+    /// Recent relative z samples, for the live RMS.
+    recent_z: VecDeque<(f64, f64)>,
+    impulse: f64,
+    last_fn: (f64, f64),
+}
+
+impl Lane {
+    fn new(scene: &Scene, mode: Mode) -> Result<Self, SimError> {
+        Ok(Lane {
+            mode,
+            sim: Simulation::new(scene, mode)?,
+            metrics: Metrics::new(scene, mode),
+            in_contact: false,
+            announced: 0,
+            recent_z: VecDeque::new(),
+            impulse: 0.0,
+            last_fn: (0.0, 0.0),
+        })
+    }
+
+    fn live_rms_um(&self) -> f64 {
+        let n = self.recent_z.len().max(1) as f64;
+        let mean = self.recent_z.iter().map(|z| z.1).sum::<f64>() / n;
+        (self
+            .recent_z
+            .iter()
+            .map(|z| (z.1 - mean).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+            * 1e6
+    }
+
+    fn mean_fn(&self) -> f64 {
+        if self.last_fn.0 > 0.0 {
+            self.impulse / self.last_fn.0
+        } else {
+            self.last_fn.1
+        }
+    }
 }
 
 /// Runs `scene` in each of `opts.modes`, sending frames to `tx`. A receiver that
@@ -86,49 +184,124 @@ pub fn stream(
     tx: &Sender<Frame>,
 ) -> Result<Streamed, SimError> {
     let start = Instant::now();
-    let mut lanes = Vec::new();
-    for &mode in &opts.modes {
-        lanes.push(Lane {
-            mode,
-            sim: Simulation::new(scene, mode)?,
-            metrics: Metrics::new(scene, mode),
-            in_contact: false,
-        });
-    }
-    let mut open = true;
-    for lane in &lanes {
-        open &= tx
-            .send(Frame::Begin {
-                mode: lane.mode,
-                scene: Box::new(scene.clone()),
-            })
-            .is_ok();
-    }
-    for lane in &mut lanes {
-        open &= emit(lane, tx);
-    }
+    let start_lanes = |tx: &Sender<Frame>| -> Result<(Vec<Lane>, bool), SimError> {
+        let mut lanes = Vec::new();
+        let mut open = true;
+        for &mode in &opts.modes {
+            let mut lane = Lane::new(scene, mode)?;
+            open &= tx
+                .send(Frame::Begin {
+                    mode,
+                    scene: Box::new(scene.clone()),
+                })
+                .is_ok();
+            open &= send_controls(&lane, tx);
+            open &= emit(&mut lane, tx);
+            lanes.push(lane);
+        }
+        Ok((lanes, open))
+    };
+    let (mut lanes, mut open) = start_lanes(tx)?;
+    let mut pace = opts.pace;
+    // Pacing runs from this wall instant and simulated time; reset on pause or speed.
+    let mut origin = (Instant::now(), 0.0);
+    let mut paused = false;
+    let mut message = None;
+    let mut last_status = (Instant::now(), 0.0);
+    let mut recorded_offset = 0.0;
     let mut progress = Progress::new(opts.progress, scene.t_end_s);
     let mut interrupted_at_s = None;
     let mut queue_peak = 0;
-    while let Some(lane) = lanes
-        .iter_mut()
-        .filter(|l| !l.sim.done())
-        .min_by(|a, b| a.sim.t().total_cmp(&b.sim.t()))
-    {
-        if !open || opts.stop.load(Ordering::Relaxed) {
+    let mut quit = false;
+    loop {
+        let t_min = lanes
+            .iter()
+            .map(|l| l.sim.t())
+            .fold(f64::INFINITY, f64::min);
+        if let Some((commands, status)) = &opts.commands {
+            for command in commands.try_iter() {
+                match command {
+                    Command::Control(c) => match refuse(&c, lanes.len()) {
+                        Some(why) => message = Some(why),
+                        None => {
+                            message = None;
+                            for lane in &mut lanes {
+                                lane.sim.control(c)?;
+                                open &= emit(lane, tx);
+                            }
+                        }
+                    },
+                    Command::TogglePause => {
+                        paused = !paused;
+                        origin = (Instant::now(), t_min);
+                    }
+                    Command::Speed(p) => {
+                        pace = p;
+                        origin = (Instant::now(), t_min);
+                    }
+                    Command::Restart => {
+                        recorded_offset += t_min;
+                        open &= tx
+                            .send(Frame::Restart {
+                                at_s: recorded_offset,
+                            })
+                            .is_ok();
+                        let (fresh, ok) = start_lanes(tx)?;
+                        (lanes, open) = (fresh, open && ok);
+                        origin = (Instant::now(), 0.0);
+                    }
+                    Command::Exaggerate(f) => {
+                        open &= tx.send(Frame::Exaggerate(f)).is_ok();
+                        open &= tx
+                            .send(Frame::Event {
+                                mode: opts.modes[0],
+                                t_s: t_min,
+                                message: format!("3D view: deflections ×{f:.0}"),
+                                warning: false,
+                            })
+                            .is_ok();
+                    }
+                    Command::Quit => quit = true,
+                }
+            }
+            if last_status.0.elapsed() >= Duration::from_millis(100) {
+                let wall = last_status.0.elapsed().as_secs_f64();
+                let rtf = (t_min - last_status.1).max(0.0) / wall;
+                last_status = (Instant::now(), t_min);
+                // A panel that is slow to read misses a report, never the run.
+                let _ =
+                    status.try_send(status_of(&lanes, scene, paused, pace, rtf, message.clone()));
+            }
+        }
+        for lane in &mut lanes {
+            open &= announce_changes(lane, tx);
+        }
+        let Some(lane) = lanes
+            .iter_mut()
+            .filter(|l| !l.sim.done())
+            .min_by(|a, b| a.sim.t().total_cmp(&b.sim.t()))
+        else {
+            break;
+        };
+        if !open || quit || opts.stop.load(Ordering::Relaxed) {
             interrupted_at_s = Some(lane.sim.t());
             break;
+        }
+        if paused {
+            std::thread::sleep(Duration::from_millis(20));
+            continue;
         }
         let pass = lane.sim.pass();
         lane.sim.advance()?;
         if lane.sim.pass() != pass {
-            open &= announce_pass(lane, scene, tx);
+            open &= announce_pass(lane, tx);
         }
         open &= emit(lane, tx);
         queue_peak = queue_peak.max(tx.len());
         let t = lane.sim.t();
-        if let Pace::Speed(speed) = opts.pace {
-            let ahead = Duration::from_secs_f64(t / speed).saturating_sub(start.elapsed());
+        if let Pace::Speed(speed) = pace {
+            let due = Duration::from_secs_f64(((t - origin.1) / speed).max(0.0));
+            let ahead = due.saturating_sub(origin.0.elapsed());
             if ahead > Duration::from_millis(2) {
                 std::thread::sleep(ahead);
             }
@@ -138,6 +311,10 @@ pub fn stream(
     progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
     let mut metrics = Vec::new();
+    let applied = lanes
+        .first()
+        .map(|l| l.sim.applied().to_vec())
+        .unwrap_or_default();
     for lane in lanes {
         let m = lane.metrics.finish(lane.sim.stats(), wall_s);
         // The receiver may be gone; the metrics are returned all the same.
@@ -152,7 +329,92 @@ pub fn stream(
         metrics,
         interrupted_at_s,
         queue_peak,
+        applied,
+        quit,
     })
+}
+
+/// Why a control cannot be applied to these runs, if it cannot.
+fn refuse(control: &Control, lanes: usize) -> Option<String> {
+    if let Err(why) = control.check() {
+        return Some(why);
+    }
+    if lanes > 1 && matches!(control, Control::Vibration(_)) {
+        return Some(
+            "compare mode runs both modes already; switch the vibration in a single run".into(),
+        );
+    }
+    None
+}
+
+fn status_of(
+    lanes: &[Lane],
+    scene: &Scene,
+    paused: bool,
+    pace: Pace,
+    rtf: f64,
+    message: Option<String>,
+) -> Status {
+    let runs: Vec<(Mode, ControlState, f64, f64)> = lanes
+        .iter()
+        .map(|l| {
+            (
+                l.mode,
+                ControlState::of(l.sim.scene(), l.sim.mode()),
+                l.live_rms_um(),
+                l.mean_fn(),
+            )
+        })
+        .collect();
+    let beta = match lanes {
+        [c, v] if c.mean_fn() > 0.0 => Some(v.mean_fn() / c.mean_fn()),
+        _ => None,
+    };
+    Status {
+        t_s: lanes
+            .iter()
+            .map(|l| l.sim.t())
+            .fold(f64::INFINITY, f64::min),
+        t_end_s: scene.t_end_s,
+        paused,
+        pace,
+        realtime_factor: rtf,
+        runs,
+        beta,
+        message,
+    }
+}
+
+fn send_controls(lane: &Lane, tx: &Sender<Frame>) -> bool {
+    tx.send(Frame::Controls {
+        mode: lane.mode,
+        t_s: lane.sim.t(),
+        state: ControlState::of(lane.sim.scene(), lane.sim.mode()),
+    })
+    .is_ok()
+}
+
+/// Sends an event and the new control values for each change not yet announced.
+fn announce_changes(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
+    let mut open = true;
+    let applied = lane.sim.applied();
+    for e in &applied[lane.announced..] {
+        for c in e.controls() {
+            open &= tx
+                .send(Frame::Event {
+                    mode: lane.mode,
+                    t_s: e.t_s,
+                    message: format!("{}: {}", lane.mode.name(), c.describe()),
+                    warning: false,
+                })
+                .is_ok();
+        }
+    }
+    if applied.len() > lane.announced {
+        lane.announced = applied.len();
+        open &= send_controls(lane, tx);
+    }
+    open
 }
 
 /// Samples the lane, feeds its metrics and sends the sample; warns once per pass when
@@ -160,6 +422,18 @@ pub fn stream(
 fn emit(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
     let sample = lane.sim.sample();
     lane.metrics.add(&sample);
+    let window = LIVE_RMS_REVOLUTIONS * lane.sim.model().wheel_delay_s;
+    lane.recent_z.push_back((sample.t_s, sample.z_rel_m));
+    while lane
+        .recent_z
+        .front()
+        .is_some_and(|z| z.0 < sample.t_s - window)
+    {
+        lane.recent_z.pop_front();
+    }
+    let (t0, f0) = lane.last_fn;
+    lane.impulse += 0.5 * (f0 + sample.f_n_n) * (sample.t_s - t0);
+    lane.last_fn = (sample.t_s, sample.f_n_n);
     let touching = sample.f_n_n > 0.0;
     let mut open = true;
     if lane.in_contact && !touching {
@@ -185,8 +459,9 @@ fn emit(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
         .is_ok()
 }
 
-fn announce_pass(lane: &Lane, scene: &Scene, tx: &Sender<Frame>) -> bool {
+fn announce_pass(lane: &Lane, tx: &Sender<Frame>) -> bool {
     let pass = lane.sim.pass();
+    let scene = lane.sim.scene();
     let message = if pass == scene.process.grinding_passes {
         format!(
             "{}: pass {pass} starts; end of infeed, spark-out from here on",

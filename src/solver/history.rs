@@ -59,6 +59,10 @@ impl History {
         }
     }
 
+    pub(super) fn widen(&mut self, max_delay: f64) {
+        self.max_delay = self.max_delay.max(max_delay);
+    }
+
     pub(super) fn push_segment(&mut self, t: f64, h: f64, coefficients: &[f64]) {
         let mut buf = self.spare.pop().unwrap_or_default();
         buf.clear();

@@ -201,6 +201,12 @@ impl<S: DelaySystem> Dopri5<S> {
     /// changing the system (a new pass, a new set depth), since the FSAL derivative
     /// of the last step belongs to the old system.
     pub fn restart(&mut self) -> Result<(), SolverError> {
+        // A changed system may have other delays: the history keeps the longest span
+        // asked for, so that nothing a delay can reach is dropped.
+        let delays = self.sys.delays();
+        self.history
+            .widen(delays.iter().copied().fold(0.0, f64::max));
+        self.min_delay = delays.iter().copied().fold(f64::INFINITY, f64::min);
         let past = Past::new(&self.sys, &self.history, None);
         self.sys
             .rhs_and_aux(self.t, &self.y, &past, &mut self.k[0], &mut self.aux);

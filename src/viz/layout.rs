@@ -11,7 +11,7 @@ use rerun::{RecordingStream, RecordingStreamError, SeriesLines, TextDocument, Te
 
 use super::VizOptions;
 use super::plots::{self, BETA, MEAN_FN, QUANTITIES};
-use crate::scene::{Mode, Scene};
+use crate::scene::{ControlState, Mode, Scene};
 use crate::sim::RunMetrics;
 
 /// Colours of the two modes, chosen to stay apart for colour-blind readers.
@@ -58,6 +58,9 @@ pub fn blueprint(modes: &[Mode]) -> Blueprint {
         Tabs::new([
             series_view("depth of cut (µm)", &["depth"]).into(),
             series_view("workpiece speed (m/min)", &["v_w"]).into(),
+            TimeSeriesView::new("controls (steps)")
+                .with_origin("/controls")
+                .into(),
         ])
         .into(),
     ]);
@@ -88,6 +91,25 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
             )?;
         }
     }
+    let any = ControlState {
+        vibration: false,
+        exciter_frequency_hz: 0.0,
+        exciter_amplitude_um: 0.0,
+        depth_of_cut_mm: 0.0,
+        feed_m_per_min: 0.0,
+        wheel_speed_m_per_s: 0.0,
+    };
+    for mode in [Mode::Conventional, Mode::Vibratory] {
+        for (name, legend, _) in control_values(&any) {
+            rec.log_static(
+                format!("controls/{name}/{}", mode.name()),
+                &SeriesLines::new()
+                    .with_names([format!("{} – {legend}", mode.name())])
+                    .with_colors([color(mode)])
+                    .with_interpolation_mode(rerun::components::InterpolationMode::StepAfter),
+            )?;
+        }
+    }
     rec.log_static(
         format!("plots/{BETA}"),
         &SeriesLines::new()
@@ -95,6 +117,54 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
             .with_colors([[40, 160, 60]])
             .with_widths([2.0]),
     )
+}
+
+/// The controllable parameters, plotted as steps: (entity name, legend, value).
+fn control_values(state: &ControlState) -> [(&'static str, &'static str, f64); 6] {
+    [
+        (
+            "vibration",
+            "vibration on (1) / off (0)",
+            f64::from(u8::from(state.vibration)),
+        ),
+        (
+            "exciter_frequency",
+            "vibration frequency (Hz)",
+            state.exciter_frequency_hz,
+        ),
+        (
+            "exciter_amplitude",
+            "vibration amplitude (µm)",
+            state.exciter_amplitude_um,
+        ),
+        (
+            "depth_of_cut",
+            "set depth of cut (µm)",
+            state.depth_of_cut_mm * 1e3,
+        ),
+        ("feed", "table feed (m/min)", state.feed_m_per_min),
+        (
+            "wheel_speed",
+            "wheel speed (m/s)",
+            state.wheel_speed_m_per_s,
+        ),
+    ]
+}
+
+pub fn log_controls(
+    rec: &RecordingStream,
+    mode: Mode,
+    t_s: f64,
+    state: &ControlState,
+) -> Result<(), RecordingStreamError> {
+    rec.set_duration_secs("sim_time", t_s);
+    for (name, _, value) in control_values(state) {
+        rec.log(
+            format!("controls/{name}/{}", mode.name()),
+            &rerun::Scalars::new([value]),
+        )?;
+    }
+    Ok(())
 }
 
 pub fn log_event(

@@ -44,7 +44,6 @@ pub struct Machine {
     wheel_width: f64,
     length: f64,
     width: f64,
-    feed_m_per_s: f64,
     pass_period_s: f64,
     omega0: f64,
     depth_of_cut_m: f64,
@@ -80,7 +79,6 @@ impl Machine {
             wheel_width: scene.wheel.width_mm * 1e-3,
             length: scene.process.workpiece_length_mm * 1e-3,
             width: scene.wheel.width_mm * 1e-3,
-            feed_m_per_s: scene.process.feed_m_per_min / 60.0,
             pass_period_s: scene.workpiece_delay_s(),
             omega0: 2.0 * scene.wheel.speed_m_per_s / (scene.wheel.diameter_mm * 1e-3),
             depth_of_cut_m: scene.process.depth_of_cut_mm * 1e-3,
@@ -89,6 +87,10 @@ impl Machine {
             surface: Vec::new(),
             next_surface_s: 0.0,
         }
+    }
+
+    pub fn set_exaggeration(&mut self, factor: f64) {
+        self.ex = factor;
     }
 
     fn path(&self, tail: &str) -> String {
@@ -227,8 +229,7 @@ impl Machine {
 
     /// Where the surface point of this sample lies along the workpiece (true scale).
     fn along_workpiece(&self, s: &Sample) -> f64 {
-        let in_pass = s.t_s - f64::from(s.pass) * self.pass_period_s;
-        0.5 * self.length - self.feed_m_per_s * in_pass
+        0.5 * self.length - s.feed_m_per_s * (s.t_s - s.pass_start_s)
     }
 
     /// Nominal level of pass `k`'s cut below the stock surface.
@@ -261,8 +262,8 @@ impl Machine {
         let e = self.ex;
         let q = &s.q;
         rec.set_duration_secs("sim_time", s.t_s);
-        let u1 = q[dof::U1] - self.feed_m_per_s * s.t_s;
-        let u2 = q[dof::U2] - self.feed_m_per_s * s.t_s;
+        let u1 = q[dof::U1] - s.drive_m;
+        let u2 = q[dof::U2] - s.drive_m;
         let table_x = -self.along_workpiece(s) + e * u1;
         rec.log(
             self.path("table"),
@@ -310,7 +311,7 @@ impl Machine {
             front,
             (self.wheel_centre_z() + e * (q[dof::Z4] + self.l4 * q[dof::A4X])) as f32,
         );
-        let u2 = q[dof::U2] - self.feed_m_per_s * s.t_s;
+        let u2 = q[dof::U2] - s.drive_m;
         let exciter = Vec3::new(
             (-self.along_workpiece(s) + e * u2 - 0.07) as f32,
             front,

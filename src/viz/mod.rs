@@ -31,15 +31,15 @@ pub const VIEWER_HINT: &str =
 pub enum VizError {
     #[error("cannot open the recording: {0}")]
     Open(#[from] rerun::RecordingStreamError),
-    #[error("cannot write {path}: {source}", path = .path.display())]
+    #[error("cannot write {path}: {cause}", path = .path.display())]
     File {
         path: PathBuf,
-        source: rerun::sink::FileSinkError,
+        cause: rerun::sink::FileSinkError,
     },
-    #[error("cannot create the folder for {path}: {source}", path = .path.display())]
+    #[error("cannot create the folder for {path}: {cause}", path = .path.display())]
     Folder {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("cannot log to the recording: {0}")]
     Log(String),
@@ -90,9 +90,9 @@ pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
         create_parent(copy)?;
         let uri = rerun::external::re_uri::ProxyUri::from_str(url)
             .map_err(|_| VizError::Url(url.to_string()))?;
-        let file = rerun::sink::FileSink::new(copy).map_err(|source| VizError::File {
+        let file = rerun::sink::FileSink::new(copy).map_err(|cause| VizError::File {
             path: copy.to_path_buf(),
-            source,
+            cause,
         })?;
         Ok(Recording {
             stream: builder().set_sinks((rerun::sink::GrpcSink::new(uri), file))?,
@@ -130,9 +130,9 @@ pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
 fn create_parent(path: &Path) -> Result<(), VizError> {
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => {
-            std::fs::create_dir_all(dir).map_err(|source| VizError::Folder {
+            std::fs::create_dir_all(dir).map_err(|cause| VizError::Folder {
                 path: path.to_path_buf(),
-                source,
+                cause,
             })
         }
         _ => Ok(()),
@@ -182,10 +182,33 @@ fn log_frames(
     let mut means: BTreeMap<&'static str, f64> = BTreeMap::new();
     let mut summaries: BTreeMap<&'static str, crate::sim::RunMetrics> = BTreeMap::new();
     let mut scene = None;
+    // After a restart the model's time starts again at 0; the recording's goes on.
+    let mut offset = 0.0;
     layout::log_styles(rec).map_err(log_error)?;
     for frame in frames {
         match frame {
+            Frame::Restart { at_s } => {
+                offset = at_s;
+                layout::log_event(
+                    rec,
+                    at_s,
+                    "restarted from t = 0 (the time line goes on)",
+                    false,
+                )
+                .map_err(log_error)?;
+            }
+            Frame::Exaggerate(factor) => {
+                for lane in lanes.values_mut() {
+                    lane.machine.set_exaggeration(factor);
+                }
+            }
+            Frame::Controls { mode, t_s, state } => {
+                layout::log_controls(rec, mode, t_s + offset, &state).map_err(log_error)?;
+            }
             Frame::Begin { mode, scene: s } => {
+                if let Some(old) = lanes.get_mut(mode.name()) {
+                    old.series.flush(rec).map_err(log_error)?;
+                }
                 let machine = machine::Machine::new(&s, mode, opts.exaggerate);
                 machine.log_static(rec).map_err(log_error)?;
                 if scene.is_none() {
@@ -196,15 +219,17 @@ fn log_frames(
                     Lane {
                         machine,
                         series: plots::Series::new(mode),
-                        next_geometry_s: 0.0,
+                        next_geometry_s: offset,
                     },
                 );
                 scene = Some(s);
             }
-            Frame::Sample { mode, sample } => {
+            Frame::Sample { mode, mut sample } => {
                 let Some(lane) = lanes.get_mut(mode.name()) else {
                     continue;
                 };
+                sample.t_s += offset;
+                sample.pass_start_s += offset;
                 let mean = lane.series.push(&sample);
                 means.insert(mode.name(), mean);
                 if mode == Mode::Vibratory
@@ -227,7 +252,7 @@ fn log_frames(
                 message,
                 warning,
                 ..
-            } => layout::log_event(rec, t_s, &message, warning).map_err(log_error)?,
+            } => layout::log_event(rec, t_s + offset, &message, warning).map_err(log_error)?,
             Frame::End {
                 mode,
                 metrics,

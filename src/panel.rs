@@ -1,0 +1,173 @@
+//! The live control panel in the terminal, beside the viewer: keys become
+//! [`Command`]s for the simulation thread, and its [`Status`] is drawn a few times a
+//! second. Values out of range are refused here, with a message, and never sent.
+
+use std::io::Write;
+use std::time::Duration;
+
+use crossbeam_channel::{Receiver, Sender};
+use crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use crossterm::{cursor, execute, terminal};
+use vibrogrind::scene::Control;
+use vibrogrind::sim::{Command, Pace, Status};
+
+const HELP: &str = "space pause/resume   v vibration on/off   f/F frequency -/+10 Hz   a/A amplitude -/+1 um\r\n\
+                    d/D depth -/+1 um   e/E feed -/+1 m/min   w/W wheel speed -/+1 m/s\r\n\
+                    x/X exaggeration /2 x2   -/+ playback speed /2 x2   r restart   q quit";
+
+/// Restores the terminal however the panel ends.
+struct RawMode;
+
+impl Drop for RawMode {
+    fn drop(&mut self) {
+        let _ = terminal::disable_raw_mode();
+        let _ = execute!(std::io::stdout(), cursor::Show);
+        println!();
+    }
+}
+
+/// Runs until the user quits or the run ends (the status channel closes).
+pub fn run(
+    commands: &Sender<Command>,
+    status: &Receiver<Status>,
+    exaggerate: f64,
+) -> std::io::Result<()> {
+    terminal::enable_raw_mode()?;
+    let _raw = RawMode;
+    execute!(std::io::stdout(), cursor::Hide)?;
+    let mut last: Option<Status> = None;
+    let mut note = String::new();
+    let mut exaggerate = exaggerate;
+    loop {
+        match status.recv_timeout(Duration::from_millis(50)) {
+            Ok(s) => last = Some(s),
+            Err(crossbeam_channel::RecvTimeoutError::Disconnected) => return Ok(()),
+            Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
+        }
+        while event::poll(Duration::ZERO)? {
+            let Event::Key(key) = event::read()? else {
+                continue;
+            };
+            if key.kind != KeyEventKind::Press {
+                continue;
+            }
+            let ctrl_c =
+                key.code == KeyCode::Char('c') && key.modifiers.contains(KeyModifiers::CONTROL);
+            let command = match (key.code, &last) {
+                _ if ctrl_c => Some(Command::Quit),
+                (KeyCode::Char('q'), _) => Some(Command::Quit),
+                (KeyCode::Char(' '), _) => Some(Command::TogglePause),
+                (KeyCode::Char('r'), _) => Some(Command::Restart),
+                (KeyCode::Char('x'), _) | (KeyCode::Char('X'), _) => {
+                    let f = if key.code == KeyCode::Char('x') {
+                        0.5
+                    } else {
+                        2.0
+                    };
+                    exaggerate = (exaggerate * f).clamp(1.0, 1e6);
+                    Some(Command::Exaggerate(exaggerate))
+                }
+                (KeyCode::Char(c @ ('+' | '-')), Some(s)) => match s.pace {
+                    Pace::Speed(v) => Some(Command::Speed(Pace::Speed(if c == '+' {
+                        v * 2.0
+                    } else {
+                        v / 2.0
+                    }))),
+                    Pace::Max => None,
+                },
+                (KeyCode::Char(c), Some(s)) => s.runs.first().map(|r| r.1).and_then(|state| {
+                    let control = match c {
+                        'v' => Control::Vibration(!state.vibration),
+                        'f' => Control::ExciterFrequencyHz(state.exciter_frequency_hz - 10.0),
+                        'F' => Control::ExciterFrequencyHz(state.exciter_frequency_hz + 10.0),
+                        'a' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um - 1.0),
+                        'A' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um + 1.0),
+                        'd' => Control::DepthOfCutMm(state.depth_of_cut_mm - 0.001),
+                        'D' => Control::DepthOfCutMm(state.depth_of_cut_mm + 0.001),
+                        'e' => Control::FeedMPerMin(state.feed_m_per_min - 1.0),
+                        'E' => Control::FeedMPerMin(state.feed_m_per_min + 1.0),
+                        'w' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s - 1.0),
+                        'W' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s + 1.0),
+                        _ => return None,
+                    };
+                    match control.check() {
+                        Ok(()) => {
+                            note = control.describe();
+                            // Shown at once; the next report confirms it.
+                            if let Some(s) = last.as_mut() {
+                                for run in &mut s.runs {
+                                    run.1 = run.1.with(control);
+                                }
+                            }
+                            Some(Command::Control(control))
+                        }
+                        Err(why) => {
+                            note = format!("refused: {why}");
+                            None
+                        }
+                    }
+                }),
+                _ => None,
+            };
+            if let Some(command) = command {
+                if commands.send(command).is_err() {
+                    return Ok(());
+                }
+                if command == Command::Quit {
+                    return Ok(());
+                }
+            }
+        }
+        if let Some(s) = &last {
+            draw(s, &note, exaggerate)?;
+        }
+    }
+}
+
+fn draw(s: &Status, note: &str, exaggerate: f64) -> std::io::Result<()> {
+    let mut out = std::io::stdout().lock();
+    execute!(
+        out,
+        cursor::MoveTo(0, 0),
+        terminal::Clear(terminal::ClearType::All)
+    )?;
+    let pace = match s.pace {
+        Pace::Max => "max".to_string(),
+        Pace::Speed(v) => format!("{v}x real time"),
+    };
+    write!(
+        out,
+        "vibrogrind  t = {:.4} / {} s  {}  playback {pace}  (real-time factor {:.3})  deflections x{exaggerate:.0}\r\n\r\n",
+        s.t_s,
+        s.t_end_s,
+        if s.paused { "PAUSED" } else { "running" },
+        s.realtime_factor
+    )?;
+    for (mode, c, rms, mean_fn) in &s.runs {
+        write!(
+            out,
+            "{:<13} vibration {:<3}  {:>6.1} Hz  {:>5.1} um   depth {:.4} mm   feed {:.1} m/min   wheel {:.1} m/s\r\n\
+             {:<13} RMS z_rel (last 3 rev) {:.4} um   mean F_n {:.3} N\r\n",
+            mode.name(),
+            if c.vibration { "on" } else { "off" },
+            c.exciter_frequency_hz,
+            c.exciter_amplitude_um,
+            c.depth_of_cut_mm,
+            c.feed_m_per_min,
+            c.wheel_speed_m_per_s,
+            "",
+            rms,
+            mean_fn
+        )?;
+    }
+    if let Some(beta) = s.beta {
+        write!(out, "running beta = {beta:.5}\r\n")?;
+    }
+    let message = s.message.as_deref().map(|m| format!("refused: {m}"));
+    write!(
+        out,
+        "\r\n{}\r\n\r\n{HELP}\r\n",
+        message.as_deref().unwrap_or(note)
+    )?;
+    out.flush()
+}

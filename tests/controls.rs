@@ -1,0 +1,245 @@
+//! Live controls driven through the command channel: pause, changes at the next step,
+//! refused values, exact replay of a recorded run, and lesson events in a recording.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::thread;
+use std::time::Duration;
+
+use crossbeam_channel::{Receiver, Sender, bounded, unbounded};
+use vibrogrind::scene::{Control, Mode, Scene, recorded_scene};
+use vibrogrind::sim::{
+    Command, Frame, Pace, Sample, Simulation, Status, StreamOptions, Streamed, stream,
+};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scene(name: &str) -> Scene {
+    Scene::load(&root().join("scenes").join(name)).unwrap()
+}
+
+/// A live run: its command sender, its status receiver, and a handle that yields the
+/// result and every sample.
+type Live = (
+    Sender<Command>,
+    Receiver<Status>,
+    thread::JoinHandle<(Streamed, Vec<Sample>)>,
+);
+
+/// Runs `scene` in a simulation thread with a command channel.
+fn live(scene: Scene, pace: Pace) -> Live {
+    let (command_tx, command_rx) = unbounded();
+    let (status_tx, status_rx) = bounded(1);
+    let handle = thread::spawn(move || {
+        let opts = StreamOptions {
+            modes: vec![scene.mode],
+            pace,
+            stop: Arc::default(),
+            progress: false,
+            commands: Some((command_rx, status_tx)),
+        };
+        let (tx, rx) = bounded(1 << 20);
+        let streamed = stream(&scene, &opts, &tx).unwrap();
+        drop(tx);
+        let samples = rx
+            .iter()
+            .filter_map(|f| match f {
+                Frame::Sample { sample, .. } => Some(sample),
+                _ => None,
+            })
+            .collect();
+        (streamed, samples)
+    });
+    (command_tx, status_rx, handle)
+}
+
+/// A status report made after this call (an older one may wait in the channel).
+fn next_status(rx: &Receiver<Status>) -> Status {
+    let _ = rx.try_iter().count();
+    rx.recv_timeout(Duration::from_secs(10))
+        .expect("a status report")
+}
+
+#[test]
+fn pause_halts_simulated_time_and_resume_goes_on() {
+    let mut s = scene("paper-conventional.toml");
+    s.t_end_s = 5.0;
+    let (commands, status, handle) = live(s, Pace::Speed(0.5));
+    commands.send(Command::TogglePause).unwrap();
+    let first = next_status(&status);
+    thread::sleep(Duration::from_millis(300));
+    let later = next_status(&status);
+    assert!(later.paused);
+    assert_eq!(first.t_s, later.t_s, "time moved while paused");
+    commands.send(Command::TogglePause).unwrap();
+    thread::sleep(Duration::from_millis(300));
+    let resumed = next_status(&status);
+    assert!(!resumed.paused && resumed.t_s > later.t_s);
+    commands.send(Command::Quit).unwrap();
+    let (streamed, _) = handle.join().unwrap();
+    assert!(streamed.quit);
+    assert!(streamed.interrupted_at_s.is_some_and(|t| t < 5.0));
+}
+
+#[test]
+fn a_change_takes_effect_at_the_next_step_and_shows_in_the_samples() {
+    let s = scene("paper-vibratory.toml");
+    let mut sim = Simulation::new(&s, Mode::Vibratory).unwrap();
+    for _ in 0..100 {
+        sim.advance().unwrap();
+    }
+    let before = sim.sample();
+    let force_before = sim.model().exciter_n;
+    sim.control(Control::DepthOfCutMm(0.010)).unwrap();
+    sim.control(Control::ExciterFrequencyHz(200.0)).unwrap();
+    let after = sim.sample();
+    // Same instant, same state: the change is continuous in the state.
+    assert_eq!(before.t_s, after.t_s);
+    assert_eq!(before.q, after.q);
+    assert_eq!(after.set_depth_m, 1e-5);
+    // The exciter's phase is kept; its amplitude is the one that gives 9 µm at 200 Hz.
+    let force_after = sim.model().exciter_n;
+    assert!(force_after > force_before);
+    assert!((after.f_w2_n / force_after - before.f_w2_n / force_before).abs() < 1e-12);
+    sim.advance().unwrap();
+    assert!(
+        sim.sample().f_n_n > before.f_n_n,
+        "the deeper cut raises the force"
+    );
+    assert_eq!(sim.applied().len(), 2);
+    // Vibration off: the table is blocked again, and the exciter stops.
+    sim.control(Control::Vibration(false)).unwrap();
+    sim.advance().unwrap();
+    assert_eq!(sim.mode(), Mode::Conventional);
+    assert_eq!(sim.sample().f_w2_n, 0.0);
+}
+
+#[test]
+fn out_of_range_values_are_refused_and_never_reach_the_model() {
+    for bad in [
+        Control::ExciterFrequencyHz(5000.0),
+        Control::ExciterAmplitudeUm(-1.0),
+        Control::DepthOfCutMm(0.5),
+        Control::FeedMPerMin(0.0),
+        Control::WheelSpeedMPerS(f64::NAN),
+    ] {
+        assert!(bad.check().is_err(), "{bad:?} accepted");
+    }
+    let mut s = scene("paper-conventional.toml");
+    s.t_end_s = 0.5;
+    let (commands, status, handle) = live(s, Pace::Speed(0.2));
+    commands
+        .send(Command::Control(Control::ExciterFrequencyHz(5000.0)))
+        .unwrap();
+    let mut refused = None;
+    for _ in 0..20 {
+        if let Some(m) = next_status(&status).message {
+            refused = Some(m);
+            break;
+        }
+    }
+    assert!(refused.is_some_and(|m| m.contains("5000")));
+    commands.send(Command::Quit).unwrap();
+    let (streamed, _) = handle.join().unwrap();
+    assert!(streamed.applied.is_empty());
+}
+
+#[test]
+fn a_recorded_live_run_replays_to_bit_identical_samples() {
+    let mut s = scene("paper-conventional.toml");
+    s.t_end_s = 0.6;
+    let (commands, status, handle) = live(s.clone(), Pace::Speed(1.0));
+    let changes = [
+        Control::DepthOfCutMm(0.008),
+        Control::Vibration(true),
+        Control::ExciterFrequencyHz(200.0),
+        Control::WheelSpeedMPerS(40.0),
+        Control::FeedMPerMin(12.0),
+    ];
+    for c in changes {
+        thread::sleep(Duration::from_millis(70));
+        commands.send(Command::Control(c)).unwrap();
+    }
+    // The panel goes away; the run finishes on its own.
+    drop(commands);
+    drop(status);
+    let (live_run, live_samples) = handle.join().unwrap();
+    assert_eq!(live_run.applied.len(), changes.len());
+    assert!(live_run.applied.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+
+    let dir = std::env::temp_dir().join("vibrogrind-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = dir.join("replay-base.toml");
+    std::fs::write(&base, s.to_toml()).unwrap();
+    let recorded = dir.join("replay.toml");
+    std::fs::write(&recorded, recorded_scene(&base, &live_run.applied)).unwrap();
+    let replay_scene = Scene::load(&recorded).unwrap();
+    assert_eq!(replay_scene.events, live_run.applied);
+
+    let (_, _, replay) = live(replay_scene, Pace::Max);
+    let (replay_run, replay_samples) = replay.join().unwrap();
+    assert_eq!(replay_run.applied, live_run.applied);
+    assert_eq!(replay_samples.len(), live_samples.len());
+    for (a, b) in live_samples.iter().zip(&replay_samples) {
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "at t = {}", a.t_s);
+    }
+}
+
+#[test]
+fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
+    let mut s = scene("lesson-switch-on-vibration.toml");
+    assert_eq!(s.events.len(), 1);
+    s.t_end_s = 1.0;
+    let file = std::env::temp_dir().join("vibrogrind-tests/lesson.rrd");
+    std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+    let rec = rerun::RecordingStreamBuilder::new(vibrogrind::viz::APP_ID)
+        .save(&file)
+        .unwrap();
+    let opts = StreamOptions {
+        modes: vec![Mode::Conventional],
+        pace: Pace::Max,
+        stop: Arc::default(),
+        progress: false,
+        commands: None,
+    };
+    let streamed = vibrogrind::viz::record(&rec, &s, &opts, &Default::default()).unwrap();
+    drop(rec);
+    assert_eq!(streamed.applied.len(), 1);
+    assert!(streamed.applied[0].t_s >= 0.9 && streamed.applied[0].t_s < 0.9 + 2e-4);
+
+    let mut f = std::fs::File::open(&file).unwrap();
+    let stores =
+        rerun::ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::DEFAULT, &mut f).unwrap();
+    let store = stores
+        .values()
+        .find(|s| s.id().kind() == rerun::StoreKind::Recording)
+        .unwrap();
+    let component = rerun::Scalars::descriptor_scalars().component;
+    let mut steps: Vec<(i64, f64)> = Vec::new();
+    let mut texts: Vec<String> = Vec::new();
+    for chunk in store.iter_physical_chunks() {
+        let path = chunk.entity_path().to_string();
+        if path == "/controls/vibration/conventional" {
+            let times = chunk
+                .iter_component_indices("sim_time".into(), component)
+                .map(|(t, _)| t.as_i64());
+            let values = chunk.iter_slices::<f64>(component).map(|v| v[0]);
+            steps.extend(times.zip(values));
+        }
+        if path == "/events" {
+            let text = rerun::TextLog::descriptor_text().component;
+            for t in chunk.iter_slices::<String>(text) {
+                texts.extend(t.iter().map(|s| s.to_string()));
+            }
+        }
+    }
+    steps.sort_by_key(|s| s.0);
+    assert_eq!(steps.first().map(|s| s.1), Some(0.0), "{steps:?}");
+    assert_eq!(steps.last().map(|s| s.1), Some(1.0), "{steps:?}");
+    assert!(
+        texts.iter().any(|t| t.contains("vibration on")),
+        "{texts:?}"
+    );
+}
