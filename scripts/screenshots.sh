@@ -16,6 +16,12 @@ if ! command -v xvfb-run >/dev/null || ! command -v xdotool >/dev/null; then
 fi
 cargo build --release
 
+# A viewer already running on port 9876 would take the file and exit at once.
+if (exec 3<>/dev/tcp/127.0.0.1/9876) 2>/dev/null; then
+  echo "a Rerun viewer is running on port 9876: close it first" >&2
+  exit 1
+fi
+
 shoot() { # shoot RECORDING PNG
   rm -f "$2"
   # The pointer goes to a corner first, so that no hover tooltip covers the view.
@@ -29,7 +35,7 @@ shoot() { # shoot RECORDING PNG
   echo "wrote $2"
 }
 
-for scene in paper-compare paper-conventional paper-vibratory; do
+for scene in paper-compare paper-conventional paper-vibratory lesson-switch-on-vibration; do
   ./target/release/vibrogrind run "scenes/$scene.toml" --headless
   shoot "recordings/$scene.rrd" "screenshots/$scene.png"
 done

@@ -28,6 +28,7 @@ const GRINDING_SCALE: f64 = 5e-3;
 const UNBALANCE_SCALE: f64 = 3e-2;
 const EXCITER_SCALE: f64 = 1e-3;
 const GYRO_SCALE: f64 = 10.0;
+const MAX_ARROW_M: f64 = 0.12;
 /// Points per pass in the drawn surface profile.
 const SURFACE_POINTS_PER_PASS: f64 = 300.0;
 
@@ -353,9 +354,15 @@ impl Machine {
                 [200, 60, 60],
             ),
         ];
+        // Long arrows are shortened to MAX_ARROW_M; their labels keep the true value.
         let shown: Vec<_> = arrows
             .into_iter()
             .filter(|(_, v, _, _)| v.iter().any(|c| c.abs() > 1e-5))
+            .map(|(o, v, l, c)| {
+                let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let k = if len > MAX_ARROW_M { MAX_ARROW_M / len } else { 1.0 };
+                (o, v.map(|x| x * k), l, c)
+            })
             .collect();
         rec.log(
             self.path("forces"),
