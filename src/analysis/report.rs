@@ -54,6 +54,34 @@ fn time_plot(
     write(out, name, &plot.to_svg())
 }
 
+/// Per pass of the paper runs: RMS and p-p of z_rel conventional, the same vibratory,
+/// RMS with the gyroscopic term off (both modes), mean F_n (both modes).
+fn pass_rows(r: &Reproduction) -> Vec<(u32, [f64; 8])> {
+    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
+    let gyro_off =
+        |m: &crate::sim::RunMetrics, k: usize| m.passes.get(k).map_or(f64::NAN, |p| p.rms_z_rel_um);
+    cm.passes
+        .iter()
+        .zip(&vm.passes)
+        .enumerate()
+        .map(|(k, (c, v))| {
+            (
+                c.pass,
+                [
+                    c.rms_z_rel_um,
+                    c.p2p_z_rel_um,
+                    v.rms_z_rel_um,
+                    v.p2p_z_rel_um,
+                    gyro_off(&r.gyro_off_conventional, k),
+                    gyro_off(&r.gyro_off_vibratory, k),
+                    c.mean_fn_n,
+                    v.mean_fn_n,
+                ],
+            )
+        })
+        .collect()
+}
+
 /// Writes the report and its files into `out` (created if missing).
 pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
@@ -183,22 +211,9 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     let mut passes = String::from(
         "pass,conv_rms_z_rel_um,conv_p2p_z_rel_um,vib_rms_z_rel_um,vib_p2p_z_rel_um,conv_gyro_off_rms_um,vib_gyro_off_rms_um,conv_mean_fn_n,vib_mean_fn_n\n",
     );
-    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
-    for (k, (c, v)) in cm.passes.iter().zip(&vm.passes).enumerate() {
-        let go = |m: &crate::sim::RunMetrics| m.passes.get(k).map_or(f64::NAN, |p| p.rms_z_rel_um);
-        let _ = writeln!(
-            passes,
-            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4}",
-            c.pass,
-            c.rms_z_rel_um,
-            c.p2p_z_rel_um,
-            v.rms_z_rel_um,
-            v.p2p_z_rel_um,
-            go(&r.gyro_off_conventional),
-            go(&r.gyro_off_vibratory),
-            c.mean_fn_n,
-            v.mean_fn_n
-        );
+    for (pass, row) in pass_rows(r) {
+        let values: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
+        let _ = writeln!(passes, "{pass},{}", values.join(","));
     }
     write(out, "passes.csv", &passes)?;
 
@@ -429,21 +444,11 @@ fn markdown(r: &Reproduction) -> String {
         md,
         "| pass | RMS z_rel conv (µm) | p-p conv (µm) | RMS z_rel vib (µm) | p-p vib (µm) | RMS conv, gyro off | RMS vib, gyro off |\n|---|---|---|---|---|---|---|"
     );
-    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
-    for (k, (c, v)) in cm.passes.iter().zip(&vm.passes).enumerate() {
-        let go = |m: &crate::sim::RunMetrics| m.passes.get(k).map_or(f64::NAN, |p| p.rms_z_rel_um);
-        let _ = writeln!(
-            md,
-            "| {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            c.pass,
-            c.rms_z_rel_um,
-            c.p2p_z_rel_um,
-            v.rms_z_rel_um,
-            v.p2p_z_rel_um,
-            go(&r.gyro_off_conventional),
-            go(&r.gyro_off_vibratory)
-        );
+    for (pass, row) in pass_rows(r) {
+        let values: Vec<String> = row[..6].iter().map(|v| format!("{v:.4}")).collect();
+        let _ = writeln!(md, "| {pass} | {} |", values.join(" | "));
     }
+    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
     let _ = writeln!(
         md,
         "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",

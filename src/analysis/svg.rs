@@ -63,6 +63,17 @@ fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// The opening of a chart: the SVG element, a white background and the title.
+fn header(title: &str) -> String {
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
+         <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        W / 2.0,
+        escape(title)
+    )
+}
+
 impl Plot<'_> {
     pub fn to_svg(&self) -> String {
         let all: Vec<(f64, f64)> = self
@@ -89,13 +100,7 @@ impl Plot<'_> {
         let (y0, y1) = (y0 - pad, y1 + pad);
         let px = |x: f64| LEFT + (x - x0) / (x1 - x0) * (W - LEFT - RIGHT);
         let py = |y: f64| H - BOTTOM - (fy(y) - y0) / (y1 - y0) * (H - TOP - BOTTOM);
-        let mut s = format!(
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n\
-             <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-             <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-            W / 2.0,
-            escape(self.title)
-        );
+        let mut s = header(self.title);
         // Axes, grid and ticks.
         let _ = writeln!(
             s,
@@ -221,13 +226,7 @@ impl HeatMap<'_> {
         let (nx, ny) = (self.xs.len().max(1), self.ys.len().max(1));
         let cw = (W - LEFT - RIGHT - 90.0) / nx as f64;
         let ch = (H - TOP - BOTTOM) / ny as f64;
-        let mut s = format!(
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n\
-             <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-             <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-            W / 2.0,
-            escape(self.title)
-        );
+        let mut s = header(self.title);
         for (r, row) in self.values.iter().enumerate() {
             for (c, v) in row.iter().enumerate() {
                 let u = if v.is_finite() { (v - lo) / span } else { 0.0 };

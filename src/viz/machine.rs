@@ -360,7 +360,11 @@ impl Machine {
             .filter(|(_, v, _, _)| v.iter().any(|c| c.abs() > 1e-5))
             .map(|(o, v, l, c)| {
                 let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                let k = if len > MAX_ARROW_M { MAX_ARROW_M / len } else { 1.0 };
+                let k = if len > MAX_ARROW_M {
+                    MAX_ARROW_M / len
+                } else {
+                    1.0
+                };
                 (o, v.map(|x| x * k), l, c)
             })
             .collect();
