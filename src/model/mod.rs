@@ -329,6 +329,14 @@ pub struct Forces {
     pub wheel_wear_m: f64,
 }
 
+impl Forces {
+    /// The aux values the history keeps ([`aux`]).
+    fn write_aux(&self, out: &mut [f64]) {
+        out[aux::SURFACE] = self.surface_m;
+        out[aux::WHEEL_WEAR] = self.wheel_wear_m;
+    }
+}
+
 /// The grinder with its process, ready for the solver.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -585,9 +593,7 @@ impl DelaySystem for Model {
     }
 
     fn aux(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
-        let f = self.evaluate(t, y, past);
-        out[aux::SURFACE] = f.surface_m;
-        out[aux::WHEEL_WEAR] = f.wheel_wear_m;
+        self.evaluate(t, y, past).write_aux(out);
     }
 
     fn rhs_and_aux(
@@ -600,8 +606,7 @@ impl DelaySystem for Model {
     ) {
         let f = self.evaluate(t, y, past);
         self.accelerate(y, &f, dydt);
-        out[aux::SURFACE] = f.surface_m;
-        out[aux::WHEEL_WEAR] = f.wheel_wear_m;
+        f.write_aux(out);
     }
 
     /// The machine at rest in equilibrium before the wheel meets the workpiece.
