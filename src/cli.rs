@@ -277,8 +277,9 @@ fn run(args: &RunArgs) -> Result<()> {
     let streamed = streamed?;
     if let Some(file) = &args.record_controls {
         let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
-        std::fs::write(file, scene::recorded_scene(&base, &streamed.applied))
-            .with_context(|| format!("cannot write {}", file.display()))?;
+        let text = scene::recorded_scene(&base, &streamed.applied)
+            .with_context(|| format!("cannot write the recorded controls to {}", file.display()))?;
+        std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
         eprintln!(
             "{} changes recorded in {} (replay: vibrogrind run {})",
             streamed.applied.len(),

@@ -174,7 +174,7 @@ fn a_recorded_live_run_replays_to_bit_identical_samples() {
     let base = dir.join("replay-base.toml");
     std::fs::write(&base, s.to_toml()).unwrap();
     let recorded = dir.join("replay.toml");
-    std::fs::write(&recorded, recorded_scene(&base, &live_run.applied)).unwrap();
+    std::fs::write(&recorded, recorded_scene(&base, &live_run.applied).unwrap()).unwrap();
     let replay_scene = Scene::load(&recorded).unwrap();
     assert_eq!(replay_scene.events, live_run.applied);
 

@@ -92,9 +92,13 @@ pub fn frequency_response(
                 })
             })
             .collect();
+        // A worker that panicked is a bug: re-raise it rather than lose its points.
         handles
             .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
+            .flat_map(|h| {
+                h.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
             .collect()
     });
     let mut points = Vec::with_capacity(freqs_hz.len());

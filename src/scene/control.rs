@@ -184,7 +184,10 @@ impl ControlState {
 
 /// A scene that replays a live run: the scene it started from plus every change made,
 /// as `[[events]]` at the times they took effect.
-pub fn recorded_scene(base_file: &std::path::Path, events: &[Event]) -> String {
+pub fn recorded_scene(
+    base_file: &std::path::Path,
+    events: &[Event],
+) -> Result<String, toml::ser::Error> {
     #[derive(Serialize)]
     struct Recorded<'a> {
         extends: String,
@@ -193,9 +196,8 @@ pub fn recorded_scene(base_file: &std::path::Path, events: &[Event]) -> String {
     let text = toml::to_string(&Recorded {
         extends: base_file.display().to_string(),
         events,
-    })
-    .unwrap_or_default();
-    format!(
+    })?;
+    Ok(format!(
         "# Recorded by `vibrogrind run --record-controls`: replays the live run exactly.\n{text}"
-    )
+    ))
 }
