@@ -175,6 +175,7 @@ impl Job {
 pub const WHAT_IF_SCENE: &str = "what-if-low-bearing-damping.toml";
 
 struct Plan {
+    quick: bool,
     base: Scene,
     idle: Scene,
     what_if: Scene,
@@ -201,6 +202,7 @@ impl Plan {
         let what_if = Scene::load(&scenes.join(WHAT_IF_SCENE))?;
         Ok(if quick {
             Self {
+                quick,
                 base,
                 idle,
                 what_if,
@@ -213,6 +215,7 @@ impl Plan {
             }
         } else {
             Self {
+                quick,
                 base,
                 idle,
                 what_if,
@@ -455,7 +458,7 @@ fn assemble(
         conventional_final_rms_z_um: final_rms(&reference),
     };
     let mut rep = Reproduction {
-        quick: plan.freqs_frf.len() < 500,
+        quick: plan.quick,
         frf_x: frfs.0.ok_or_else(missing)?,
         frf_z: frfs.1.ok_or_else(missing)?,
         conventional: runs.0.ok_or_else(missing)?,
