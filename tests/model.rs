@@ -7,7 +7,7 @@ use vibrogrind::analysis::frf;
 use vibrogrind::model::{Axis, Model, NQ, Structure, TestForce, Vec8, dof};
 use vibrogrind::scene::{Method, Mode, Scene};
 use vibrogrind::sim::{self, Sample, Simulation};
-use vibrogrind::solver::{Dopri5, StepControl};
+use vibrogrind::solver::{Dopri5, MAX_PENDING, StepControl};
 
 fn scene(name: &str) -> Scene {
     Scene::load(
@@ -160,23 +160,36 @@ fn the_same_scene_gives_bit_identical_samples() {
     }
 }
 
+/// Once the history spans the largest delay, it holds one delay's worth of samples
+/// plus, for each breaking point in that span, the extra step end and the second
+/// one-sided value: at most `MAX_PENDING` of them, so memory is bounded whatever the
+/// run length (it would grow by 3 values per step if trimming failed).
 #[test]
 fn history_memory_does_not_grow_once_it_spans_the_largest_delay() {
     let mut sc = scene("paper-conventional.toml");
-    sc.t_end_s = 0.4;
+    sc.t_end_s = 2.0;
     let mut sim = Simulation::new(&sc, Mode::Conventional).unwrap();
+    let window_steps = sc.workpiece_delay_s() / sc.solver.step_s;
+    let bound = 3.0 * (window_steps + 2.0 * MAX_PENDING as f64 + 16.0);
     let mut at = Vec::new();
     let mut last_t = 0.0;
     while !sim.done() {
         sim.advance().unwrap();
-        if sim.t() != last_t && [0.2, 0.3, 0.4].iter().any(|&t| (sim.t() - t).abs() < 1e-12) {
+        if sim.t() != last_t
+            && [0.5, 1.0, 1.5, 2.0]
+                .iter()
+                .any(|&t| (sim.t() - t).abs() < 1e-12)
+        {
             at.push(sim.history_len());
         }
         last_t = sim.t();
     }
-    assert_eq!(at.len(), 3, "{at:?}");
-    let spread = at.iter().max().unwrap() - at.iter().min().unwrap();
-    assert!(spread <= 3 * 10, "history grew: {at:?}");
+    assert_eq!(at.len(), 4, "{at:?}");
+    assert!(
+        at.iter().all(|&n| (n as f64) < bound),
+        "history {at:?} exceeds {bound}"
+    );
+    assert!(at[3] as f64 <= 1.1 * at[0] as f64, "history grew: {at:?}");
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Analyses built on the model, solver and simulation: the frequency response of
-//! the idle machine, the dynamic relief between the two modes, and the reproduction
-//! of the paper's cases with its report.
+//! the idle machine, the dynamic relief between the two modes, refinement studies of
+//! the solver settings, and the reproduction of the paper's cases with its report.
 
+pub mod convergence;
 pub mod frf;
 pub mod relief;
 pub mod report;

@@ -17,7 +17,11 @@ use std::f64::consts::PI;
 use nalgebra::{Complex, SMatrix, SVector};
 
 use crate::scene::{Mode, Scene};
-use crate::solver::{DelaySystem, Past};
+use crate::solver::{Delay, DelaySystem, Past, Reads};
+
+/// Aux jumps up to this size (m) are not followed as breaking points
+/// ([`DelaySystem::aux_jump_tolerance`]).
+pub const AUX_JUMP_TOLERANCE_M: f64 = 1e-15;
 
 /// Number of generalised coordinates.
 pub const NQ: usize = 8;
@@ -317,6 +321,8 @@ pub struct Forces {
     pub f_t_n: f64,
     /// Workpiece speed relative to the wheel's contact point (eq. 13's v_ft + v_w2).
     pub v_w_m_per_s: f64,
+    /// The depth a rigid, unworn wheel would cut; contact holds while it is positive.
+    pub free_depth_m: f64,
     pub f_w1x_n: f64,
     pub f_w1z_n: f64,
     pub f_w2_n: f64,
@@ -335,6 +341,15 @@ impl Forces {
         out[aux::SURFACE] = self.surface_m;
         out[aux::WHEEL_WEAR] = self.wheel_wear_m;
     }
+}
+
+/// The wheel's engagement with the surface before the contact solve.
+#[derive(Debug, Clone, Copy)]
+struct Engagement {
+    v_w_m_per_s: f64,
+    reach_m: f64,
+    previous_wear_m: f64,
+    free_depth_m: f64,
 }
 
 /// The grinder with its process, ready for the solver.
@@ -464,36 +479,48 @@ impl Model {
         &self.equilibrium
     }
 
+    /// What the wheel would cut at `(t, q, q̇)` before the contact yields: the
+    /// workpiece speed, the reach of the wheel into the surface met (set depth plus
+    /// the surface left one pass back, eq. 14), the wear of the wheel profile now in
+    /// contact (one revolution back, eq. 15) and the free depth a rigid, unworn wheel
+    /// would cut. Its sign decides contact.
+    fn engagement(&self, t: f64, q: &Vec8, v: &Vec8, past: &Past<'_, Self>) -> Engagement {
+        let s = &self.structure;
+        let v_w = self.passes.feed_m_per_s + s.work_x.dot(v) - s.wheel_x.dot(v);
+        let previous_surface = if self.in_contact && self.workpiece_regeneration {
+            past.aux(
+                self.passes.previous_time(t, self.workpiece_length_m),
+                aux::SURFACE,
+            )
+        } else {
+            0.0
+        };
+        let previous_wear = if self.in_contact && self.wheel_regeneration {
+            past.aux(t - self.wheel_delay_s, aux::WHEEL_WEAR)
+        } else {
+            0.0
+        };
+        let reach = self.set_depth_m + previous_surface;
+        Engagement {
+            v_w_m_per_s: v_w,
+            reach_m: reach,
+            previous_wear_m: previous_wear,
+            free_depth_m: reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q)),
+        }
+    }
+
     /// Evaluates every force at `(t, y)`, solving the contact point.
     pub fn evaluate(&self, t: f64, y: &[f64], past: &Past<'_, Self>) -> Forces {
         let s = &self.structure;
         let q = Vec8::from_column_slice(&y[..NQ]);
         let v = Vec8::from_column_slice(&y[NQ..]);
-        let wheel_z = s.wheel_z.dot(&q);
-        let work_z = s.work_z.dot(&q);
-        let v_w = self.passes.feed_m_per_s + s.work_x.dot(&v) - s.wheel_x.dot(&v);
+        let e = self.engagement(t, &q, &v, past);
+        let v_w = e.v_w_m_per_s;
 
         let (contact, surface_m, wheel_wear_m) = if self.in_contact {
-            // Eq. (14): the surface this pass meets was left one pass earlier.
-            let previous_surface = if self.workpiece_regeneration {
-                past.aux(
-                    self.passes.previous_time(t, self.workpiece_length_m),
-                    aux::SURFACE,
-                )
-            } else {
-                0.0
-            };
-            // Eq. (15): the wheel profile now in contact was worn one revolution ago.
-            let previous_wear = if self.wheel_regeneration {
-                past.aux(t - self.wheel_delay_s, aux::WHEEL_WEAR)
-            } else {
-                0.0
-            };
-            let reach = self.set_depth_m + previous_surface;
-            let free_depth = reach - previous_wear - (wheel_z - work_z);
-            let (sol, warm) = self.law.solve(free_depth, v_w, self.warm.get());
+            let (sol, warm) = self.law.solve(e.free_depth_m, v_w, self.warm.get());
             self.warm.set(warm);
-            (sol, reach - sol.depth_m, previous_wear + sol.wear_m)
+            (sol, e.reach_m - sol.depth_m, e.previous_wear_m + sol.wear_m)
         } else {
             (ContactSolution::default(), 0.0, 0.0)
         };
@@ -512,6 +539,7 @@ impl Model {
             contact,
             f_t_n: self.force_ratio * contact.f_n_n,
             v_w_m_per_s: v_w,
+            free_depth_m: e.free_depth_m,
             // Eq. (11), with the z component shifted by π/2.
             f_w1x_n: self.unbalance_n * unbalance_sin,
             f_w1z_n: self.unbalance_n * unbalance_cos,
@@ -567,15 +595,45 @@ impl DelaySystem for Model {
         NY
     }
 
-    fn delays(&self) -> Vec<f64> {
+    /// τ_p reads the surface ζ (eq. 14), τ_s the wheel profile W (eq. 15).
+    fn delays(&self) -> Vec<Delay> {
         let mut d = Vec::new();
         if self.in_contact && self.workpiece_regeneration {
-            d.push(self.workpiece_delay_s);
+            d.push(Delay {
+                tau_s: self.workpiece_delay_s,
+                reads: Reads::Aux(aux::SURFACE),
+            });
         }
         if self.in_contact && self.wheel_regeneration {
-            d.push(self.wheel_delay_s);
+            d.push(Delay {
+                tau_s: self.wheel_delay_s,
+                reads: Reads::Aux(aux::WHEEL_WEAR),
+            });
         }
         d
+    }
+
+    /// A jump in ζ or W of Δ, not stepped onto, errs by about h·(k·Δ/m)/ω in the
+    /// displacement (k ≈ 1e7 N/m of process and contact, m ≈ 10 kg, ω ≈ 1e3 rad/s):
+    /// below 1e-17 m for Δ = 1e-15 m at h = 1e-4 s, far under the solver's error.
+    fn aux_jump_tolerance(&self, _j: usize) -> f64 {
+        AUX_JUMP_TOLERANCE_M
+    }
+
+    /// Contact holds while the free depth and the workpiece speed are positive
+    /// (eq. 13); where either changes sign the force has a kink.
+    fn event_dim(&self) -> usize {
+        if self.in_contact { 2 } else { 0 }
+    }
+
+    fn events(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
+        let q = Vec8::from_column_slice(&y[..NQ]);
+        let v = Vec8::from_column_slice(&y[NQ..]);
+        let e = self.engagement(t, &q, &v, past);
+        if let [free, speed] = out {
+            *free = e.free_depth_m;
+            *speed = e.v_w_m_per_s;
+        }
     }
 
     fn reads_delayed_state(&self) -> bool {
@@ -603,10 +661,15 @@ impl DelaySystem for Model {
         past: &Past<'_, Self>,
         dydt: &mut [f64],
         out: &mut [f64],
+        events: &mut [f64],
     ) {
         let f = self.evaluate(t, y, past);
         self.accelerate(y, &f, dydt);
         f.write_aux(out);
+        if let [free, speed] = events {
+            *free = f.free_depth_m;
+            *speed = f.v_w_m_per_s;
+        }
     }
 
     /// The machine at rest in equilibrium before the wheel meets the workpiece.

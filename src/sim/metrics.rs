@@ -24,7 +24,7 @@ pub struct PassMetrics {
 }
 
 /// Figures of a whole run.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct RunMetrics {
     pub mode: &'static str,
     pub passes: Vec<PassMetrics>,
@@ -41,6 +41,11 @@ pub struct RunMetrics {
     pub steps: u64,
     pub rejected_steps: u64,
     pub rhs_evaluations: u64,
+    /// Breaking points stepped onto, and those dropped as too weak or too many.
+    pub breaking_points: u64,
+    pub dropped_breaking_points: u64,
+    /// Losses and regains of contact located and stepped onto.
+    pub contact_events: u64,
     pub wall_s: f64,
 }
 
@@ -169,6 +174,9 @@ impl Metrics {
             steps: stats.accepted_steps,
             rejected_steps: stats.rejected_steps,
             rhs_evaluations: stats.rhs_evaluations,
+            breaking_points: stats.breaking_points,
+            dropped_breaking_points: stats.dropped_breaking_points,
+            contact_events: stats.events,
             wall_s,
             passes,
         }

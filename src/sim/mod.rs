@@ -11,9 +11,9 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-use crate::model::{Model, NQ, Vec8, dof};
+use crate::model::{Model, NQ, NY, Vec8, dof};
 use crate::scene::{Control, Event, Method, Mode, Scene};
-use crate::solver::{Dopri5, SolverError, Stats, StepControl};
+use crate::solver::{Dopri5, Past, SolverError, Stats, StepControl};
 
 #[derive(Debug, Error, PartialEq)]
 pub enum SimError {
@@ -228,6 +228,11 @@ impl Simulation {
             *self.solver.system_mut() = model;
             return self.solver.restart().map_err(|e| self.error(e));
         }
+        // On a breaking point inside a pass, take its right-hand side as a call of its
+        // own, so that a sample sees both sides of the jump there.
+        if self.solver.on_breaking_point() {
+            return self.solver.restart().map_err(|e| self.error(e));
+        }
         let next_pass = self.model().passes.end_s(self.model().workpiece_length_m);
         let t_end = self.scene.t_end_s;
         // A pass that ends (up to rounding) with the run is the run's end.
@@ -243,11 +248,32 @@ impl Simulation {
 
     /// The sample at the current instant.
     pub fn sample(&self) -> Sample {
+        self.sample_of(self.solver.t(), self.solver.y(), &self.solver.past())
+    }
+
+    /// Keeps the solver's dense output, for [`Simulation::sample_at`].
+    pub fn keep_dense_output(&mut self) {
+        self.solver.keep_dense_output();
+    }
+
+    /// The sample at `t` inside the last step, from the solver's dense output (see
+    /// [`Simulation::keep_dense_output`]): for comparing runs with different steps at
+    /// common times.
+    pub fn sample_at(&self, t: f64) -> Sample {
+        let mut y = [0.0; NY];
+        self.solver.interpolate(t, &mut y);
+        let past = if t == self.solver.t() {
+            self.solver.past()
+        } else {
+            self.solver.past_inside()
+        };
+        self.sample_of(t, &y, &past)
+    }
+
+    fn sample_of(&self, t: f64, y: &[f64], past: &Past<'_, Model>) -> Sample {
         let model = self.model();
         let s = &model.structure;
-        let t = self.solver.t();
-        let y = self.solver.y();
-        let f = model.evaluate(t, y, &self.solver.past());
+        let f = model.evaluate(t, y, past);
         let q = Vec8::from_column_slice(&y[..NQ]);
         let v = Vec8::from_column_slice(&y[NQ..]);
         let (x3, z3) = model.contact_point(&q, &f);

@@ -7,12 +7,41 @@
 //! Delayed values come from [`History`]: dense-output segments of the state and point
 //! samples of algebraic "aux" values, both trimmed to the largest delay, so memory is
 //! bounded however long the run.
+//!
+//! Discontinuities are stepped onto, never across (Bellen & Zennaro, *Numerical
+//! Methods for Delay Differential Equations*, 2003, ch. 4):
+//! * every restart (the start, and each change the caller makes to the system) records
+//!   both one-sided aux values; where a value jumps by more than the system's
+//!   tolerance, its image one delay later (for each delay that reads it) becomes a
+//!   breaking point, and so on from each breaking point reached. Delayed aux values
+//!   do not smooth out as delayed states do, so this goes on for the whole run;
+//! * sign changes of the system's event functions (loss and regain of contact) are
+//!   located on the dense output and stepped onto; their kinks propagate to
+//!   [`KINK_GENERATIONS`] delays;
+//! * delays that read the state have the classical breaking points `t0 + k·τ`,
+//!   `k ≤ 5`, each one order smoother than the last.
 
 mod history;
 
-pub use history::{History, Past};
+pub use history::{History, Past, Side};
 
 use thiserror::Error;
+
+/// What a delay reads one delay back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reads {
+    /// The state (from the dense output).
+    State,
+    /// The aux value with this index.
+    Aux(usize),
+}
+
+/// A constant delay and what it reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Delay {
+    pub tau_s: f64,
+    pub reads: Reads,
+}
 
 /// A delay-differential system `y'(t) = f(t, y(t), y(t - τ_1), …)`.
 ///
@@ -23,8 +52,8 @@ use thiserror::Error;
 pub trait DelaySystem {
     /// Length of the state vector.
     fn dim(&self) -> usize;
-    /// The constant delays, in seconds. Empty for an ODE.
-    fn delays(&self) -> Vec<f64>;
+    /// The constant delays. Empty for an ODE.
+    fn delays(&self) -> Vec<Delay>;
     /// Whether `rhs` reads delayed *states* (not only aux values). If it does not,
     /// no dense-output segments are stored.
     fn reads_delayed_state(&self) -> bool {
@@ -34,12 +63,17 @@ pub trait DelaySystem {
     fn aux_dim(&self) -> usize {
         0
     }
+    /// A jump in aux value `j` up to this size is not propagated as a breaking point
+    /// (its images cost less than the solver's error).
+    fn aux_jump_tolerance(&self, _j: usize) -> f64 {
+        0.0
+    }
     /// The right-hand side.
     fn rhs(&self, t: f64, y: &[f64], past: &Past<'_, Self>, dydt: &mut [f64]);
     /// The algebraic values at `(t, y)`.
     fn aux(&self, _t: f64, _y: &[f64], _past: &Past<'_, Self>, _out: &mut [f64]) {}
-    /// `rhs` and `aux` at the same point; a system whose two share their work (as a
-    /// contact solve) overrides it to do that work once.
+    /// `rhs`, `aux` and `events` at the same point; a system whose three share their
+    /// work (as a contact solve) overrides it to do that work once.
     fn rhs_and_aux(
         &self,
         t: f64,
@@ -47,13 +81,22 @@ pub trait DelaySystem {
         past: &Past<'_, Self>,
         dydt: &mut [f64],
         aux: &mut [f64],
+        events: &mut [f64],
     ) {
         self.rhs(t, y, past, dydt);
         self.aux(t, y, past, aux);
+        self.events(t, y, past, events);
     }
+    /// Number of event functions: where one changes sign, the right-hand side has a
+    /// kink or a jump (for example loss of contact), so the solver steps onto it.
+    fn event_dim(&self) -> usize {
+        0
+    }
+    /// The event functions at `(t, y)`.
+    fn events(&self, _t: f64, _y: &[f64], _past: &Past<'_, Self>, _out: &mut [f64]) {}
     /// Component `i` of the initial function (the state for `t ≤ t0`).
     fn initial_state(&self, t: f64, i: usize) -> f64;
-    /// Component `j` of the aux values for `t ≤ t0`.
+    /// Component `j` of the aux values for `t < t0`.
     fn initial_aux(&self, _t: f64, _j: usize) -> f64 {
         0.0
     }
@@ -62,10 +105,21 @@ pub trait DelaySystem {
 /// How the step size is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StepControl {
-    /// Constant step `h_s` (shortened only to land on stops and breaking points).
+    /// Constant step `h_s` on the grid `t0 + k·h_s`; a step that meets a stop or a
+    /// breaking point is split there, and the grid goes on after it.
     Fixed { h_s: f64 },
     /// Error-controlled steps with mixed tolerance `atol + rtol·|y|`, at most `h_max_s`.
     Adaptive { rtol: f64, atol: f64, h_max_s: f64 },
+}
+
+impl StepControl {
+    /// The step the control aims at: the fixed step or the largest adaptive one.
+    fn nominal_step_s(self) -> f64 {
+        match self {
+            StepControl::Fixed { h_s } => h_s,
+            StepControl::Adaptive { h_max_s, .. } => h_max_s,
+        }
+    }
 }
 
 /// Solver failures. Each names the simulated time at which it happened.
@@ -84,11 +138,19 @@ pub enum SolverError {
 }
 
 /// Counters of the work done so far.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Stats {
     pub accepted_steps: u64,
     pub rejected_steps: u64,
     pub rhs_evaluations: u64,
+    /// Breaking points stepped onto.
+    pub breaking_points: u64,
+    /// Breaking points not stepped onto because more than [`MAX_PENDING`] were
+    /// pending (the weakest are dropped), and the largest aux jump among them.
+    pub dropped_breaking_points: u64,
+    pub largest_dropped_jump: f64,
+    /// Sign changes of the event functions located and stepped onto.
+    pub events: u64,
 }
 
 // Butcher tableau of DOPRI5 (Hairer et al., Table II.5.2).
@@ -131,27 +193,164 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// Discontinuities of the initial function propagate as breaking points `t0 + k·τ`;
-/// each is one order smoother than the last, so beyond the method's order they no
-/// longer hurt accuracy (Bellen & Zennaro, *Numerical Methods for DDEs*, §3.1).
+/// Classical breaking points of delayed states: `t0 + k·τ` up to this `k`. Each is
+/// one order smoother than the last, so beyond the method's order they no longer
+/// hurt accuracy (Bellen & Zennaro 2003, §3.1).
 const BREAKING_ORDER: u32 = 5;
+/// Delays through which a kink is followed: that of a located event, and the
+/// derivative jumps that a jump in a delayed read leaves. Each generation is one
+/// order smoother in the state, so three take a jump in the first derivative to one
+/// in the fourth, which a step may cross at an error of O(h⁵), the method's own.
+pub const KINK_GENERATIONS: u8 = 3;
+/// Weight of a kink's image against its source, for dropping the weakest.
+const KINK_WEIGHT_FACTOR: f64 = 0.1;
+/// Weight of a located event: as strong as an aux jump 1e9 times the tolerance.
+const EVENT_WEIGHT: f64 = 1e9;
+/// Halvings of the steps next to an event. The contact law makes the force behave
+/// like `k3·g − K·g^(1/ε)` near a loss or regain of contact (g: the free depth,
+/// ε = 0.8), a weak singularity that leaves the step next to it with a local error
+/// of O(h^3.25) only. Steps that halve towards the event and double away from it
+/// (a graded mesh) make that error negligible: 2^-8 of the step gives a factor 1.5e-8.
+const EVENT_GRADING: i32 = 8;
+/// Pending breaking points kept at most. Jumps of the wheel profile hardly decay
+/// (each revolution removes a fraction λ·k of them), so in a long run their images
+/// would crowd every step; beyond this count the weakest is dropped and counted in
+/// [`Stats`].
+pub const MAX_PENDING: usize = 128;
+/// Two times closer than this fraction of the nominal step are taken as one.
+const SNAP: f64 = 1e-6;
 /// Fixed-point iterations allowed for a step longer than a delay.
 const MAX_DELAY_ITERATIONS: usize = 50;
+/// Illinois iterations allowed to locate an event.
+const MAX_EVENT_ITERATIONS: usize = 100;
+
+/// A time at which the right-hand side is not smooth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BreakingPoint {
+    t: f64,
+    /// Size of the aux jump whose image this is, over the system's tolerance; infinite
+    /// for the classical breaking points of delayed states, which are never dropped.
+    weight: f64,
+    /// Further delays through which a kink here propagates.
+    kink_generations: u8,
+    /// The event function that changes sign here.
+    event: Option<usize>,
+    /// An event or the image of one: the weak singularity of the contact law is here
+    /// too (a delayed read meets it), so the steps around it are graded.
+    singular: bool,
+}
+
+impl BreakingPoint {
+    fn merged(self, other: BreakingPoint) -> BreakingPoint {
+        BreakingPoint {
+            t: self.t,
+            weight: self.weight.max(other.weight),
+            kink_generations: self.kink_generations.max(other.kink_generations),
+            event: self.event.or(other.event),
+            singular: self.singular || other.singular,
+        }
+    }
+}
+
+/// The pending breaking points, in time order, with the closest merged, and the
+/// points of the graded mesh around an event (smooth there, so landing on one needs
+/// no restart; each lives one step, so they do not count against [`MAX_PENDING`]).
+#[derive(Debug, Default)]
+struct BreakingPoints {
+    pending: Vec<BreakingPoint>,
+    mesh: Vec<f64>,
+}
+
+impl BreakingPoints {
+    fn insert(&mut self, b: BreakingPoint, snap: f64, stats: &mut Stats) {
+        let i = self.pending.partition_point(|p| p.t < b.t - snap);
+        match self.pending.get_mut(i) {
+            Some(p) if p.t <= b.t + snap => *p = p.merged(b),
+            _ => self.pending.insert(i, b),
+        }
+        if self.pending.len() > MAX_PENDING {
+            let weakest = self
+                .pending
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.weight.total_cmp(&b.1.weight))
+                .map(|(i, _)| i);
+            if let Some(w) = weakest {
+                let dropped = self.pending.remove(w);
+                stats.dropped_breaking_points += 1;
+                stats.largest_dropped_jump = stats.largest_dropped_jump.max(dropped.weight);
+            }
+        }
+    }
+
+    fn insert_mesh(&mut self, t: f64) {
+        let i = self.mesh.partition_point(|&m| m < t);
+        self.mesh.insert(i, t);
+    }
+
+    /// The first place to land after `t`, and the event that changes sign there.
+    fn next_after(&self, t: f64) -> Option<(f64, Option<usize>)> {
+        let b = self.pending.iter().find(|b| b.t > t);
+        let m = self.mesh.iter().copied().find(|&m| m > t);
+        match (b, m) {
+            (Some(b), Some(m)) if m < b.t => Some((m, None)),
+            (Some(b), _) => Some((b.t, b.event)),
+            (None, m) => m.map(|m| (m, None)),
+        }
+    }
+
+    /// Removes what lies up to `t` (within `snap`) and returns the breaking points
+    /// among it merged into one at `t`.
+    fn take_up_to(&mut self, t: f64, snap: f64) -> Option<BreakingPoint> {
+        let m = self.mesh.partition_point(|&m| m <= t + snap);
+        self.mesh.drain(..m);
+        let n = self.pending.partition_point(|b| b.t <= t + snap);
+        let first = self.pending.drain(..n).reduce(BreakingPoint::merged);
+        first.map(|b| BreakingPoint { t, ..b })
+    }
+}
 
 /// The integrator together with the system it integrates and that system's past.
 pub struct Dopri5<S: DelaySystem> {
     sys: S,
     control: StepControl,
+    t0: f64,
     t: f64,
     y: Vec<f64>,
     k: [Vec<f64>; 7],
     y_stage: Vec<f64>,
     y_new: Vec<f64>,
     aux: Vec<f64>,
+    /// Scratch dense output of the step being tried (for locating events).
     dense: Vec<f64>,
+    /// Whether `dense` holds the coefficients of the step just tried.
+    dense_is_current: bool,
+    /// Keep the continuous extension of each accepted step for [`Dopri5::interpolate`].
+    dense_output: bool,
+    /// The last accepted step and its continuous extension (with `dense_output`, or
+    /// for systems that read delayed states).
+    last_step: history::Segment,
     history: History,
+    delays: Vec<Delay>,
     min_delay: f64,
-    breaking_points: Vec<f64>,
+    breaking_points: BreakingPoints,
+    /// The breaking point the solver stands on while the right-hand side there is
+    /// still the left-hand one (the next step or a restart takes the right side).
+    landed: Option<BreakingPoint>,
+    /// Fixed steps: the index of the last grid point reached.
+    grid_index: u64,
+    /// Event functions at the current point, at the end of the step being tried, and
+    /// a scratch copy; the sign each has on the current interval.
+    events: Vec<f64>,
+    events_new: Vec<f64>,
+    events_scratch: Vec<f64>,
+    events_middle: Vec<f64>,
+    /// The event functions at the start of the step before, its size, and whether the
+    /// solver restarted since (the three values then lie on different pieces).
+    events_before: Vec<f64>,
+    h_before: f64,
+    restarted_since_step: bool,
+    event_positive: Vec<bool>,
     h: f64,
     err_old: f64,
     stats: Stats,
@@ -162,56 +361,166 @@ impl<S: DelaySystem> Dopri5<S> {
     pub fn new(sys: S, t0: f64, control: StepControl) -> Result<Self, SolverError> {
         let n = sys.dim();
         let delays = sys.delays();
-        let max_delay = delays.iter().copied().fold(0.0, f64::max);
-        let min_delay = delays.iter().copied().fold(f64::INFINITY, f64::min);
-        let mut breaking_points: Vec<f64> = delays
-            .iter()
-            .flat_map(|&tau| (1..=BREAKING_ORDER).map(move |k| t0 + f64::from(k) * tau))
-            .collect();
-        breaking_points.sort_by(f64::total_cmp);
-        breaking_points.dedup();
+        let max_delay = delays.iter().map(|d| d.tau_s).fold(0.0, f64::max);
+        let mut stats = Stats::default();
+        let mut breaking_points = BreakingPoints::default();
+        let snap = SNAP * control.nominal_step_s();
+        for d in delays.iter().filter(|d| d.reads == Reads::State) {
+            for k in 1..=BREAKING_ORDER {
+                let b = BreakingPoint {
+                    t: t0 + f64::from(k) * d.tau_s,
+                    weight: f64::INFINITY,
+                    kink_generations: 0,
+                    event: None,
+                    singular: false,
+                };
+                breaking_points.insert(b, snap, &mut stats);
+            }
+        }
         let y = (0..n).map(|i| sys.initial_state(t0, i)).collect();
         let h = match control {
             StepControl::Fixed { h_s } => h_s,
             StepControl::Adaptive { h_max_s, .. } => (1e-3 * h_max_s).max(1e-12),
         };
-        let history = History::new(t0, n, sys.aux_dim(), max_delay);
+        let (m, ne) = (sys.aux_dim(), sys.event_dim());
+        let mut history = History::new(t0, n, m, max_delay);
+        // The initial function is the left-hand value at t0; the restart below adds
+        // the right-hand one.
+        let initial_aux: Vec<f64> = (0..m).map(|j| sys.initial_aux(t0, j)).collect();
+        history.record_left(t0, &initial_aux);
         let mut solver = Self {
             control,
+            t0,
             t: t0,
             y,
             k: std::array::from_fn(|_| vec![0.0; n]),
             y_stage: vec![0.0; n],
             y_new: vec![0.0; n],
-            aux: vec![0.0; sys.aux_dim()],
+            aux: vec![0.0; m],
             dense: vec![0.0; 5 * n],
+            dense_is_current: false,
+            dense_output: false,
+            last_step: history::Segment {
+                t: t0,
+                h: 0.0,
+                coefficients: vec![0.0; 5 * n],
+            },
             history,
-            min_delay,
+            min_delay: f64::INFINITY,
+            delays,
             breaking_points,
+            landed: None,
+            grid_index: 0,
+            events: vec![0.0; ne],
+            events_new: vec![0.0; ne],
+            events_scratch: vec![0.0; ne],
+            events_middle: vec![0.0; ne],
+            events_before: vec![0.0; ne],
+            h_before: h,
+            restarted_since_step: true,
+            event_positive: vec![false; ne],
             h,
             err_old: 1e-4,
-            stats: Stats::default(),
+            stats,
             sys,
         };
         solver.restart()?;
         Ok(solver)
     }
 
-    /// Re-evaluates the derivative and aux values at the current point. Call it after
-    /// changing the system (a new pass, a new set depth), since the FSAL derivative
-    /// of the last step belongs to the old system.
+    fn snap(&self) -> f64 {
+        SNAP * self.control.nominal_step_s()
+    }
+
+    /// Takes the right-hand side at the current point: re-evaluates the derivative and
+    /// the aux values there and records the aux values as the right-hand limit. Call
+    /// it after changing the system (a new pass, a new set depth), since the FSAL
+    /// derivative of the last step belongs to the old system. Each aux value that
+    /// jumps here makes its images one delay later breaking points.
     pub fn restart(&mut self) -> Result<(), SolverError> {
         // A changed system may have other delays: the history keeps the longest span
         // asked for, so that nothing a delay can reach is dropped.
-        let delays = self.sys.delays();
+        self.delays = self.sys.delays();
         self.history
-            .widen(delays.iter().copied().fold(0.0, f64::max));
-        self.min_delay = delays.iter().copied().fold(f64::INFINITY, f64::min);
-        let past = Past::new(&self.sys, &self.history, None);
-        self.sys
-            .rhs_and_aux(self.t, &self.y, &past, &mut self.k[0], &mut self.aux);
+            .widen(self.delays.iter().map(|d| d.tau_s).fold(0.0, f64::max));
+        self.min_delay = self
+            .delays
+            .iter()
+            .map(|d| d.tau_s)
+            .fold(f64::INFINITY, f64::min);
+        let past = Past::new(&self.sys, &self.history, None, Side::Right);
+        self.sys.rhs_and_aux(
+            self.t,
+            &self.y,
+            &past,
+            &mut self.k[0],
+            &mut self.aux,
+            &mut self.events,
+        );
         self.stats.rhs_evaluations += 1;
-        self.history.record_aux(self.t, &self.aux);
+        self.restarted_since_step = true;
+        if !self.events.is_empty() {
+            // The event just stepped onto sits at zero: it keeps the sign it was given
+            // on landing. The others take the sign of their right-hand value.
+            let crossed = self.landed.and_then(|b| b.event);
+            for (i, (e, positive)) in self
+                .events
+                .iter()
+                .zip(self.event_positive.iter_mut())
+                .enumerate()
+            {
+                if Some(i) != crossed {
+                    *positive = *e > 0.0;
+                }
+            }
+        }
+        let landed = self.landed.take();
+        let snap = self.snap();
+        let t = self.t;
+        let left = self.history.record_right(t, &self.aux);
+        for d in &self.delays {
+            let Reads::Aux(j) = d.reads else { continue };
+            let (jump, scale) = left.map_or((0.0, 0.0), |l| {
+                (
+                    (self.aux[j] - l[j]).abs(),
+                    self.aux[j].abs().max(l[j].abs()),
+                )
+            });
+            // Below the system's tolerance, or at rounding level, a jump is none.
+            let tolerance = self.sys.aux_jump_tolerance(j).max(1e-12 * scale);
+            let image = if jump > tolerance {
+                // The delayed read jumps there, so the derivative jumps too and comes
+                // back smoother: follow it as a kink for a few generations.
+                Some(BreakingPoint {
+                    t: t + d.tau_s,
+                    weight: jump / tolerance,
+                    kink_generations: KINK_GENERATIONS,
+                    event: None,
+                    singular: false,
+                })
+            } else {
+                landed
+                    .filter(|b| b.kink_generations > 0)
+                    .map(|b| BreakingPoint {
+                        t: t + d.tau_s,
+                        weight: KINK_WEIGHT_FACTOR * b.weight,
+                        kink_generations: b.kink_generations - 1,
+                        event: None,
+                        singular: b.singular,
+                    })
+            };
+            if let Some(b) = image {
+                self.breaking_points.insert(b, snap, &mut self.stats);
+                if b.singular {
+                    let h = self.control.nominal_step_s();
+                    for k in 1..=EVENT_GRADING {
+                        let d = h * 0.5f64.powi(k);
+                        self.breaking_points.insert_mesh(b.t - d);
+                        self.breaking_points.insert_mesh(b.t + d);
+                    }
+                }
+            }
+        }
         if self.k[0].iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
@@ -231,7 +540,8 @@ impl<S: DelaySystem> Dopri5<S> {
     pub fn y(&self) -> &[f64] {
         &self.y
     }
-    /// The derivative at the current point.
+    /// The derivative at the current point (its left-hand value on a breaking point
+    /// not yet restarted from).
     pub fn dydt(&self) -> &[f64] {
         &self.k[0]
     }
@@ -245,9 +555,42 @@ impl<S: DelaySystem> Dopri5<S> {
     pub fn stats(&self) -> Stats {
         self.stats
     }
-    /// The past as the system sees it, for evaluating outputs at the current point.
+    /// The past as the system sees it at the current point: on a breaking point not
+    /// yet restarted from, as the step that ended there saw it (left-hand limits).
     pub fn past(&self) -> Past<'_, S> {
-        Past::new(&self.sys, &self.history, None)
+        let side = if self.landed.is_some() {
+            Side::Left
+        } else {
+            Side::Right
+        };
+        Past::new(&self.sys, &self.history, None, side)
+    }
+    /// Keeps the continuous extension of every accepted step from now on, for
+    /// [`Dopri5::interpolate`] (it costs a few percent).
+    pub fn keep_dense_output(&mut self) {
+        self.dense_output = true;
+    }
+    /// The state at `t` inside the last accepted step, from its continuous extension
+    /// (exactly the step's end value at its end); needs [`Dopri5::keep_dense_output`]
+    /// unless the system reads delayed states.
+    pub fn interpolate(&self, t: f64, out: &mut [f64]) {
+        if t == self.t {
+            out.copy_from_slice(&self.y);
+        } else {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = self.last_step.eval(t, i);
+            }
+        }
+    }
+    /// The past as seen from inside the last accepted step (where no delayed read
+    /// meets a jump).
+    pub fn past_inside(&self) -> Past<'_, S> {
+        Past::new(&self.sys, &self.history, None, Side::Right)
+    }
+    /// Whether the solver stands on a breaking point whose right-hand side it has not
+    /// yet taken (the next step or [`Dopri5::restart`] takes it).
+    pub fn on_breaking_point(&self) -> bool {
+        self.landed.is_some()
     }
     /// Memory held by the history, in stored `f64` values.
     pub fn history_len(&self) -> usize {
@@ -260,27 +603,18 @@ impl<S: DelaySystem> Dopri5<S> {
 
     /// Takes one accepted step, landing exactly on `t_stop` if it is within reach.
     pub fn step(&mut self, t_stop: f64) -> Result<(), SolverError> {
-        let n = self.y.len();
+        if self.landed.is_some() {
+            self.restart()?;
+        }
         loop {
-            let h_wanted = match self.control {
-                StepControl::Fixed { h_s } => h_s,
-                StepControl::Adaptive { h_max_s, .. } => self.h.min(h_max_s),
-            };
-            // Aux values are sampled only at step ends, so a step must not reach past
-            // the newest sample when read back one delay later.
-            let h_wanted = if self.sys.aux_dim() > 0 {
-                h_wanted.min(self.min_delay)
-            } else {
-                h_wanted
-            };
-            let target = self.next_target(t_stop);
-            let lands = self.t + h_wanted * (1.0 + 1e-9) >= target;
-            let h = if lands { target - self.t } else { h_wanted };
+            let (target, target_event) = self.next_target(t_stop);
+            let (h, lands, on_grid) = self.plan(target);
             if h <= 1e-14 * self.t.abs().max(1.0) {
                 return Err(SolverError::StepSizeUnderflow { t: self.t });
             }
 
             self.attempt(h)?;
+            self.dense_is_current = false;
 
             let err = match self.control {
                 StepControl::Fixed { .. } => 0.0,
@@ -300,24 +634,87 @@ impl<S: DelaySystem> Dopri5<S> {
                 self.stats.rejected_steps += 1;
                 continue;
             }
+            // An event inside the step: step onto it instead.
+            let ended_on_event = if lands { target_event } else { None };
+            if !self.events.is_empty()
+                && let Some(root) = self.locate_event(h, ended_on_event)
+            {
+                let b = BreakingPoint {
+                    t: root.t,
+                    weight: EVENT_WEIGHT,
+                    kink_generations: KINK_GENERATIONS,
+                    event: Some(root.event),
+                    singular: true,
+                };
+                let snap = self.snap();
+                self.breaking_points.insert(b, snap, &mut self.stats);
+                // Steps halving towards the event (see [`EVENT_GRADING`]).
+                let before = root.t - self.t;
+                for k in 1..=EVENT_GRADING {
+                    self.breaking_points
+                        .insert_mesh(root.t - before * 0.5f64.powi(k));
+                }
+                self.stats.events += 1;
+                continue;
+            }
 
             // Step accepted.
             let t_new = if lands { target } else { self.t + h };
+            if self.dense_output || self.sys.reads_delayed_state() {
+                let mut coefficients = std::mem::take(&mut self.last_step.coefficients);
+                if self.dense_is_current {
+                    // Locating events computed this step's coefficients already.
+                    std::mem::swap(&mut coefficients, &mut self.dense);
+                } else {
+                    self.dense_coefficients(h, &mut coefficients);
+                }
+                self.last_step = history::Segment {
+                    t: self.t,
+                    h,
+                    coefficients,
+                };
+            }
             if self.sys.reads_delayed_state() {
-                let mut dense = std::mem::take(&mut self.dense);
-                self.dense_coefficients(h, &mut dense);
-                self.history.push_segment(self.t, h, &dense);
-                self.dense = dense;
+                self.history
+                    .push_segment(self.t, h, &self.last_step.coefficients);
             }
             self.t = t_new;
             std::mem::swap(&mut self.y, &mut self.y_new);
             self.k.swap(0, 6);
-            self.history.record_aux(self.t, &self.aux);
+            self.events_before.copy_from_slice(&self.events);
+            self.h_before = h;
+            self.restarted_since_step = false;
+            std::mem::swap(&mut self.events, &mut self.events_new);
+            for (i, (e, positive)) in self
+                .events
+                .iter()
+                .zip(self.event_positive.iter_mut())
+                .enumerate()
+            {
+                *positive = if Some(i) == ended_on_event {
+                    !*positive
+                } else {
+                    *e > 0.0
+                };
+            }
+            self.history.record_left(self.t, &self.aux);
             self.history.trim(self.t);
             self.stats.accepted_steps += 1;
+            if on_grid {
+                self.grid_index += 1;
+            }
             if lands {
-                while self.breaking_points.first().is_some_and(|&b| b <= self.t) {
-                    self.breaking_points.remove(0);
+                self.landed = self.breaking_points.take_up_to(self.t, self.snap());
+                if self.landed.is_some() {
+                    self.stats.breaking_points += 1;
+                }
+                if ended_on_event.is_some() {
+                    // Steps doubling away from the event (see [`EVENT_GRADING`]).
+                    let h_nominal = self.control.nominal_step_s();
+                    for k in 1..=EVENT_GRADING {
+                        self.breaking_points
+                            .insert_mesh(self.t + h_nominal * 0.5f64.powi(k));
+                    }
                 }
             }
             if let StepControl::Adaptive { .. } = self.control {
@@ -325,21 +722,184 @@ impl<S: DelaySystem> Dopri5<S> {
                 let fac =
                     (err.max(1e-10).powf(0.17) / self.err_old.powf(0.04) / 0.9).clamp(0.2, 10.0);
                 self.err_old = err.max(1e-4);
-                if !lands || h >= h_wanted * 0.999 {
+                if !lands || h >= self.h.min(self.control.nominal_step_s()) * 0.999 {
                     self.h = h / fac;
                 }
             }
-            debug_assert_eq!(self.y.len(), n);
             return Ok(());
         }
     }
 
-    fn next_target(&self, t_stop: f64) -> f64 {
-        self.breaking_points
-            .iter()
-            .copied()
-            .find(|&b| b > self.t * (1.0 + 1e-15) + 1e-15)
-            .map_or(t_stop, |b| b.min(t_stop))
+    /// The next place to land: the caller's stop or the next breaking point before it
+    /// (a breaking point within the snap of the stop is the stop), and the event that
+    /// changes sign there, if any.
+    fn next_target(&self, t_stop: f64) -> (f64, Option<usize>) {
+        let snap = self.snap();
+        match self.breaking_points.next_after(self.t + snap) {
+            Some((t, event)) if t < t_stop - snap => (t, event),
+            Some((t, event)) if t <= t_stop + snap => (t_stop, event),
+            _ => (t_stop, None),
+        }
+    }
+
+    /// The step to try towards `target`: its size, whether it lands on `target`, and
+    /// whether it reaches the next point of the fixed grid.
+    fn plan(&self, target: f64) -> (f64, bool, bool) {
+        match self.control {
+            StepControl::Fixed { h_s } => {
+                let natural = self.t0 + (self.grid_index + 1) as f64 * h_s;
+                let snap = self.snap();
+                if target <= natural + snap {
+                    (target - self.t, true, target >= natural - snap)
+                } else {
+                    (natural - self.t, false, true)
+                }
+            }
+            StepControl::Adaptive { h_max_s, .. } => {
+                // Aux values are sampled only at step ends, so a step must not reach
+                // past the newest sample when read back one delay later.
+                let mut h = self.h.min(h_max_s);
+                if self.sys.aux_dim() > 0 {
+                    h = h.min(self.min_delay);
+                }
+                if self.t + h * (1.0 + 1e-9) >= target {
+                    (target - self.t, true, false)
+                } else {
+                    (h, false, false)
+                }
+            }
+        }
+    }
+
+    /// Looks for sign changes of the event functions over the step just computed
+    /// (skipping `skip`, the event the step was aimed at), at its end and at its
+    /// midpoint on the dense output, so that an excursion shorter than the step but
+    /// longer than half of it is not missed. Returns the earliest change strictly
+    /// inside the step, located by the Illinois method (Hairer, Nørsett & Wanner,
+    /// §II.6). A change at the very start of the step is a value that sat on zero: the
+    /// step stands and the sign is taken as it ends.
+    fn locate_event(&mut self, h: f64, skip: Option<usize>) -> Option<EventRoot> {
+        // The last stage left the event values at the step's end in `events_new`.
+        let t_end = self.t + h;
+        let look_inside = self.events_may_cross_inside(h);
+        let changed_at_end =
+            (0..self.events.len()).any(|i| (self.events_new[i] > 0.0) != self.event_positive[i]);
+        if !look_inside && !changed_at_end {
+            return None;
+        }
+        let mut dense = std::mem::take(&mut self.dense);
+        self.dense_coefficients(h, &mut dense);
+        self.dense_is_current = true;
+        let segment = history::Segment {
+            t: self.t,
+            h,
+            coefficients: dense,
+        };
+        if look_inside {
+            self.events_on_dense(&segment, 0.5);
+            std::mem::swap(&mut self.events_middle, &mut self.events_scratch);
+        }
+        let snap = self.snap();
+        let mut earliest: Option<EventRoot> = None;
+        for i in 0..self.events.len() {
+            if Some(i) == skip {
+                continue;
+            }
+            let positive = self.event_positive[i];
+            let start =
+                if positive { 1.0 } else { -1.0 } * self.events[i].abs().max(f64::MIN_POSITIVE);
+            let middle = if look_inside {
+                self.events_middle[i]
+            } else {
+                start
+            };
+            let bracket = if (middle > 0.0) != positive {
+                Some((0.0, start, 0.5, middle))
+            } else if (self.events_new[i] > 0.0) != positive {
+                Some((0.5, middle, 1.0, self.events_new[i]))
+            } else {
+                None
+            };
+            let Some((a, fa, b, fb)) = bracket else {
+                continue;
+            };
+            let theta = self.illinois(&segment, i, (a, fa), (b, fb));
+            let t = self.t + theta * h;
+            if t > self.t + snap && t < t_end - snap && earliest.is_none_or(|e| t < e.t) {
+                earliest = Some(EventRoot { t, event: i });
+            }
+        }
+        self.dense = segment.coefficients;
+        earliest
+    }
+
+    /// Whether an event function may change sign twice inside the step of size `h`,
+    /// so that its ends alone would not show it. To do so it must travel its distance
+    /// from zero and back within the step, a second difference of about 8·|g|; while
+    /// both ends lie farther from zero than twice the first and second differences of
+    /// the last two steps (on one smooth piece), it cannot.
+    fn events_may_cross_inside(&self, h: f64) -> bool {
+        if self.restarted_since_step {
+            return true;
+        }
+        let ratio = h / self.h_before;
+        (0..self.events.len()).any(|i| {
+            let (before, start, end) = (self.events_before[i], self.events[i], self.events_new[i]);
+            let slope = end - start;
+            let curvature = slope - (start - before) * ratio;
+            start.abs().min(end.abs()) <= 2.0 * (slope.abs() + curvature.abs())
+        })
+    }
+
+    /// The event functions at `θ` along the step's dense output, into the scratch.
+    fn events_on_dense(&mut self, segment: &history::Segment, theta: f64) {
+        let t = segment.t + theta * segment.h;
+        for (k, y) in self.y_stage.iter_mut().enumerate() {
+            *y = segment.eval(t, k);
+        }
+        let past = Past::new(&self.sys, &self.history, None, Side::Right);
+        self.sys
+            .events(t, &self.y_stage, &past, &mut self.events_scratch);
+    }
+
+    /// The root of event `i` in the bracket `(θa, g(θa))`, `(θb, g(θb))` (values of
+    /// opposite signs) along the step's dense output. Returns the end of the final
+    /// bracket on the new side, so that the step that lands there holds the old sign
+    /// throughout.
+    fn illinois(
+        &mut self,
+        segment: &history::Segment,
+        i: usize,
+        (mut a, mut fa): (f64, f64),
+        (mut b, mut fb): (f64, f64),
+    ) -> f64 {
+        let mut last_side = 0i8;
+        for _ in 0..MAX_EVENT_ITERATIONS {
+            if b - a <= 1e-13 {
+                break;
+            }
+            let c = (a * fb - b * fa) / (fb - fa);
+            let c = if c > a && c < b { c } else { 0.5 * (a + b) };
+            self.events_on_dense(segment, c);
+            let fc = self.events_scratch[i];
+            if fc == 0.0 || (fc > 0.0) == (fb > 0.0) {
+                (b, fb) = (c, fc);
+                if last_side == -1 {
+                    fa *= 0.5;
+                }
+                last_side = -1;
+                if fc == 0.0 {
+                    break;
+                }
+            } else {
+                (a, fa) = (c, fc);
+                if last_side == 1 {
+                    fb *= 0.5;
+                }
+                last_side = 1;
+            }
+        }
+        b
     }
 
     /// Computes the stages of a step of size `h` into `k[1..7]` and `y_new`. When the
@@ -376,7 +936,10 @@ impl<S: DelaySystem> Dopri5<S> {
 
     fn stages(&mut self, h: f64, provisional: Option<&history::Segment>) {
         let (t, n) = (self.t, self.y.len());
-        let past = Past::new(&self.sys, &self.history, provisional);
+        // Interior stages read the interval's inside; the last two, at t + h, read
+        // left-hand limits there (see [`Side`]).
+        let past = Past::new(&self.sys, &self.history, provisional, Side::Right);
+        let past_end = Past::new(&self.sys, &self.history, provisional, Side::Left);
         let (k0, rest) = self.k.split_at_mut(1);
         let [k2, k3, k4, k5, k6, k7] = rest else {
             unreachable!("seven stages")
@@ -392,7 +955,7 @@ impl<S: DelaySystem> Dopri5<S> {
             &mut k7[..n],
         );
         let (y, ys, yn) = (&self.y[..n], &mut self.y_stage[..n], &mut self.y_new[..n]);
-        let aux = &mut self.aux;
+        let (aux, events) = (&mut self.aux, &mut self.events_new);
         let sys = &self.sys;
         for i in 0..n {
             ys[i] = y[i] + h * A21 * k1[i];
@@ -414,14 +977,14 @@ impl<S: DelaySystem> Dopri5<S> {
             ys[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        sys.rhs(t + h, ys, &past, k6);
+        sys.rhs(t + h, ys, &past_end, k6);
         for i in 0..n {
             yn[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        // The last stage is the next step's first (FSAL) and its aux values are the
-        // ones recorded if the step is accepted.
-        sys.rhs_and_aux(t + h, yn, &past, k7, aux);
+        // The last stage is the next step's first (FSAL); its aux values are the ones
+        // recorded if the step is accepted, its event values those at the step's end.
+        sys.rhs_and_aux(t + h, yn, &past_end, k7, aux, events);
         self.stats.rhs_evaluations += 6;
     }
 
@@ -465,4 +1028,11 @@ impl<S: DelaySystem> Dopri5<S> {
                     + D7 * k[6][i]);
         }
     }
+}
+
+/// A located sign change of an event function.
+#[derive(Debug, Clone, Copy)]
+struct EventRoot {
+    t: f64,
+    event: usize,
 }
