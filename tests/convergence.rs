@@ -62,8 +62,8 @@ fn adaptive_runs_converge_monotonically_as_the_tolerance_falls() {
 /// With a quarter of the bearing damping the run chatters and loses contact about
 /// fifty times: each loss and regain is located and stepped onto, with steps graded
 /// towards it, and the differences still fall. Near the events the contact law's
-/// a^ε leaves an error floor of a few 1e-6 µm (docs/model.md §5), so the ratio is
-/// lower there than the method's order.
+/// a^ε is weakly singular (docs/model.md §5), so the ratio there is lower than the
+/// method's order.
 #[test]
 fn runs_that_lose_contact_converge_with_located_events() {
     let sc = scene("what-if-low-bearing-damping.toml");
@@ -72,7 +72,7 @@ fn runs_that_lose_contact_converge_with_located_events() {
     let c = convergence::study(&sc).unwrap();
     for q in ["z_rel_um", "f_n_n", "depth_um"] {
         let q = get(&c, q);
-        assert!(q.ratio > 2.0, "{q:?}");
+        assert!(q.ratio > 4.0, "{q:?}");
     }
     assert!(get(&c, "z_rel_um").difference_1 < 1e-4);
 }

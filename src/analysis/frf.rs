@@ -46,6 +46,8 @@ pub struct Frf {
 const WINDOW_S: f64 = 0.05;
 /// The sweep amplitude is taken once two successive windows agree this closely.
 const STEADY_REL: f64 = 1e-7;
+/// Samples of the response per period in each window.
+const SAMPLES_PER_PERIOD: f64 = 32.0;
 /// Give up waiting for a steady state after this much simulated time.
 const MAX_SETTLE_S: f64 = 20.0;
 
@@ -137,26 +139,34 @@ pub fn sweep_amplitude(scene: &Scene, axis: Axis, f_hz: f64) -> Result<f64, FrfE
         source,
     };
     let mut solver = Dopri5::new(model, 0.0, step_control(scene)).map_err(err)?;
+    solver.keep_dense_output();
     let periods = (WINDOW_S * f_hz).ceil().max(1.0);
     let window = periods / f_hz;
     let omega = 2.0 * PI * f_hz;
-    let response = |s: &Dopri5<Model>| port.dot(&Vec8::from_column_slice(&s.y()[..NQ]));
+    // The response at equally spaced times of each window (a whole number of periods),
+    // read from the dense output: the rectangle rule is exact for the first Fourier
+    // coefficient of a periodic signal sampled so (to aliasing of the 32nd harmonic),
+    // whatever steps the solver took.
+    let samples = (SAMPLES_PER_PERIOD * periods) as u64;
+    let dt = window / samples as f64;
+    let mut y = vec![0.0; solver.y().len()];
     let mut previous = f64::NAN;
-    let mut k = 0.0;
+    let mut k = 0u64;
     loop {
-        k += 1.0;
-        let end = k * window;
+        let end = (k + 1) as f64 * window;
         let (mut sin_sum, mut cos_sum) = (0.0, 0.0);
-        let (mut t0, mut x0) = (solver.t(), response(&solver));
-        while solver.t() < end {
-            solver.step(end).map_err(err)?;
-            let (t1, x1) = (solver.t(), response(&solver));
-            let dt = t1 - t0;
-            sin_sum += 0.5 * dt * (x0 * (omega * t0).sin() + x1 * (omega * t1).sin());
-            cos_sum += 0.5 * dt * (x0 * (omega * t0).cos() + x1 * (omega * t1).cos());
-            (t0, x0) = (t1, x1);
+        for j in 0..samples {
+            let t = k as f64 * window + j as f64 * dt;
+            while solver.t() < t {
+                solver.step(end).map_err(err)?;
+            }
+            solver.interpolate(t, &mut y);
+            let x = port.dot(&Vec8::from_column_slice(&y[..NQ]));
+            sin_sum += x * (omega * t).sin();
+            cos_sum += x * (omega * t).cos();
         }
-        let amplitude = 2.0 / window * sin_sum.hypot(cos_sum);
+        k += 1;
+        let amplitude = 2.0 / samples as f64 * sin_sum.hypot(cos_sum);
         if (amplitude - previous).abs() <= STEADY_REL * amplitude || end >= MAX_SETTLE_S {
             return Ok(amplitude);
         }

@@ -386,6 +386,48 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     write(out, "report.md", &markdown(r))
 }
 
+/// How far the figures can be trusted: the paper runs at the paper's step and two
+/// halvings of it (`vibrogrind converge`).
+fn accuracy_section(md: &mut String, r: &Reproduction) {
+    let _ = writeln!(md, "## Numerical accuracy\n");
+    let _ = writeln!(
+        md,
+        "Each paper run at the paper's fixed step h = 1e-4 s and at h/2 and h/4, compared at \
+         common times (`vibrogrind converge`): the largest differences over the run, their \
+         ratio (2^5 = 32 for a 5th-order method), the lowest ratio around the pass starts and \
+         the Richardson estimate of the error of the figures in this report.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| run | quantity | h vs h/2 | h/2 vs h/4 | ratio | at pass starts | error at h |\n|---|---|---|---|---|---|---|"
+    );
+    for (name, c) in &r.accuracy {
+        for q in &c.quantities {
+            let local = q
+                .lowest_ratio_at_pass_starts
+                .map_or("–".to_string(), |v| format!("{v:.1}"));
+            let error = q
+                .error_estimate
+                .map_or("not converging".to_string(), |e| format!("{e:.1e}"));
+            let _ = writeln!(
+                md,
+                "| {name} | {} | {:.2e} | {:.2e} | {:.1} | {local} | {error} |",
+                q.quantity, q.difference_1, q.difference_2, q.ratio
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nPer-pass figures are integrated from the samples by the trapezoidal rule (2nd \
+         order), hence their lower ratio. The β map's corner (its largest amplitude and \
+         frequency) cuts intermittently: every loss and regain of contact is located and \
+         stepped onto, but the contact law (F ∝ a^ε) is weakly singular there, so the order \
+         drops and the paper's step is far less accurate than in the paper runs; its \
+         figures carry the error shown, and a study of such cases needs a smaller step \
+         (check it with `vibrogrind converge`).\n"
+    );
+}
+
 fn markdown(r: &Reproduction) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# vibrogrind against the paper\n");
@@ -421,6 +463,8 @@ fn markdown(r: &Reproduction) -> String {
          complete pass has 1.2× the RMS of the first spark-out pass; a difference between the \
          modes counts above 1 %.\n"
     );
+
+    accuracy_section(&mut md, r);
 
     let _ = writeln!(md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
     let _ = writeln!(

@@ -12,6 +12,7 @@ use std::time::Instant;
 use serde::Serialize;
 use thiserror::Error;
 
+use super::convergence::{self, Convergence};
 use super::frf::{self, Frf, FrfError};
 use crate::model::Axis;
 use crate::scene::{Mode, Scene, SceneError};
@@ -124,6 +125,8 @@ pub struct Reproduction {
     /// The paper runs with less bearing damping (`scenes/what-if-low-bearing-damping.toml`).
     pub what_if_conventional: RunMetrics,
     pub what_if_vibratory: RunMetrics,
+    /// Refinement studies of the two paper runs: how far the figures can be trusted.
+    pub accuracy: Vec<(&'static str, Convergence)>,
     /// Wall time per case, summed over its jobs (s).
     pub timings: Vec<(String, f64)>,
     pub wall_s: f64,
@@ -380,7 +383,20 @@ pub fn reproduce(scenes: &Path, opts: Options) -> Result<Reproduction, Reproduce
         eprintln!();
     }
     let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
-    assemble(&plan, &jobs, results, start.elapsed().as_secs_f64())
+    let mut vibratory = plan.base.clone();
+    vibratory.mode = Mode::Vibratory;
+    let corner = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let mut map_corner = plan.map_scene(corner(&plan.map_amps_um), corner(&plan.map_freqs_hz));
+    map_corner.mode = Mode::Vibratory;
+    let accuracy = vec![
+        ("conventional", convergence::study(&plan.base)?),
+        ("vibratory", convergence::study(&vibratory)?),
+        ("β map corner", convergence::study(&map_corner)?),
+    ];
+    let mut rep = assemble(&plan, &jobs, results, start.elapsed().as_secs_f64())?;
+    rep.accuracy = accuracy;
+    rep.wall_s = start.elapsed().as_secs_f64();
+    Ok(rep)
 }
 
 fn assemble(
@@ -479,6 +495,7 @@ fn assemble(
         beta_map,
         what_if_conventional: what_if.0.ok_or_else(missing)?,
         what_if_vibratory: what_if.1.ok_or_else(missing)?,
+        accuracy: Vec::new(),
         timings,
         wall_s,
         claims: Vec::new(),
@@ -557,8 +574,14 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             Verdict::Disagrees
         },
         reason: "With Table 1's damping the regenerative loop is only weakly unstable: the \
-                 linearised loop gives at most ~15 % growth per pass near 186 Hz, while the \
-                 spark-out depth, and with it the process stiffness, falls pass by pass."
+                 linearised loop gives at most ~15 % growth per pass near 186 Hz. The \
+                 spark-out depth falls pass by pass, which raises the process stiffness \
+                 k_p = ε·C·a^(ε−1) (ε − 1 < 0) and with it the loop gain, so the loop does \
+                 not calm down as the depth falls. But the per-pass RMS of the total relative \
+                 z motion is dominated by the forced unbalance response and the start \
+                 transient, so a slow regenerative growth does not show in it within 1 s: \
+                 this verdict rests on weak evidence, and a linear gain per pass is the test \
+                 to use."
             .to_string()
             + &what_if,
     });
@@ -603,7 +626,11 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             100.0 * gyro[1]
         ),
         verdict: if worst < 0.05 { Verdict::Agrees } else { Verdict::Disagrees },
-        reason: "J·ω0/l4² = 52 N·s/m, small against 970–1840 N·s/m of bearing damping.".into(),
+        reason: "J·ω0/l4² = 52 N·s/m, small against 970–1840 N·s/m of bearing damping: it \
+                 hardly moves the forces or the removal, but the spark-out RMS it is judged \
+                 by is small (about 0.06 µm in the last pass), so a few nanometres of change \
+                 reach the 5 % threshold of this verdict."
+            .into(),
     });
     let sweep = &r.depth_sweep;
     let betas: Vec<f64> = sweep

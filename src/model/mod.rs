@@ -615,7 +615,7 @@ impl DelaySystem for Model {
 
     /// A jump in ζ or W of Δ, not stepped onto, errs by about h·(k·Δ/m)/ω in the
     /// displacement (k ≈ 1e7 N/m of process and contact, m ≈ 10 kg, ω ≈ 1e3 rad/s):
-    /// below 1e-17 m for Δ = 1e-15 m at h = 1e-4 s, far under the solver's error.
+    /// about 1e-16 m for Δ = 1e-15 m at h = 1e-4 s, far under the solver's error.
     fn aux_jump_tolerance(&self, _j: usize) -> f64 {
         AUX_JUMP_TOLERANCE_M
     }

@@ -235,8 +235,8 @@ struct BreakingPoint {
     kink_generations: u8,
     /// The event function that changes sign here.
     event: Option<usize>,
-    /// An event or the image of one: the weak singularity of the contact law is here
-    /// too (a delayed read meets it), so the steps around it are graded.
+    /// An event or the first image of one: the weak singularity of the contact law is
+    /// here too (a delayed read meets it), so the steps around it are graded.
     singular: bool,
 }
 
@@ -506,7 +506,9 @@ impl<S: DelaySystem> Dopri5<S> {
                         weight: KINK_WEIGHT_FACTOR * b.weight,
                         kink_generations: b.kink_generations - 1,
                         event: None,
-                        singular: b.singular,
+                        // The singularity itself comes back one delay later; past
+                        // that it is weaker by the process gain each time.
+                        singular: b.singular && b.kink_generations == KINK_GENERATIONS,
                     })
             };
             if let Some(b) = image {
