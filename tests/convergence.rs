@@ -9,9 +9,9 @@
 
 mod common;
 
-use common::scene;
+use common::{samples, scene};
 use vibrogrind::analysis::convergence::{self, Convergence, QuantityConvergence};
-use vibrogrind::scene::{Method, Mode, Scene};
+use vibrogrind::scene::{Method, Mode};
 use vibrogrind::sim::{self, Sample};
 
 fn get<'a>(c: &'a Convergence, name: &str) -> &'a QuantityConvergence {
@@ -75,12 +75,6 @@ fn runs_that_lose_contact_converge_with_located_events() {
         assert!(q.ratio > 4.0, "{q:?}");
     }
     assert!(get(&c, "z_rel_um").difference_1 < 1e-4);
-}
-
-fn samples(sc: &Scene, mode: Mode) -> Vec<Sample> {
-    let mut out = Vec::new();
-    sim::run(sc, mode, 1, |s| out.push(*s)).unwrap();
-    out
 }
 
 /// The converged conventional run keeps grinding through every pass start: about

@@ -1,22 +1,14 @@
 //! Physics invariants of the grinder model: symmetry, energy, static deflection,
 //! frequency response, determinism and bounded memory.
 
-use std::path::Path;
+mod common;
 
+use common::{samples, scene};
 use vibrogrind::analysis::frf;
 use vibrogrind::model::{Axis, Model, NQ, Structure, TestForce, Vec8, dof};
-use vibrogrind::scene::{Method, Mode, Scene};
-use vibrogrind::sim::{self, Sample, Simulation};
+use vibrogrind::scene::{Method, Mode};
+use vibrogrind::sim::{self, Simulation};
 use vibrogrind::solver::{Dopri5, MAX_PENDING, StepControl};
-
-fn scene(name: &str) -> Scene {
-    Scene::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenes")
-            .join(name),
-    )
-    .unwrap()
-}
 
 #[test]
 fn mass_stiffness_and_damping_are_symmetric_and_the_gyroscopic_matrix_is_skew() {
@@ -141,12 +133,6 @@ fn frequency_response_refuses_a_machine_in_contact() {
         frf::frequency_response(&sc, Axis::Z, &[100.0], 1),
         Err(frf::FrfError::NotIdle)
     );
-}
-
-fn samples(sc: &Scene, mode: Mode) -> Vec<Sample> {
-    let mut out = Vec::new();
-    sim::run(sc, mode, 1, |s| out.push(*s)).unwrap();
-    out
 }
 
 #[test]

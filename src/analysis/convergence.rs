@@ -124,7 +124,7 @@ fn trajectory(scene: &Scene, mode: Mode, output_step_s: f64) -> Result<Trajector
         // Output times inside the step just taken, from its dense output (before a
         // pass start changes the model).
         while sim.t() > before && k as f64 * output_step_s <= sim.t() {
-            out.push(&sim.sample_at(k as f64 * output_step_s));
+            out.push(&sim.sample_at(k as f64 * output_step_s)?);
             k += 1;
         }
         metrics.add(&sim.sample());

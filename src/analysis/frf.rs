@@ -160,7 +160,7 @@ pub fn sweep_amplitude(scene: &Scene, axis: Axis, f_hz: f64) -> Result<f64, FrfE
             while solver.t() < t {
                 solver.step(end).map_err(err)?;
             }
-            solver.interpolate(t, &mut y);
+            solver.interpolate(t, &mut y).map_err(err)?;
             let x = port.dot(&Vec8::from_column_slice(&y[..NQ]));
             sin_sum += x * (omega * t).sin();
             cos_sum += x * (omega * t).cos();

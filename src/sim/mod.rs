@@ -259,15 +259,17 @@ impl Simulation {
     /// The sample at `t` inside the last step, from the solver's dense output (see
     /// [`Simulation::keep_dense_output`]): for comparing runs with different steps at
     /// common times.
-    pub fn sample_at(&self, t: f64) -> Sample {
+    pub fn sample_at(&self, t: f64) -> Result<Sample, SimError> {
         let mut y = [0.0; NY];
-        self.solver.interpolate(t, &mut y);
+        self.solver
+            .interpolate(t, &mut y)
+            .map_err(|e| self.error(e))?;
         let past = if t == self.solver.t() {
             self.solver.past()
         } else {
             self.solver.past_inside()
         };
-        self.sample_of(t, &y, &past)
+        Ok(self.sample_of(t, &y, &past))
     }
 
     fn sample_of(&self, t: f64, y: &[f64], past: &Past<'_, Model>) -> Sample {

@@ -327,13 +327,37 @@ impl History {
         value
     }
 
+    /// The next sample beyond `from` in direction `step` (±1) that lies inside the
+    /// same smooth piece (a jump pair has two equal times) and at least `spacing`
+    /// from it, within the scan budget.
+    fn next_node(
+        ts: &[f64],
+        from: usize,
+        step: isize,
+        spacing: f64,
+        scanned: &mut usize,
+    ) -> Option<usize> {
+        let mut c = from;
+        while *scanned < 2 * STENCIL_SCAN {
+            let next = c.checked_add_signed(step).filter(|&n| n < ts.len())?;
+            if ts[next] == ts[c] {
+                return None;
+            }
+            c = next;
+            *scanned += 1;
+            if (ts[c] - ts[from]).abs() >= spacing {
+                return Some(c);
+            }
+        }
+        None
+    }
+
     /// The interpolation nodes for a read between samples `left` and `right`: up to
     /// [`STENCIL`] samples, taken alternately on each side from the smooth piece that
     /// holds the interval (never across a jump pair), and at least half the interval
     /// apart, so that the clusters of short steps at breaking points and around events
     /// do not make the polynomial oscillate.
     fn stencil(ts: &[f64], left: usize, right: usize) -> ([usize; STENCIL], usize) {
-        let len = ts.len();
         let interval = if right > left {
             ts[right] - ts[left]
         } else if left > 0 {
@@ -348,42 +372,22 @@ impl History {
             nodes[1] = right;
             count = 2;
         }
-        let (mut leftmost, mut rightmost) = (left, right);
-        let (mut next_left, mut next_right) = (Some(left), Some(right));
+        // The outermost node on each side and where its scan goes on from.
+        let mut sides = [(left, true), (right, true)];
         let mut scanned = 0;
-        while count < STENCIL && (next_left.is_some() || next_right.is_some()) {
-            if let Some(from) = next_left {
-                // Step left while inside the piece: ts[c] == ts[c + 1] is a jump pair.
-                next_left = None;
-                let mut c = from;
-                while c > 0 && ts[c - 1] != ts[c] && scanned < 2 * STENCIL_SCAN {
-                    c -= 1;
-                    scanned += 1;
-                    if ts[leftmost] - ts[c] >= spacing {
-                        nodes[count] = c;
-                        count += 1;
-                        leftmost = c;
-                        next_left = Some(c);
-                        break;
-                    }
+        while count < STENCIL && sides.iter().any(|s| s.1) {
+            for (side, step) in [(0, -1isize), (1, 1)] {
+                let (outermost, open) = sides[side];
+                if count == STENCIL || !open {
+                    continue;
                 }
-            }
-            if count == STENCIL {
-                break;
-            }
-            if let Some(from) = next_right {
-                next_right = None;
-                let mut c = from;
-                while c + 1 < len && ts[c + 1] != ts[c] && scanned < 2 * STENCIL_SCAN {
-                    c += 1;
-                    scanned += 1;
-                    if ts[c] - ts[rightmost] >= spacing {
+                match Self::next_node(ts, outermost, step, spacing, &mut scanned) {
+                    Some(c) => {
                         nodes[count] = c;
                         count += 1;
-                        rightmost = c;
-                        next_right = Some(c);
-                        break;
+                        sides[side] = (c, true);
                     }
+                    None => sides[side].1 = false,
                 }
             }
         }

@@ -135,6 +135,10 @@ pub enum SolverError {
         "the step at t = {t} s is longer than a delay and its fixed-point iteration did not converge; use a shorter step"
     )]
     DelayIteration { t: f64 },
+    #[error(
+        "no dense output to read at t = {t} s: it is kept only after keep_dense_output(), inside the last step"
+    )]
+    NoDenseOutput { t: f64 },
 }
 
 /// Counters of the work done so far.
@@ -146,9 +150,8 @@ pub struct Stats {
     /// Breaking points stepped onto.
     pub breaking_points: u64,
     /// Breaking points not stepped onto because more than [`MAX_PENDING`] were
-    /// pending (the weakest are dropped), and the largest aux jump among them.
+    /// pending (the weakest are dropped).
     pub dropped_breaking_points: u64,
-    pub largest_dropped_jump: f64,
     /// Sign changes of the event functions located and stepped onto.
     pub events: u64,
 }
@@ -276,9 +279,8 @@ impl BreakingPoints {
                 .min_by(|a, b| a.1.weight.total_cmp(&b.1.weight))
                 .map(|(i, _)| i);
             if let Some(w) = weakest {
-                let dropped = self.pending.remove(w);
+                self.pending.remove(w);
                 stats.dropped_breaking_points += 1;
-                stats.largest_dropped_jump = stats.largest_dropped_jump.max(dropped.weight);
             }
         }
     }
@@ -575,14 +577,20 @@ impl<S: DelaySystem> Dopri5<S> {
     /// The state at `t` inside the last accepted step, from its continuous extension
     /// (exactly the step's end value at its end); needs [`Dopri5::keep_dense_output`]
     /// unless the system reads delayed states.
-    pub fn interpolate(&self, t: f64, out: &mut [f64]) {
+    pub fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SolverError> {
         if t == self.t {
             out.copy_from_slice(&self.y);
-        } else {
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = self.last_step.eval(t, i);
-            }
+            return Ok(());
         }
+        let step = &self.last_step;
+        let kept = self.dense_output || self.sys.reads_delayed_state();
+        if !kept || step.h <= 0.0 || t < step.t || t > self.t {
+            return Err(SolverError::NoDenseOutput { t });
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = step.eval(t, i);
+        }
+        Ok(())
     }
     /// The past as seen from inside the last accepted step (where no delayed read
     /// meets a jump).
