@@ -1,5 +1,8 @@
 //! Helpers shared by the integration tests.
 
+// Each test crate uses a part of them.
+#![allow(dead_code)]
+
 use std::path::{Path, PathBuf};
 
 use vibrogrind::scene::{Mode, Scene};

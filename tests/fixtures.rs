@@ -1,0 +1,104 @@
+//! Same numbers before and after a change that should not move them: the metrics of
+//! every shipped scene (what `summary --json` prints, wall times left out) and every
+//! tenth sample of a short compare run (what the recording's frames carry), against
+//! the files in `tests/fixtures/`. A change that moves a number on purpose writes
+//! them anew with `VIBROGRIND_UPDATE_FIXTURES=1 cargo test --release --test fixtures`
+//! and says in its commit message why the numbers moved.
+
+mod common;
+
+use serde_json::{Value, json};
+use vibrogrind::analysis::relief;
+use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::sim::{self, Sample};
+
+fn without_wall_times(v: &mut Value) {
+    match v {
+        Value::Object(map) => {
+            map.remove("wall_s");
+            map.values_mut().for_each(without_wall_times);
+        }
+        Value::Array(items) => items.iter_mut().for_each(without_wall_times),
+        _ => {}
+    }
+}
+
+/// Compares `value` with the fixture `name`, or writes it when asked to. The text is
+/// compared: serde_json writes each f64 in its shortest exact form, so equal text is
+/// equal numbers (parsing it back need not be exact).
+fn check(name: &str, value: &Value) {
+    let path = common::root("tests/fixtures").join(name);
+    let text = serde_json::to_string_pretty(value).expect("serialisable") + "\n";
+    if std::env::var_os("VIBROGRIND_UPDATE_FIXTURES").is_some() {
+        std::fs::write(&path, text).expect("fixture written");
+        return;
+    }
+    let stored = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e} (write it with VIBROGRIND_UPDATE_FIXTURES=1)",
+            path.display()
+        )
+    });
+    if let Some((i, (now, before))) = text
+        .lines()
+        .zip(stored.lines())
+        .enumerate()
+        .find(|(_, (a, b))| a != b)
+    {
+        panic!(
+            "{name}:{}: now `{now}`, fixture `{before}`; if the change is meant, write the \
+             fixtures anew (VIBROGRIND_UPDATE_FIXTURES=1) and say why in the commit",
+            i + 1
+        );
+    }
+    assert_eq!(text.lines().count(), stored.lines().count(), "{name}: length differs");
+}
+
+/// The metrics of a scene as `summary --json` reports them (both modes and β for a
+/// compare scene).
+fn metrics(scene: &Scene) -> Value {
+    let mut v = if scene.compare {
+        serde_json::to_value(relief::compare(scene).expect("runs")).expect("serialisable")
+    } else {
+        serde_json::to_value(sim::run(scene, scene.mode, usize::MAX, |_| {}).expect("runs"))
+            .expect("serialisable")
+    };
+    without_wall_times(&mut v);
+    v
+}
+
+#[test]
+fn every_shipped_scene_gives_the_metrics_of_its_fixture() {
+    let dir = common::root("scenes");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("scenes/")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 8, "{names:?}");
+    for name in names {
+        let scene = common::scene(&name);
+        check(&name.replace(".toml", ".json"), &metrics(&scene));
+    }
+}
+
+fn row(s: &Sample) -> Value {
+    json!([
+        s.t_s, s.pass, s.q, s.v, s.x_rel_m, s.z_rel_m, s.f_n_n, s.f_t_n, s.f_w1x_n, s.f_w1z_n,
+        s.f_w2_n, s.f_gx_n, s.f_gz_n, s.depth_m, s.v_w_m_per_s, s.surface_m, s.wheel_wear_m
+    ])
+}
+
+#[test]
+fn a_short_compare_run_gives_the_samples_of_its_fixture() {
+    let mut scene = common::scene("paper-compare.toml");
+    scene.t_end_s = 0.05;
+    let mut runs = serde_json::Map::new();
+    for mode in [Mode::Conventional, Mode::Vibratory] {
+        let mut rows = Vec::new();
+        sim::run(&scene, mode, 10, |s| rows.push(row(s))).expect("runs");
+        runs.insert(mode.name().to_string(), Value::Array(rows));
+    }
+    check("paper-compare-samples.json", &Value::Object(runs));
+}
