@@ -9,12 +9,54 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use vibrogrind::analysis::{convergence, frf, relief, report, reproduce};
 use vibrogrind::model::{Axis, Model};
 use vibrogrind::scene::{self, Mode, Scene};
 use vibrogrind::sim::{self, Pace, RunMetrics, Sample, Simulation, StreamOptions};
 use vibrogrind::viz::{self, Target, VizOptions};
+
+/// A progress bar on stderr for a library job that reports `(done, total)`: hidden
+/// until the job has run for a second, then the share done and the time left.
+struct Bar {
+    bar: ProgressBar,
+}
+
+impl Bar {
+    fn new() -> Self {
+        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template("[{bar:30}] {percent:>3}%  {elapsed} so far, {eta} left")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        Self { bar }
+    }
+
+    /// The callback the library reports to.
+    fn progress(&self) -> sim::Progress {
+        let bar = self.bar.clone();
+        let start = Instant::now();
+        let shown = AtomicBool::new(false);
+        sim::Progress::new(move |done, total| {
+            if !shown.load(Ordering::Relaxed) {
+                if start.elapsed().as_secs_f64() < 1.0 {
+                    return;
+                }
+                shown.store(true, Ordering::Relaxed);
+                bar.set_draw_target(ProgressDrawTarget::stderr());
+            }
+            // Thousandths, as the bar counts in whole numbers.
+            bar.set_length((total * 1000.0) as u64);
+            bar.set_position((done * 1000.0) as u64);
+        })
+    }
+
+    /// Clears the bar, if it was shown, for the lines that follow.
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
 
 /// The scene `vibrogrind` runs when given no command.
 const FLAGSHIP_SCENE: &str = "scenes/paper-compare.toml";
@@ -258,11 +300,12 @@ fn run(args: &RunArgs) -> Result<()> {
         !args.no_controls && std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
     let (command_tx, command_rx) = crossbeam_channel::unbounded();
     let (status_tx, status_rx) = crossbeam_channel::bounded(1);
+    let bar = Bar::new();
     let opts = StreamOptions {
         modes,
         pace,
         stop,
-        progress: !panel && (!live || recording.fallback.is_some()),
+        progress: (!panel && (!live || recording.fallback.is_some())).then(|| bar.progress()),
         commands: panel.then_some((command_rx, status_tx)),
     };
     let viz_opts = VizOptions {
@@ -274,6 +317,7 @@ fn run(args: &RunArgs) -> Result<()> {
         std::thread::spawn(move || crate::panel::run(&command_tx, &status_rx, exaggerate))
     });
     let streamed = viz::record(&recording.stream, &scene, &opts, &viz_opts);
+    bar.finish();
     // The panel ends when the stream's status channel closes.
     drop(opts);
     if let Some(handle) = panel_thread {
@@ -550,12 +594,15 @@ fn frequency_response(
 }
 
 fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
+    let bar = Bar::new();
     let opts = reproduce::Options {
         quick,
         threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        progress: true,
+        progress: Some(bar.progress()),
     };
-    let rep = reproduce::reproduce(scenes, opts)?;
+    let rep = reproduce::reproduce(scenes, opts);
+    bar.finish();
+    let rep = rep?;
     report::write_report(&rep, out)
         .with_context(|| format!("cannot write the report into {}", out.display()))?;
     let rrd = out.join("reproduce.rrd");

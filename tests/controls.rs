@@ -37,7 +37,7 @@ fn live(scene: Scene, pace: Pace) -> Live {
             modes: vec![scene.mode],
             pace,
             stop: Arc::default(),
-            progress: false,
+            progress: None,
             commands: Some((command_rx, status_tx)),
         };
         let (tx, rx) = bounded(1 << 20);
@@ -201,7 +201,7 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
         modes: vec![Mode::Conventional],
         pace: Pace::Max,
         stop: Arc::default(),
-        progress: false,
+        progress: None,
         commands: None,
     };
     let streamed = vibrogrind::viz::record(&rec, &s, &opts, &Default::default()).unwrap();

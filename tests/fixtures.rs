@@ -51,7 +51,11 @@ fn check(name: &str, value: &Value) {
             i + 1
         );
     }
-    assert_eq!(text.lines().count(), stored.lines().count(), "{name}: length differs");
+    assert_eq!(
+        text.lines().count(),
+        stored.lines().count(),
+        "{name}: length differs"
+    );
 }
 
 /// The metrics of a scene as `summary --json` reports them (both modes and β for a
@@ -85,8 +89,23 @@ fn every_shipped_scene_gives_the_metrics_of_its_fixture() {
 
 fn row(s: &Sample) -> Value {
     json!([
-        s.t_s, s.pass, s.q, s.v, s.x_rel_m, s.z_rel_m, s.f_n_n, s.f_t_n, s.f_w1x_n, s.f_w1z_n,
-        s.f_w2_n, s.f_gx_n, s.f_gz_n, s.depth_m, s.v_w_m_per_s, s.surface_m, s.wheel_wear_m
+        s.t_s,
+        s.pass,
+        s.q,
+        s.v,
+        s.x_rel_m,
+        s.z_rel_m,
+        s.f_n_n,
+        s.f_t_n,
+        s.f_w1x_n,
+        s.f_w1z_n,
+        s.f_w2_n,
+        s.f_gx_n,
+        s.f_gz_n,
+        s.depth_m,
+        s.v_w_m_per_s,
+        s.surface_m,
+        s.wheel_wear_m
     ])
 }
 

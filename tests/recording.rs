@@ -34,7 +34,7 @@ fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions
         modes,
         pace,
         stop,
-        progress: false,
+        progress: None,
         commands: None,
     }
 }

@@ -94,7 +94,7 @@ fn every_claim_has_a_computed_verdict_and_a_reason_when_it_disagrees() {
     let opts = Options {
         quick: true,
         threads: 2,
-        progress: false,
+        progress: None,
     };
     let rep = reproduce::reproduce(&root().join("scenes"), opts).unwrap();
     assert_eq!(rep.claims.len(), 8);

@@ -16,7 +16,7 @@ use super::convergence::{self, Convergence};
 use super::frf::{self, Frf, FrfError};
 use crate::model::Axis;
 use crate::scene::{Mode, Scene, SceneError};
-use crate::sim::{self, RunMetrics, Sample, SimError};
+use crate::sim::{self, Progress, RunMetrics, Sample, SimError};
 
 #[derive(Debug, Error)]
 pub enum ReproduceError {
@@ -38,12 +38,13 @@ pub mod paper {
 }
 
 /// How the cases are run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Options {
     /// A reduced set of cases, for the tests.
     pub quick: bool,
     pub threads: usize,
-    pub progress: bool,
+    /// Told the number of finished cases after each.
+    pub progress: Option<Progress>,
 }
 
 /// A run with its samples (every `SAMPLE_EVERY`-th, for plots and CSV).
@@ -366,22 +367,13 @@ pub fn reproduce(scenes: &Path, opts: Options) -> Result<Reproduction, Reproduce
                         r[i] = Some((done, wall));
                     }
                     let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                    if opts.progress && (n * 30 / jobs.len() != (n - 1) * 30 / jobs.len()) {
-                        let filled = n * 30 / jobs.len();
-                        eprint!(
-                            "\r[{}{}] {n}/{} cases",
-                            "#".repeat(filled),
-                            " ".repeat(30 - filled),
-                            jobs.len()
-                        );
+                    if let Some(p) = &opts.progress {
+                        p.report(n as f64, jobs.len() as f64);
                     }
                 }
             });
         }
     });
-    if opts.progress {
-        eprintln!();
-    }
     let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
     let mut vibratory = plan.base.clone();
     vibratory.mode = Mode::Vibratory;

@@ -7,6 +7,7 @@ mod stream;
 pub use metrics::{Metrics, PassMetrics, RunMetrics};
 pub use stream::{Command, Frame, Pace, Status, StreamOptions, Streamed, stream};
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use thiserror::Error;
@@ -14,6 +15,27 @@ use thiserror::Error;
 use crate::model::{Model, NQ, NY, Vec8, dof};
 use crate::scene::{Control, Event, Method, Mode, Scene};
 use crate::solver::{Dopri5, Past, SolverError, Stats, StepControl};
+
+/// How far a long job has come, reported as `(done, total)` (simulated seconds of a
+/// run, or finished cases of a reproduction). The library only calls it; the binary
+/// draws the bar.
+#[derive(Clone)]
+pub struct Progress(Arc<dyn Fn(f64, f64) + Send + Sync>);
+
+impl Progress {
+    pub fn new(report: impl Fn(f64, f64) + Send + Sync + 'static) -> Self {
+        Self(Arc::new(report))
+    }
+    pub fn report(&self, done: f64, total: f64) {
+        (self.0)(done, total);
+    }
+}
+
+impl std::fmt::Debug for Progress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Progress(..)")
+    }
+}
 
 #[derive(Debug, Error, PartialEq)]
 pub enum SimError {

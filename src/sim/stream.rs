@@ -2,7 +2,6 @@
 //! advanced side by side (always the one that lags), and every sample goes out as a
 //! plain [`Frame`] over a bounded channel, paced to a chosen speed.
 
-use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -11,7 +10,7 @@ use std::collections::VecDeque;
 
 use crossbeam_channel::{Receiver, Sender};
 
-use super::{Metrics, RunMetrics, Sample, SimError, Simulation};
+use super::{Metrics, Progress, RunMetrics, Sample, SimError, Simulation};
 use crate::scene::{Control, ControlState, Event, Mode, Scene};
 
 /// What the simulation thread sends; no viewer types.
@@ -104,8 +103,8 @@ pub struct StreamOptions {
     pub pace: Pace,
     /// Set (for example by Ctrl-C) to end the run early; frames sent so far stand.
     pub stop: Arc<AtomicBool>,
-    /// Draw a progress bar on stderr once the run has taken a second.
-    pub progress: bool,
+    /// Told the simulated time reached after every step.
+    pub progress: Option<Progress>,
     /// Commands from a control panel, and where to report the status.
     pub commands: Option<(Receiver<Command>, Sender<Status>)>,
 }
@@ -209,7 +208,6 @@ pub fn stream(
     let mut message = None;
     let mut last_status = (Instant::now(), 0.0);
     let mut recorded_offset = 0.0;
-    let mut progress = Progress::new(opts.progress, scene.t_end_s);
     let mut interrupted_at_s = None;
     let mut queue_peak = 0;
     let mut quit = false;
@@ -306,9 +304,10 @@ pub fn stream(
                 std::thread::sleep(ahead);
             }
         }
-        progress.show(start, t);
+        if let Some(p) = &opts.progress {
+            p.report(t, scene.t_end_s);
+        }
     }
-    progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
     let mut metrics = Vec::new();
     let applied = lanes
@@ -483,50 +482,4 @@ fn announce_pass(lane: &Lane, tx: &Sender<Frame>) -> bool {
         warning: false,
     })
     .is_ok()
-}
-
-/// A one-line progress bar on stderr, drawn only for runs longer than a second.
-struct Progress {
-    enabled: bool,
-    t_end_s: f64,
-    last: Option<Instant>,
-}
-
-impl Progress {
-    fn new(enabled: bool, t_end_s: f64) -> Self {
-        Self {
-            enabled,
-            t_end_s,
-            last: None,
-        }
-    }
-
-    fn show(&mut self, start: Instant, t_s: f64) {
-        if !self.enabled || start.elapsed() < Duration::from_secs(1) {
-            return;
-        }
-        if self
-            .last
-            .is_some_and(|l| l.elapsed() < Duration::from_millis(200))
-        {
-            return;
-        }
-        self.last = Some(Instant::now());
-        let done = (t_s / self.t_end_s).clamp(0.0, 1.0);
-        let filled = (done * 30.0).round() as usize;
-        eprint!(
-            "\r[{}{}] {:>3.0}%  t = {t_s:.3} s of {} s",
-            "#".repeat(filled),
-            " ".repeat(30 - filled),
-            done * 100.0,
-            self.t_end_s
-        );
-        let _ = std::io::stderr().flush();
-    }
-
-    fn finish(&self) {
-        if self.last.is_some() {
-            eprintln!();
-        }
-    }
 }
