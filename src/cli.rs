@@ -564,7 +564,7 @@ fn frequency_response(
         AxisArg::Z => Axis::Z,
     };
     let freqs = frf::frequency_grid(from, to, step)?;
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     let result = frf::frequency_response(&scene, axis, &freqs, threads)
         .with_context(|| format!("frequency response of {}", path.display()))?;
     let mut table = String::from("freq_hz,amp_sweep_m_per_n,amp_modal_m_per_n\n");
@@ -597,10 +597,10 @@ fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
     let bar = Bar::new();
     let opts = reproduce::Options {
         quick,
-        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
         progress: Some(bar.progress()),
     };
-    let rep = reproduce::reproduce(scenes, opts);
+    let rep = reproduce::reproduce(scenes, &opts);
     bar.finish();
     let rep = rep?;
     report::write_report(&rep, out)

@@ -1,6 +1,9 @@
 //! Live controls driven through the command channel: pause, changes at the next step,
 //! refused values, exact replay of a recorded run, and lesson events in a recording.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::Path;
 use std::sync::Arc;
 use std::thread;
@@ -231,7 +234,7 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
         if path == "/events" {
             let text = rerun::TextLog::descriptor_text().component;
             for t in chunk.iter_slices::<String>(text) {
-                texts.extend(t.iter().map(|s| s.to_string()));
+                texts.extend(t.iter().map(ToString::to_string));
             }
         }
     }

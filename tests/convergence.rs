@@ -7,6 +7,9 @@
 //! start's jump in ζ was smeared by interpolation across it, and F_n read zero on
 //! both sides of every pass start from 0.3 s on.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use common::{samples, scene};

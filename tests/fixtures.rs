@@ -5,6 +5,9 @@
 //! them anew with `VIBROGRIND_UPDATE_FIXTURES=1 cargo test --release --test fixtures`
 //! and says in its commit message why the numbers moved.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use serde_json::{Value, json};

@@ -1,6 +1,9 @@
 //! Physics invariants of the grinder model: symmetry, energy, static deflection,
 //! frequency response, determinism and bounded memory.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use common::{samples, scene};

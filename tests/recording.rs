@@ -2,6 +2,9 @@
 //! hold every sample with the simulation's own values, compare mode holds both
 //! machines, an interrupted run still decodes, and the pinned CLI verifies the files.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;

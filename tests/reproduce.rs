@@ -1,6 +1,9 @@
 //! `vibrogrind reproduce --quick`: the report's structure, and the physics that must
 //! hold whatever the parameters.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::Path;
 use std::process::Command;
 
@@ -96,7 +99,7 @@ fn every_claim_has_a_computed_verdict_and_a_reason_when_it_disagrees() {
         threads: 2,
         progress: None,
     };
-    let rep = reproduce::reproduce(&root().join("scenes"), opts).unwrap();
+    let rep = reproduce::reproduce(&root().join("scenes"), &opts).unwrap();
     assert_eq!(rep.claims.len(), 8);
     for c in &rep.claims {
         assert!(!c.model.is_empty());

@@ -2,6 +2,9 @@
 //! with the error its header promises (`# error: …`, and `# line: N` where the error
 //! must point at a line).
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

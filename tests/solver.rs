@@ -1,5 +1,8 @@
 //! The Dormand–Prince solver on textbook problems with known solutions.
 
+// Tests may unwrap: a failure is the test failing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use vibrogrind::solver::{Delay, DelaySystem, Dopri5, Past, Reads, StepControl};
 
 /// y'' = −y as a first-order system; y = cos t.

@@ -438,7 +438,7 @@ fn markdown(r: &Reproduction) -> String {
          Model and parameters: `docs/model.md`.\n",
         if r.quick { " --quick" } else { "" },
         r.wall_s,
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
     );
     let _ = writeln!(md, "## The paper's claims and what the model gives\n");
     let _ = writeln!(md, "| claim | paper | model | verdict |\n|---|---|---|---|");

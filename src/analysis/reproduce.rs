@@ -347,7 +347,7 @@ fn final_rms(m: &RunMetrics) -> f64 {
 }
 
 /// Runs every case with the scenes in `scenes` (the shipped `scenes/` folder).
-pub fn reproduce(scenes: &Path, opts: Options) -> Result<Reproduction, ReproduceError> {
+pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, ReproduceError> {
     let start = Instant::now();
     let plan = Plan::new(scenes, opts.quick)?;
     let jobs = plan.jobs();
@@ -374,7 +374,9 @@ pub fn reproduce(scenes: &Path, opts: Options) -> Result<Reproduction, Reproduce
             });
         }
     });
-    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    let results = results
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let mut vibratory = plan.base.clone();
     vibratory.mode = Mode::Vibratory;
     let corner = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
@@ -434,7 +436,7 @@ fn assemble(
                 Done::Metrics(m),
             ) => sweep_conv[*depth] = Some(m),
             (Job::Depth { freq, depth, .. }, Done::Metrics(m)) => {
-                sweep_vib[*freq][*depth] = Some(m)
+                sweep_vib[*freq][*depth] = Some(m);
             }
             (Job::Map { amp, freq }, Done::Metrics(m)) => map[*amp][*freq] = Some(m),
             (Job::MapReference, Done::Metrics(m)) => reference = Some(m),

@@ -4,6 +4,7 @@
 use std::fmt::Write;
 
 /// One line of a plot.
+#[derive(Debug)]
 pub struct Line<'a> {
     pub label: &'a str,
     pub color: &'a str,
@@ -12,6 +13,7 @@ pub struct Line<'a> {
 }
 
 /// A line plot.
+#[derive(Debug)]
 pub struct Plot<'a> {
     pub title: &'a str,
     pub x_label: &'a str,
@@ -203,6 +205,7 @@ impl Plot<'_> {
 }
 
 /// A heat map of `values[row][col]` over `xs` (columns) and `ys` (rows).
+#[derive(Debug)]
 pub struct HeatMap<'a> {
     pub title: &'a str,
     pub x_label: &'a str,

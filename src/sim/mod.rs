@@ -96,6 +96,7 @@ fn pass_depth(pass: u32, grinding_passes: u32, depth_of_cut_m: f64) -> f64 {
 }
 
 /// One run of one mode.
+#[derive(Debug)]
 pub struct Simulation {
     solver: Dopri5<Model>,
     /// The parameters in force now (the scene with every change applied so far).

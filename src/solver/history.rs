@@ -396,6 +396,7 @@ impl History {
 }
 
 /// Read access to the past for a right-hand-side evaluation.
+#[derive(Debug)]
 pub struct Past<'a, S: DelaySystem + ?Sized> {
     sys: &'a S,
     history: &'a History,

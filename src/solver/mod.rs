@@ -313,6 +313,7 @@ impl BreakingPoints {
 }
 
 /// The integrator together with the system it integrates and that system's past.
+#[derive(Debug)]
 pub struct Dopri5<S: DelaySystem> {
     sys: S,
     control: StepControl,

@@ -65,6 +65,7 @@ pub enum Target {
 }
 
 /// An open recording and where it is saved.
+#[derive(Debug)]
 pub struct Recording {
     pub stream: RecordingStream,
     /// The .rrd file being written, if any.
