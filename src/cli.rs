@@ -374,7 +374,7 @@ fn run(args: &RunArgs) -> Result<()> {
 }
 
 fn load(path: &Path) -> Result<Scene> {
-    Ok(Scene::load(path)?)
+    Ok(sim::load(path)?)
 }
 
 fn check(path: &Path) -> Result<()> {

@@ -158,7 +158,7 @@ fn history_memory_does_not_grow_once_it_spans_the_largest_delay() {
     let mut sc = scene("paper-conventional.toml");
     sc.t_end_s = 2.0;
     let mut sim = Simulation::new(&sc, Mode::Conventional).unwrap();
-    let window_steps = sc.workpiece_delay_s() / sc.solver.step_s;
+    let window_steps = vibrogrind::model::workpiece_delay_s(&sc) / sc.solver.step_s;
     let bound = 3.0 * (window_steps + 2.0 * MAX_PENDING as f64 + 16.0);
     let mut at = Vec::new();
     let mut last_t = 0.0;

@@ -137,7 +137,7 @@ fn quasi_static_force_follows_the_depth_exponent() {
     base.process.workpiece_regeneration = false;
     base.process.wheel_regeneration = false;
     base.wheel.eccentricity_um = 0.0;
-    base.t_end_s = base.workpiece_delay_s();
+    base.t_end_s = vibrogrind::model::workpiece_delay_s(&base);
     let points: Vec<(f64, f64)> = [5.0, 10.0, 20.0, 40.0]
         .iter()
         .map(|d_um| {

@@ -24,7 +24,7 @@ fn expect_error(file: &str) {
             .map(str::to_string)
     };
     let expected = header("# error:").expect("a bad scene states its error");
-    let err = Scene::load(&path)
+    let err = vibrogrind::sim::load(&path)
         .expect_err("a bad scene must not load")
         .to_string();
     assert!(

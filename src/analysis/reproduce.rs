@@ -272,7 +272,7 @@ impl Plan {
         s.wheel.speed_m_per_s = EXPERIMENT_WHEEL_SPEED;
         s.process.depth_of_cut_mm = depth_um * 1e-3;
         s.process.grinding_passes = 1;
-        s.t_end_s = s.workpiece_delay_s();
+        s.t_end_s = crate::model::workpiece_delay_s(&s);
         s.exciter.frequency_hz = freq_hz;
         s.exciter.displacement_amplitude_um = Some(EXPERIMENT_AMPLITUDE_UM);
         s.exciter.force_amplitude_n = None;
@@ -284,7 +284,7 @@ impl Plan {
         s.wheel.speed_m_per_s = EXPERIMENT_WHEEL_SPEED;
         s.process.depth_of_cut_mm = LIFE_DEPTH_MM;
         s.process.grinding_passes = self.life_passes;
-        s.t_end_s = f64::from(self.life_passes) * s.workpiece_delay_s();
+        s.t_end_s = f64::from(self.life_passes) * crate::model::workpiece_delay_s(&s);
         s.exciter.frequency_hz = LIFE_FREQUENCY_HZ;
         s.exciter.displacement_amplitude_um = Some(EXPERIMENT_AMPLITUDE_UM);
         s.exciter.force_amplitude_n = None;
@@ -301,7 +301,7 @@ impl Plan {
 
     fn run(&self, job: &Job) -> Result<Done, ReproduceError> {
         let metrics = |scene: &Scene, mode| -> Result<RunMetrics, ReproduceError> {
-            scene.validate()?;
+            sim::validate(scene)?;
             Ok(sim::run(scene, mode, usize::MAX, |_| {})?)
         };
         Ok(match *job {

@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Complex, SMatrix, SVector};
 
-use crate::scene::{Mode, Scene};
+use crate::scene::{Issue, Mode, Scene};
 use crate::solver::{Delay, DelaySystem, Past, Reads};
 
 /// Aux jumps up to this size (m) are not followed as breaking points
@@ -58,6 +58,53 @@ pub mod aux {
     pub const SURFACE: usize = 0;
     /// W: radial wear of the wheel at the angle now in contact (m).
     pub const WHEEL_WEAR: usize = 1;
+}
+
+/// ω0 = 2·v_s / d_s, the wheel's angular speed (eq. 11).
+pub fn wheel_speed_rad_per_s(scene: &Scene) -> f64 {
+    2.0 * scene.wheel.speed_m_per_s / (scene.wheel.diameter_mm * 1e-3)
+}
+
+/// τ_s = π·d_s / v_s, one wheel revolution (eq. 15).
+pub fn wheel_delay_s(scene: &Scene) -> f64 {
+    PI * scene.wheel.diameter_mm * 1e-3 / scene.wheel.speed_m_per_s
+}
+
+/// τ_p = L / v0, the time between two passes over the same point (eq. 14).
+pub fn workpiece_delay_s(scene: &Scene) -> f64 {
+    scene.process.workpiece_length_mm * 1e-3 / (scene.process.feed_m_per_min / 60.0)
+}
+
+/// The largest `h·ω` allowed for the fastest natural mode: about six steps per period,
+/// where DOPRI5's amplitude and phase errors per step are below 1e-3.
+pub const MAX_STEP_TIMES_OMEGA: f64 = 1.0;
+
+/// The model's own checks of a scene whose values are each plausible: the step must
+/// resolve the wheel delay (aux values are sampled at step ends) and the machine's
+/// fastest mode.
+pub fn check(scene: &Scene) -> Result<(), Issue> {
+    let step_s = scene.solver.step_s;
+    let tau_s = wheel_delay_s(scene);
+    if scene.process.in_contact && step_s > tau_s {
+        return Err(Issue {
+            key: "solver.step_s".into(),
+            message: format!("{step_s} s is longer than the wheel delay τ_s = {tau_s:.6} s"),
+        });
+    }
+    let f_max = Structure::new(scene, scene.mode)
+        .natural_frequencies_hz()
+        .into_iter()
+        .fold(0.0, f64::max);
+    let h_max = MAX_STEP_TIMES_OMEGA / (2.0 * PI * f_max);
+    if step_s > h_max {
+        return Err(Issue {
+            key: "solver.step_s".into(),
+            message: format!(
+                "{step_s} s is too long for the fastest mode of the machine ({f_max:.0} Hz); use at most {h_max:.2e} s"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The linear structure `M q̈ + (C + G) q̇ + K q = Q`.
@@ -168,7 +215,7 @@ impl Structure {
         let wheel_z = unit(&[(Z4, 1.0), (A4X, l4)]);
         // Eqs. (21, 22): F_gx = g·ż_w, F_gz = −g·ẋ_w at the wheel, g = J·ω0/l4². Written
         // as Q = −G·q̇ with G skew-symmetric, they do no work.
-        let omega0 = 2.0 * w.speed_m_per_s / (w.diameter_mm * 1e-3);
+        let omega0 = wheel_speed_rad_per_s(scene);
         let g_coeff = if s.gyroscopic {
             w.polar_inertia_kg_m2 * omega0 / (l4 * l4)
         } else {
@@ -395,7 +442,7 @@ impl Model {
         let structure = Structure::new(scene, mode);
         let w = &scene.wheel;
         let feed = scene.process.feed_m_per_min / 60.0;
-        let omega0 = 2.0 * w.speed_m_per_s / (w.diameter_mm * 1e-3);
+        let omega0 = wheel_speed_rad_per_s(scene);
         let mut load = Vec8::zeros();
         load[dof::U1] = -scene.table.friction_ns_per_m * feed;
         let equilibrium = structure.static_deflection(&load);
@@ -441,8 +488,8 @@ impl Model {
                 drive_at_start_m: 0.0,
                 previous: None,
             },
-            workpiece_delay_s: scene.workpiece_delay_s(),
-            wheel_delay_s: scene.wheel_delay_s(),
+            workpiece_delay_s: workpiece_delay_s(scene),
+            wheel_delay_s: wheel_delay_s(scene),
             set_depth_m: scene.process.depth_of_cut_mm * 1e-3,
             force_ratio: scene.process.force_ratio,
             unbalance_n: w.mass_kg * w.eccentricity_um * 1e-6 * omega0 * omega0,

@@ -241,6 +241,13 @@ pub enum SceneError {
     },
 }
 
+/// A value that a later stage finds wrong: the key to blame and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Issue {
+    pub key: String,
+    pub message: String,
+}
+
 /// Key paths (`section.key`) to where they were last set.
 #[derive(Debug, Clone, Default)]
 pub struct Origins {
@@ -280,6 +287,28 @@ impl Scene {
     /// Validates a scene built or edited in code (errors carry no file position).
     pub fn validate(&self) -> Result<(), SceneError> {
         self.validate_with(&Origins::default())
+    }
+
+    /// [`Scene::load`], then `check` (a later stage's own checks, such as the
+    /// model's); an issue it finds names the file and line of its key.
+    pub fn load_checked(
+        path: &Path,
+        check: impl FnOnce(&Scene) -> Result<(), Issue>,
+    ) -> Result<Scene, SceneError> {
+        let (table, origins) = load_merged(path)?;
+        let scene = deserialize(table, &origins)?;
+        scene.validate_with(&origins)?;
+        check(&scene).map_err(|i| origins.key_error(&i.key, i.message))?;
+        Ok(scene)
+    }
+
+    /// [`Scene::validate`], then `check`.
+    pub fn validate_checked(
+        &self,
+        check: impl FnOnce(&Scene) -> Result<(), Issue>,
+    ) -> Result<(), SceneError> {
+        self.validate()?;
+        check(self).map_err(|i| Origins::default().key_error(&i.key, i.message))
     }
 
     /// The scene as TOML, as `vibrogrind check` prints it.

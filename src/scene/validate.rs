@@ -1,11 +1,8 @@
 //! Physical plausibility of a scene: every value is checked before the model sees it.
+//! What needs the model (the step against the delays and the fastest mode) is checked
+//! by `model::check`, through [`Scene::load_checked`].
 
 use super::{Origins, Scene, SceneError};
-use crate::model::Structure;
-
-/// The largest `h·ω` allowed for the fastest natural mode: about six steps per period,
-/// where DOPRI5's amplitude and phase errors per step are below 1e-3.
-pub const MAX_STEP_TIMES_OMEGA: f64 = 1.0;
 
 struct Check<'a> {
     origins: &'a Origins,
@@ -148,16 +145,6 @@ impl Scene {
         c.positive("solver.step_s", v.step_s)?;
         c.positive("solver.rtol", v.rtol)?;
         c.positive("solver.atol", v.atol)?;
-        if p.in_contact && v.step_s > self.wheel_delay_s() {
-            return Err(origins.key_error(
-                "solver.step_s",
-                format!(
-                    "{} s is longer than the wheel delay τ_s = {:.6} s",
-                    v.step_s,
-                    self.wheel_delay_s()
-                ),
-            ));
-        }
         for (i, e) in self.events.iter().enumerate() {
             let key = format!("events[{i}]");
             if !(e.t_s.is_finite() && e.t_s >= 0.0 && e.t_s <= self.t_end_s) {
@@ -184,30 +171,6 @@ impl Scene {
                 ));
             }
         }
-        let f_max = Structure::new(self, self.mode)
-            .natural_frequencies_hz()
-            .into_iter()
-            .fold(0.0, f64::max);
-        let h_max = MAX_STEP_TIMES_OMEGA / (2.0 * std::f64::consts::PI * f_max);
-        if v.step_s > h_max {
-            return Err(origins.key_error(
-                "solver.step_s",
-                format!(
-                    "{} s is too long for the fastest mode of the machine ({f_max:.0} Hz); use at most {h_max:.2e} s",
-                    v.step_s
-                ),
-            ));
-        }
         Ok(())
-    }
-
-    /// τ_s: one wheel revolution, π·d_s / v_s.
-    pub fn wheel_delay_s(&self) -> f64 {
-        std::f64::consts::PI * self.wheel.diameter_mm * 1e-3 / self.wheel.speed_m_per_s
-    }
-
-    /// τ_p: the time between two passes over the same point, length / v0.
-    pub fn workpiece_delay_s(&self) -> f64 {
-        self.process.workpiece_length_mm * 1e-3 / (self.process.feed_m_per_min / 60.0)
     }
 }

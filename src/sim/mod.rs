@@ -7,13 +7,14 @@ mod stream;
 pub use metrics::{Metrics, PassMetrics, RunMetrics};
 pub use stream::{Command, Frame, Pace, Status, StreamOptions, Streamed, stream};
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
 use thiserror::Error;
 
-use crate::model::{Model, NQ, NY, Vec8, dof};
-use crate::scene::{Control, Event, Method, Mode, Scene};
+use crate::model::{self, Model, NQ, NY, Vec8, dof};
+use crate::scene::{Control, Event, Method, Mode, Scene, SceneError};
 use crate::solver::{Dopri5, Past, SolverError, Stats, StepControl};
 
 /// How far a long job has come, reported as `(done, total)` (simulated seconds of a
@@ -109,6 +110,17 @@ pub struct Simulation {
     scheduled: Vec<(f64, Control)>,
     /// Every change applied, with the time it took effect.
     applied: Vec<Event>,
+}
+
+/// Loads a scene file and checks it as the simulation needs it: the scene's own checks
+/// and the model's ([`model::check`]), every error naming the file, line and key.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    Scene::load_checked(path, model::check)
+}
+
+/// The same checks for a scene built or edited in code.
+pub fn validate(scene: &Scene) -> Result<(), SceneError> {
+    scene.validate_checked(model::check)
 }
 
 /// The solver settings of a scene.

@@ -13,7 +13,7 @@ use rerun::{
 };
 
 use super::layout::color;
-use crate::model::dof;
+use crate::model::{self, dof};
 use crate::scene::{Mode, Scene};
 use crate::sim::Sample;
 
@@ -80,8 +80,8 @@ impl Machine {
             wheel_width: scene.wheel.width_mm * 1e-3,
             length: scene.process.workpiece_length_mm * 1e-3,
             width: scene.wheel.width_mm * 1e-3,
-            pass_period_s: scene.workpiece_delay_s(),
-            omega0: 2.0 * scene.wheel.speed_m_per_s / (scene.wheel.diameter_mm * 1e-3),
+            pass_period_s: model::workpiece_delay_s(scene),
+            omega0: model::wheel_speed_rad_per_s(scene),
             depth_of_cut_m: scene.process.depth_of_cut_mm * 1e-3,
             grinding_passes: scene.process.grinding_passes,
             surface_pass: 0,
