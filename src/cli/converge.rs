@@ -1,0 +1,50 @@
+//! `vibrogrind converge`: the scene at three refinements and the error of its settings.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use vibrogrind::analysis::convergence;
+
+use super::load;
+
+pub(super) fn converge(path: &Path, json: bool) -> Result<()> {
+    let scene = load(path)?;
+    let c = convergence::study(&scene)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+        return Ok(());
+    }
+    println!("# {} ({} run, {} steps)", path.display(), c.mode, c.method);
+    println!("level  step_s     rtol      steps   rhs_evaluations  breaking_points  wall_s");
+    for (i, l) in c.levels.iter().enumerate() {
+        let rtol = l.rtol.map_or("-".to_string(), |r| format!("{r:.0e}"));
+        println!(
+            "{i:<6} {:<10.3e} {rtol:<9} {:<7} {:<16} {:<16} {:.3}",
+            l.step_s, l.steps, l.rhs_evaluations, l.breaking_points, l.wall_s
+        );
+    }
+    println!();
+    println!(
+        "quantity        |0-1|       |1-2|       ratio   at_s      ratio at pass starts  error of level 0"
+    );
+    for q in &c.quantities {
+        let error = q
+            .error_estimate
+            .map_or("not converging".to_string(), |e| format!("{e:.2e}"));
+        let local = q
+            .lowest_ratio_at_pass_starts
+            .map_or("-".to_string(), |r| format!("{r:.1}"));
+        println!(
+            "{:<15} {:<11.3e} {:<11.3e} {:<7.1} {:<9.4} {local:<21} {error}",
+            q.quantity, q.difference_1, q.difference_2, q.ratio, q.at_s
+        );
+    }
+    println!();
+    if c.converging {
+        println!("converging: the error of the scene's settings is estimated above");
+    } else {
+        println!("NOT converging: refine the step or tolerances before trusting these figures");
+    }
+    Ok(())
+}

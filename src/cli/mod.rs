@@ -1,0 +1,253 @@
+//! The `vibrogrind` command line: parses arguments, calls the library, prints; one
+//! file per subcommand.
+
+mod bench;
+mod check;
+mod converge;
+mod frf;
+mod reproduce;
+mod run;
+mod summary;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use vibrogrind::scene::Scene;
+use vibrogrind::sim::{self, Pace};
+
+/// A progress bar on stderr for a library job that reports `(done, total)`: hidden
+/// until the job has run for a second, then the share done and the time left.
+struct Bar {
+    bar: ProgressBar,
+}
+
+impl Bar {
+    fn new() -> Self {
+        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template("[{bar:30}] {percent:>3}%  {elapsed} so far, {eta} left")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        Self { bar }
+    }
+
+    /// The callback the library reports to.
+    fn progress(&self) -> sim::Progress {
+        let bar = self.bar.clone();
+        let start = Instant::now();
+        let shown = AtomicBool::new(false);
+        sim::Progress::new(move |done, total| {
+            if !shown.load(Ordering::Relaxed) {
+                if start.elapsed().as_secs_f64() < 1.0 {
+                    return;
+                }
+                shown.store(true, Ordering::Relaxed);
+                bar.set_draw_target(ProgressDrawTarget::stderr());
+            }
+            // Thousandths, as the bar counts in whole numbers.
+            bar.set_length((total * 1000.0) as u64);
+            bar.set_position((done * 1000.0) as u64);
+        })
+    }
+
+    /// Clears the bar, if it was shown, for the lines that follow.
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// The scene `vibrogrind` runs when given no command.
+const FLAGSHIP_SCENE: &str = "scenes/paper-compare.toml";
+
+#[derive(Parser)]
+#[command(
+    name = "vibrogrind",
+    version,
+    about = "Surface grinding with and without a superimposed workpiece oscillation",
+    after_help = "Without a command, runs `vibrogrind run scenes/paper-compare.toml`.",
+    args_conflicts_with_subcommands = true
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// `run`'s arguments, for a call without a command.
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene in the Rerun viewer (or headless into an .rrd file).
+    Run(RunArgs),
+    /// Validate a scene and print its effective parameters (after `extends`).
+    Check { scene: PathBuf },
+    /// Run a scene headless and print its metrics.
+    Summary {
+        scene: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Run both modes and add the dynamic relief β.
+        #[arg(long)]
+        compare: bool,
+        /// Also write every sample of the run to this CSV file.
+        #[arg(long, conflicts_with = "compare")]
+        samples: Option<PathBuf>,
+    },
+    /// Amplitude–frequency response of the idle spindle at the contact point (Fig. 7).
+    Frf {
+        scene: PathBuf,
+        #[arg(long, value_enum)]
+        axis: AxisArg,
+        #[arg(long, default_value_t = 1.0)]
+        from: f64,
+        #[arg(long, default_value_t = 500.0)]
+        to: f64,
+        #[arg(long, default_value_t = 1.0)]
+        step: f64,
+        /// Write the table to this file instead of standard output.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+    /// Run the paper's cases and write a report with plots, CSV files and one .rrd.
+    Reproduce {
+        /// Folder for report.md, the figures, the CSV files and reproduce.rrd.
+        #[arg(long, default_value = "reproduction")]
+        out: PathBuf,
+        /// A reduced set of cases (seconds instead of minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Folder with the shipped scenes.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+    },
+    /// Run a scene at its solver settings and two refinements, and estimate the error
+    /// of its settings (Richardson), before trusting a figure.
+    Converge {
+        scene: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time the simulation alone, without output.
+    Bench {
+        scene: PathBuf,
+        /// Number of timed runs; the fastest is reported.
+        #[arg(long, default_value_t = 5)]
+        repeat: u32,
+    },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    #[arg(default_value = FLAGSHIP_SCENE)]
+    scene: PathBuf,
+    /// Which runs to show; default: both if the scene sets `compare = true`, else its mode.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Simulated seconds per wall second, or `max` (live default 0.1; headless always max).
+    #[arg(long, default_value = "0.1", value_parser = parse_speed)]
+    speed: Pace,
+    /// Factor on the deflections in the 3D view.
+    #[arg(long, default_value_t = 2000.0)]
+    exaggerate: f64,
+    /// Spawn a viewer, or use one already listening (the default).
+    #[arg(long, conflicts_with_all = ["connect", "save", "stdout", "headless"])]
+    spawn: bool,
+    /// Stream to a running viewer (default URL rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    connect: Option<String>,
+    /// Save the recording to this .rrd file, without a viewer.
+    #[arg(long, conflicts_with_all = ["connect", "stdout"])]
+    save: Option<PathBuf>,
+    /// Write the recording to standard output.
+    #[arg(long, conflicts_with_all = ["connect", "headless"])]
+    stdout: bool,
+    /// No viewer: save to recordings/<scene>.rrd as fast as possible.
+    #[arg(long)]
+    headless: bool,
+    /// No control panel in the terminal (there is none without a terminal anyway).
+    #[arg(long)]
+    no_controls: bool,
+    /// Write the changes made during the run as a scene that replays it exactly.
+    #[arg(long, value_name = "FILE.toml")]
+    record_controls: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Conventional,
+    Vibratory,
+    Compare,
+}
+
+fn parse_speed(s: &str) -> Result<Pace, String> {
+    if s == "max" {
+        return Ok(Pace::Max);
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(Pace::Speed(v)),
+        _ => Err(format!("`{s}` is not a positive number or `max`")),
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AxisArg {
+    X,
+    Z,
+}
+
+pub fn main() -> Result<ExitCode> {
+    let args = Args::parse();
+    match args.command.unwrap_or(Command::Run(args.run)) {
+        Command::Run(args) => run::run(&args),
+        Command::Check { scene } => check::check(&scene),
+        Command::Summary {
+            scene,
+            json,
+            compare,
+            samples,
+        } => summary::summary(&scene, json, compare, samples.as_deref()),
+        Command::Frf {
+            scene,
+            axis,
+            from,
+            to,
+            step,
+            csv,
+        } => frf::frequency_response(&scene, axis, from, to, step, csv.as_deref()),
+        Command::Converge { scene, json } => converge::converge(&scene, json),
+        Command::Bench { scene, repeat } => bench::bench(&scene, repeat),
+        Command::Reproduce { out, quick, scenes } => reproduce::reproduce(&out, quick, &scenes),
+    }
+    .map(|()| ExitCode::SUCCESS)
+    .or_else(|e| match e.downcast_ref::<Interrupted>() {
+        Some(_) => {
+            eprintln!("vibrogrind: {e}");
+            Ok(ExitCode::from(130))
+        }
+        None => Err(e),
+    })
+}
+
+/// A run ended by Ctrl-C; what was computed is saved.
+#[derive(Debug)]
+struct Interrupted(String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+pub(super) fn load(path: &Path) -> Result<Scene> {
+    Ok(sim::load(path)?)
+}

@@ -1,0 +1,38 @@
+//! `vibrogrind reproduce`: the paper's cases, the report and its recording.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use vibrogrind::analysis::{report, reproduce};
+use vibrogrind::viz;
+
+use super::Bar;
+
+pub(super) fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
+    let bar = Bar::new();
+    let opts = reproduce::Options {
+        quick,
+        threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        progress: Some(bar.progress()),
+    };
+    let rep = reproduce::reproduce(scenes, &opts);
+    bar.finish();
+    let rep = rep?;
+    report::write_report(&rep, out)
+        .with_context(|| format!("cannot write the report into {}", out.display()))?;
+    let rrd = out.join("reproduce.rrd");
+    viz::save_reproduction(&rep, &rrd)?;
+    for c in &rep.claims {
+        println!("{:<22} {} — model: {}", c.verdict.text(), c.claim, c.model);
+    }
+    for (case, t) in &rep.timings {
+        println!("{t:>8.2} s  {case}");
+    }
+    println!(
+        "{:>8.2} s  in all; report in {}",
+        rep.wall_s,
+        out.join("report.md").display()
+    );
+    Ok(())
+}

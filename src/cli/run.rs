@@ -1,0 +1,142 @@
+//! `vibrogrind run`: a scene in the viewer or into an .rrd file, with the control panel.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result};
+
+use vibrogrind::scene::{self, Mode};
+use vibrogrind::sim::{Pace, StreamOptions};
+use vibrogrind::viz::{self, Target, VizOptions};
+
+use super::{Bar, Interrupted, ModeArg, RunArgs, load};
+
+pub(super) fn run(args: &RunArgs) -> Result<()> {
+    let scene = load(&args.scene)?;
+    if !(args.exaggerate.is_finite() && args.exaggerate > 0.0) {
+        anyhow::bail!(
+            "--exaggerate must be a positive number, got {}",
+            args.exaggerate
+        );
+    }
+    let modes = match args.mode {
+        Some(ModeArg::Conventional) => vec![Mode::Conventional],
+        Some(ModeArg::Vibratory) => vec![Mode::Vibratory],
+        Some(ModeArg::Compare) => vec![Mode::Conventional, Mode::Vibratory],
+        None if scene.compare => vec![Mode::Conventional, Mode::Vibratory],
+        None => vec![scene.mode],
+    };
+    let stem = args
+        .scene
+        .file_stem()
+        .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+    let copy = PathBuf::from("recordings").join(format!("{stem}.rrd"));
+    let target = match (&args.save, &args.connect, args.stdout, args.headless) {
+        (Some(file), ..) => Target::Save(file.clone()),
+        (None, _, _, true) => Target::Save(copy),
+        (None, _, true, _) => Target::Stdout,
+        (None, Some(url), ..) => Target::Connect {
+            url: url.clone(),
+            copy,
+        },
+        (None, None, false, false) => Target::Spawn { copy },
+    };
+    let live = matches!(target, Target::Spawn { .. } | Target::Connect { .. });
+    let recording = viz::open(&target, &modes)?;
+    if let (Some(reason), Some(file)) = (&recording.fallback, &recording.file) {
+        eprintln!(
+            "vibrogrind: {reason}; {}; saving the run to {} instead",
+            viz::VIEWER_HINT,
+            file.display()
+        );
+    }
+    let pace = if live && recording.fallback.is_none() {
+        args.speed
+    } else {
+        Pace::Max
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // A second handler cannot be installed (tests run several in one process);
+        // Ctrl-C then keeps its default meaning.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    use std::io::IsTerminal;
+    let panel =
+        !args.no_controls && std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+    let (command_tx, command_rx) = crossbeam_channel::unbounded();
+    let (status_tx, status_rx) = crossbeam_channel::bounded(1);
+    let bar = Bar::new();
+    let opts = StreamOptions {
+        modes,
+        pace,
+        stop,
+        progress: (!panel && (!live || recording.fallback.is_some())).then(|| bar.progress()),
+        commands: panel.then_some((command_rx, status_tx)),
+    };
+    let viz_opts = VizOptions {
+        exaggerate: args.exaggerate,
+        ..VizOptions::default()
+    };
+    let exaggerate = args.exaggerate;
+    let panel_thread = panel.then(|| {
+        std::thread::spawn(move || crate::panel::run(&command_tx, &status_rx, exaggerate))
+    });
+    let streamed = viz::record(&recording.stream, &scene, &opts, &viz_opts);
+    bar.finish();
+    // The panel ends when the stream's status channel closes.
+    drop(opts);
+    if let Some(handle) = panel_thread {
+        match handle.join() {
+            Ok(Err(e)) => eprintln!("vibrogrind: the control panel stopped: {e}"),
+            Ok(Ok(())) => {}
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    }
+    let streamed = streamed?;
+    if let Some(file) = &args.record_controls {
+        let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
+        let text = scene::recorded_scene(&base, &streamed.applied)
+            .with_context(|| format!("cannot write the recorded controls to {}", file.display()))?;
+        std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
+        eprintln!(
+            "{} changes recorded in {} (replay: vibrogrind run {})",
+            streamed.applied.len(),
+            file.display(),
+            file.display()
+        );
+    }
+    drop(recording.stream);
+    for m in &streamed.metrics {
+        eprintln!(
+            "{}: mean F_n {:.3} N, removed {:.3} of {:.3} um, {} steps in {:.2} s",
+            m.mode, m.mean_fn_n, m.actual_depth_um, m.set_depth_um, m.steps, m.wall_s
+        );
+    }
+    if let [c, v] = streamed.metrics.as_slice() {
+        eprintln!("dynamic relief beta = {:.5}", v.mean_fn_n / c.mean_fn_n);
+    }
+    eprintln!(
+        "queue peak {} of {} frames",
+        streamed.queue_peak,
+        viz::QUEUE_FRAMES
+    );
+    let saved = recording.file.as_ref().map_or_else(String::new, |f| {
+        format!("; recording saved to {}", f.display())
+    });
+    match streamed.interrupted_at_s {
+        Some(t) if streamed.quit => {
+            eprintln!("quit at t = {t:.4} s{saved}");
+            Ok(())
+        }
+        Some(t) => Err(Interrupted(format!("interrupted at t = {t:.4} s{saved}")).into()),
+        None => {
+            if !saved.is_empty() {
+                eprintln!("{}", saved.trim_start_matches("; "));
+            }
+            Ok(())
+        }
+    }
+}

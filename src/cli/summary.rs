@@ -1,0 +1,164 @@
+//! `vibrogrind summary`: a headless run's metrics, as text, JSON or samples in CSV.
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use vibrogrind::analysis::relief;
+use vibrogrind::scene::Mode;
+use vibrogrind::sim::{self, RunMetrics, Sample};
+
+use super::load;
+
+pub(super) fn summary(
+    path: &Path,
+    json: bool,
+    compare: bool,
+    samples: Option<&Path>,
+) -> Result<()> {
+    let scene = load(path)?;
+    if compare {
+        let c = relief::compare(&scene)?;
+        if json {
+            let own = match scene.mode {
+                Mode::Conventional => &c.conventional,
+                Mode::Vibratory => &c.vibratory,
+            };
+            let mut object = serde_json::to_value(own)?;
+            if let Some(map) = object.as_object_mut() {
+                map.insert(
+                    "conventional".into(),
+                    serde_json::to_value(&c.conventional)?,
+                );
+                map.insert("vibratory".into(), serde_json::to_value(&c.vibratory)?);
+                map.insert("beta".into(), serde_json::to_value(c.beta)?);
+                map.insert(
+                    "beta_per_pass".into(),
+                    serde_json::to_value(&c.beta_per_pass)?,
+                );
+            }
+            println!("{}", serde_json::to_string_pretty(&object)?);
+        } else {
+            print_metrics(&c.conventional);
+            println!();
+            print_metrics(&c.vibratory);
+            println!();
+            println!(
+                "dynamic relief beta = {:.6} (mean F_n vibratory / conventional)",
+                c.beta
+            );
+            let per_pass: Vec<String> = c.beta_per_pass.iter().map(|b| format!("{b:.4}")).collect();
+            println!("beta per pass: {}", per_pass.join(", "));
+        }
+        return Ok(());
+    }
+    let metrics = match samples {
+        None => sim::run(&scene, scene.mode, usize::MAX, |_| {})?,
+        Some(file) => {
+            let context = || format!("cannot write {}", file.display());
+            let mut out =
+                std::io::BufWriter::new(std::fs::File::create(file).with_context(context)?);
+            writeln!(out, "{}", SAMPLE_COLUMNS.join(",")).with_context(context)?;
+            let mut failure = None;
+            let metrics = sim::run(&scene, scene.mode, 1, |s| {
+                if failure.is_none() {
+                    failure = write_sample(&mut out, s).err();
+                }
+            })?;
+            if let Some(e) = failure {
+                return Err(e).with_context(context);
+            }
+            out.flush().with_context(context)?;
+            metrics
+        }
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&metrics)?);
+    } else {
+        print_metrics(&metrics);
+    }
+    Ok(())
+}
+
+const SAMPLE_COLUMNS: [&str; 26] = [
+    "t_s",
+    "pass",
+    "x1_m",
+    "x2_m",
+    "z2_m",
+    "a2y_rad",
+    "x4_m",
+    "z4_m",
+    "a4z_rad",
+    "a4x_rad",
+    "x3_m",
+    "z3_m",
+    "x_rel_m",
+    "z_rel_m",
+    "f_n_n",
+    "f_t_n",
+    "f_w1x_n",
+    "f_w1z_n",
+    "f_w2_n",
+    "f_gx_n",
+    "f_gz_n",
+    "depth_m",
+    "set_depth_m",
+    "v_w_m_per_s",
+    "surface_m",
+    "wheel_wear_m",
+];
+
+fn write_sample(out: &mut impl Write, s: &Sample) -> std::io::Result<()> {
+    write!(out, "{},{}", s.t_s, s.pass)?;
+    for v in s.q.iter().chain(&[
+        s.x3_m,
+        s.z3_m,
+        s.x_rel_m,
+        s.z_rel_m,
+        s.f_n_n,
+        s.f_t_n,
+        s.f_w1x_n,
+        s.f_w1z_n,
+        s.f_w2_n,
+        s.f_gx_n,
+        s.f_gz_n,
+        s.depth_m,
+        s.set_depth_m,
+        s.v_w_m_per_s,
+        s.surface_m,
+        s.wheel_wear_m,
+    ]) {
+        write!(out, ",{v:e}")?;
+    }
+    writeln!(out)
+}
+
+fn print_metrics(m: &RunMetrics) {
+    println!(
+        "{} run: {:.3} s simulated in {} steps, {:.3} s wall",
+        m.mode, m.sim_time_s, m.steps, m.wall_s
+    );
+    println!("pass  set_um  actual_um  rms_z_rel_um  p2p_z_rel_um  mean_fn_n  mean_ft_n");
+    for p in &m.passes {
+        println!(
+            "{:>4}  {:>6.3}  {:>9.4}  {:>12.5}  {:>12.5}  {:>9.3}  {:>9.3}",
+            p.pass,
+            p.set_depth_um,
+            p.actual_depth_um,
+            p.rms_z_rel_um,
+            p.p2p_z_rel_um,
+            p.mean_fn_n,
+            p.mean_ft_n
+        );
+    }
+    println!(
+        "mean F_n = {:.3} N, mean F_t = {:.3} N; depth set {:.3} um, removed {:.4} um; material removed {:.4} mm3",
+        m.mean_fn_n, m.mean_ft_n, m.set_depth_um, m.actual_depth_um, m.material_removed_mm3
+    );
+    match m.g_ratio {
+        Some(g) => println!("wheel wear {:.3e} mm3, G-ratio {g:.2}", m.wheel_wear_mm3),
+        None => println!("wheel wear 0 mm3 (no G-ratio)"),
+    }
+}
