@@ -94,7 +94,7 @@ fn a_change_takes_effect_at_the_next_step_and_shows_in_the_samples() {
         sim.advance().unwrap();
     }
     let before = sim.sample();
-    let force_before = sim.model().exciter_n;
+    let force_before = sim.model().exciter_n();
     sim.control(Control::DepthOfCutMm(0.010)).unwrap();
     sim.control(Control::ExciterFrequencyHz(200.0)).unwrap();
     let after = sim.sample();
@@ -103,7 +103,7 @@ fn a_change_takes_effect_at_the_next_step_and_shows_in_the_samples() {
     assert_eq!(before.q, after.q);
     assert_eq!(after.set_depth_m, 1e-5);
     // The exciter's phase is kept; its amplitude is the one that gives 9 µm at 200 Hz.
-    let force_after = sim.model().exciter_n;
+    let force_after = sim.model().exciter_n();
     assert!(force_after > force_before);
     assert!((after.f_w2_n / force_after - before.f_w2_n / force_before).abs() < 1e-12);
     sim.advance().unwrap();

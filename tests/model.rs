@@ -48,7 +48,7 @@ fn undamped_spindle_with_gyroscopic_forces_conserves_energy() {
     }
     sc.validate().unwrap();
     let model = Model::new(&sc, Mode::Conventional);
-    let structure = model.structure.clone();
+    let structure = model.structure().clone();
     assert!(structure.g.norm() > 0.0);
     let mut solver = Dopri5::new(model, 0.0, StepControl::Fixed { h_s: 5e-6 }).unwrap();
     // Set the spindle vibrating in x, z and both tilts (m/s, rad/s).
@@ -85,13 +85,12 @@ fn constant_force_gives_the_static_deflection_k_inverse_f() {
     sc.solver.method = Method::Adaptive;
     sc.solver.rtol = 1e-10;
     sc.solver.atol = 1e-15;
-    let mut model = Model::new(&sc, Mode::Conventional);
-    model.test_force = Some(TestForce {
+    let model = Model::new(&sc, Mode::Conventional).driven_by(TestForce {
         axis: Axis::Z,
         amplitude_n: 100.0,
         frequency_hz: 0.0,
     });
-    let s = model.structure.clone();
+    let s = model.structure().clone();
     let mut load = Vec8::zeros();
     load[dof::U1] = -sc.table.friction_ns_per_m * sc.process.feed_m_per_min / 60.0;
     let expected = s.static_deflection(&(load + s.wheel_z * 100.0));

@@ -78,8 +78,8 @@ pub fn frequency_response(
     }
     let model = Model::new(scene, scene.mode);
     let port = match axis {
-        Axis::X => model.structure.wheel_x,
-        Axis::Z => model.structure.wheel_z,
+        Axis::X => model.structure().wheel_x,
+        Axis::Z => model.structure().wheel_z,
     };
     let threads = threads.clamp(1, freqs_hz.len().max(1));
     let chunk = freqs_hz.len().div_ceil(threads).max(1);
@@ -108,7 +108,7 @@ pub fn frequency_response(
         points.push(FrfPoint {
             freq_hz,
             amp_sweep_m_per_n: amp?,
-            amp_modal_m_per_n: model.structure.receptance(freq_hz, &port, &port).norm(),
+            amp_modal_m_per_n: model.structure().receptance(freq_hz, &port, &port).norm(),
         });
     }
     Ok(Frf {
@@ -122,17 +122,14 @@ pub fn frequency_response(
 /// from rest with the unbalance and the exciter off. The amplitude is the first
 /// Fourier coefficient over whole periods, taken once successive windows agree.
 pub fn sweep_amplitude(scene: &Scene, axis: Axis, f_hz: f64) -> Result<f64, FrfError> {
-    let mut model = Model::new(scene, scene.mode);
-    model.unbalance_n = 0.0;
-    model.exciter_n = 0.0;
-    model.test_force = Some(TestForce {
+    let model = Model::new(scene, scene.mode).driven_by(TestForce {
         axis,
         amplitude_n: 1.0,
         frequency_hz: f_hz,
     });
     let port = match axis {
-        Axis::X => model.structure.wheel_x,
-        Axis::Z => model.structure.wheel_z,
+        Axis::X => model.structure().wheel_x,
+        Axis::Z => model.structure().wheel_z,
     };
     let err = |source| FrfError::Solver {
         freq_hz: f_hz,

@@ -402,8 +402,8 @@ struct Engagement {
 /// The grinder with its process, ready for the solver.
 #[derive(Debug, Clone)]
 pub struct Model {
-    pub structure: Structure,
-    pub mode: Mode,
+    structure: Structure,
+    mode: Mode,
     m_inv: Vec8,
     /// `M⁻¹·[K | C + G]`, so that `q̈ = M⁻¹Q − stiffness_damping·y`.
     stiffness_damping: SMatrix<f64, NQ, NY>,
@@ -414,25 +414,25 @@ pub struct Model {
     in_contact: bool,
     workpiece_regeneration: bool,
     wheel_regeneration: bool,
-    pub omega0_rad_per_s: f64,
+    omega0_rad_per_s: f64,
     /// The ground length, the distance between passes over one point.
-    pub workpiece_length_m: f64,
+    workpiece_length_m: f64,
     /// The passes (eq. 14's delay follows from them).
-    pub passes: PassClock,
+    passes: PassClock,
     /// τ_p of the current feed, for the history span.
-    pub workpiece_delay_s: f64,
+    workpiece_delay_s: f64,
     /// τ_s (eq. 15).
-    pub wheel_delay_s: f64,
+    wheel_delay_s: f64,
     /// Set depth of the current pass; the simulation changes it between passes.
-    pub set_depth_m: f64,
+    set_depth_m: f64,
     force_ratio: f64,
     /// A1 = m_d·r·ω0² (eq. 11).
-    pub unbalance_n: f64,
+    unbalance_n: f64,
     /// A2 of eq. (12); zero in conventional mode.
-    pub exciter_n: f64,
+    exciter_n: f64,
     exciter_phase: Phase,
     wheel_phase: Phase,
-    pub test_force: Option<TestForce>,
+    test_force: Option<TestForce>,
     /// The last contact solution, the starting guess of the next solve.
     warm: Cell<Guess>,
 }
@@ -518,6 +518,68 @@ impl Model {
             .continued(t, 2.0 * PI * scene.exciter.frequency_hz);
         m.wheel_phase = self.wheel_phase.continued(t, m.omega0_rad_per_s);
         m
+    }
+
+    pub fn structure(&self) -> &Structure {
+        &self.structure
+    }
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+    /// ω0 (eq. 11).
+    pub fn omega0_rad_per_s(&self) -> f64 {
+        self.omega0_rad_per_s
+    }
+    /// The ground length, the distance between passes over one point.
+    pub fn workpiece_length_m(&self) -> f64 {
+        self.workpiece_length_m
+    }
+    /// Where the passes are.
+    pub fn passes(&self) -> PassClock {
+        self.passes
+    }
+    /// τ_p of the current feed.
+    pub fn workpiece_delay_s(&self) -> f64 {
+        self.workpiece_delay_s
+    }
+    /// τ_s (eq. 15).
+    pub fn wheel_delay_s(&self) -> f64 {
+        self.wheel_delay_s
+    }
+    /// The set depth of the current pass.
+    pub fn set_depth_m(&self) -> f64 {
+        self.set_depth_m
+    }
+    /// A1 = m_d·r·ω0² (eq. 11).
+    pub fn unbalance_n(&self) -> f64 {
+        self.unbalance_n
+    }
+    /// A2 of eq. (12); zero in conventional mode.
+    pub fn exciter_n(&self) -> f64 {
+        self.exciter_n
+    }
+    pub fn test_force(&self) -> Option<TestForce> {
+        self.test_force
+    }
+
+    /// A new set depth for the current pass (a depth change, or the first pass).
+    pub fn change_set_depth(&mut self, depth_m: f64) {
+        self.set_depth_m = depth_m;
+    }
+
+    /// The next pass starts at `t` with `feed` and cuts at `set_depth_m`.
+    pub fn start_pass(&mut self, t: f64, feed_m_per_s: f64, set_depth_m: f64) {
+        self.passes = self.passes.next(t, feed_m_per_s);
+        self.set_depth_m = set_depth_m;
+    }
+
+    /// The machine with neither unbalance nor exciter, driven by a harmonic test force
+    /// at the contact point (the frequency response of Fig. 7).
+    pub fn driven_by(mut self, test_force: TestForce) -> Model {
+        self.unbalance_n = 0.0;
+        self.exciter_n = 0.0;
+        self.test_force = Some(test_force);
+        self
     }
 
     /// The rest state the run starts from (and the initial function before t = 0):

@@ -146,12 +146,12 @@ impl Simulation {
     /// A run of a model built from `scene` and then changed (for example with a test
     /// force).
     pub fn with_model(scene: &Scene, mut model: Model) -> Result<Self, SimError> {
-        let mode = model.mode;
-        model.set_depth_m = pass_depth(
+        let mode = model.mode();
+        model.change_set_depth(pass_depth(
             0,
             scene.process.grinding_passes,
             scene.process.depth_of_cut_mm * 1e-3,
-        );
+        ));
         let solver =
             Dopri5::new(model, 0.0, step_control(scene)).map_err(|source| SimError::Solver {
                 mode: mode.name(),
@@ -229,7 +229,7 @@ impl Simulation {
         }
         let mut model = self.model().rebuilt(&self.scene, self.mode, t);
         if matches!(control, Control::DepthOfCutMm(_)) {
-            model.set_depth_m = self.pass_depth();
+            model.change_set_depth(self.pass_depth());
         }
         *self.solver.system_mut() = model;
         self.solver.restart().map_err(|e| self.error(e))
@@ -258,8 +258,7 @@ impl Simulation {
             self.pass += 1;
             let feed = self.scene.process.feed_m_per_min / 60.0;
             let mut model = self.model().rebuilt(&self.scene, self.mode, t);
-            model.passes = model.passes.next(t, feed);
-            model.set_depth_m = self.pass_depth();
+            model.start_pass(t, feed, self.pass_depth());
             *self.solver.system_mut() = model;
             return self.solver.restart().map_err(|e| self.error(e));
         }
@@ -268,7 +267,10 @@ impl Simulation {
         if self.solver.on_breaking_point() {
             return self.solver.restart().map_err(|e| self.error(e));
         }
-        let next_pass = self.model().passes.end_s(self.model().workpiece_length_m);
+        let next_pass = self
+            .model()
+            .passes()
+            .end_s(self.model().workpiece_length_m());
         let t_end = self.scene.t_end_s;
         // A pass that ends (up to rounding) with the run is the run's end.
         let target = if (t_end - next_pass).abs() <= 1e-9 * t_end {
@@ -309,13 +311,13 @@ impl Simulation {
 
     fn sample_of(&self, t: f64, y: &[f64], past: &Past<'_, Model>) -> Sample {
         let model = self.model();
-        let s = &model.structure;
+        let s = model.structure();
         let f = model.evaluate(t, y, past);
         let q = Vec8::from_column_slice(&y[..NQ]);
         let v = Vec8::from_column_slice(&y[NQ..]);
         let (x3, z3) = model.contact_point(&q, &f);
         let (x_work, z_work) = (s.work_x.dot(&q), s.work_z.dot(&q));
-        let clock = model.passes;
+        let clock = model.passes();
         let mut q_abs: [f64; NQ] = q.into();
         let mut v_abs: [f64; NQ] = v.into();
         for i in [dof::U1, dof::U2] {
@@ -344,7 +346,7 @@ impl Simulation {
             f_gx_n: f.f_gx_n,
             f_gz_n: f.f_gz_n,
             depth_m: f.contact.depth_m,
-            set_depth_m: model.set_depth_m,
+            set_depth_m: model.set_depth_m(),
             v_w_m_per_s: f.v_w_m_per_s,
             surface_m: f.surface_m,
             wheel_wear_m: f.wheel_wear_m,

@@ -421,7 +421,7 @@ fn announce_changes(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
 fn emit(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
     let sample = lane.sim.sample();
     lane.metrics.add(&sample);
-    let window = LIVE_RMS_REVOLUTIONS * lane.sim.model().wheel_delay_s;
+    let window = LIVE_RMS_REVOLUTIONS * lane.sim.model().wheel_delay_s();
     lane.recent_z.push_back((sample.t_s, sample.z_rel_m));
     while lane
         .recent_z
