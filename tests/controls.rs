@@ -246,3 +246,52 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
         "{texts:?}"
     );
 }
+
+/// After `r` the running mean of F_n that the viewer plots starts again with the run:
+/// at each simulated time it equals the first run's (the viewer used to divide by a
+/// time that included the restart offset, so the plot read low after a restart).
+#[test]
+fn after_a_restart_the_live_figures_start_again_with_the_run() {
+    let mut s = scene("paper-conventional.toml");
+    s.t_end_s = 0.3;
+    let (commands, status_rx) = (unbounded(), bounded(1));
+    let (command_tx, command_rx) = commands;
+    let (status_tx, status_rx) = status_rx;
+    let handle = thread::spawn(move || {
+        let opts = StreamOptions {
+            modes: vec![s.mode],
+            pace: Pace::Speed(0.5),
+            stop: Arc::default(),
+            progress: None,
+            commands: Some((command_rx, status_tx)),
+        };
+        let (tx, rx) = bounded(1 << 20);
+        stream(&s, &opts, &tx).unwrap();
+        drop(tx);
+        rx.iter().collect::<Vec<Frame>>()
+    });
+    while next_status(&status_rx).t_s < 0.1 {}
+    command_tx.send(Command::Restart).unwrap();
+    let frames = handle.join().unwrap();
+    let restart = frames
+        .iter()
+        .position(|f| matches!(f, Frame::Restart { .. }))
+        .expect("the run restarted");
+    let stats = |frames: &[Frame]| -> Vec<(f64, f64)> {
+        frames
+            .iter()
+            .filter_map(|f| match f {
+                Frame::Sample { sample, stats, .. } => Some((sample.t_s, stats.mean_fn_n)),
+                _ => None,
+            })
+            .collect()
+    };
+    let (first, second) = (stats(&frames[..restart]), stats(&frames[restart..]));
+    assert!(first.len() > 500 && second.len() > first.len());
+    for ((t1, m1), (t2, m2)) in first.iter().zip(&second) {
+        assert_eq!(t1, t2);
+        assert_eq!(m1, m2, "mean F_n at {t1} s");
+    }
+    let last = second.last().unwrap();
+    assert!((last.0 - 0.3).abs() < 1e-9 && last.1 > 1.0, "{last:?}");
+}

@@ -286,7 +286,7 @@ pub fn study(scene: &Scene) -> Result<Convergence, SimError> {
     let d2 = largest_difference(&ends, &r1, &r2).0;
     quantities.push(quantity("rms_z_rel_um", d1, d2));
     if twins.len() == 3 {
-        let beta = |i: usize| own[i].metrics.mean_fn_n / twins[i].metrics.mean_fn_n;
+        let beta = |i: usize| own[i].metrics.beta_against(&twins[i].metrics);
         let (b0, b1, b2) = (beta(0), beta(1), beta(2));
         quantities.push(quantity(
             "beta",

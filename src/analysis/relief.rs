@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use crate::scene::{Mode, Scene};
-use crate::sim::{RunMetrics, SimError, run};
+use crate::sim::{RunMetrics, SimError, dynamic_relief, run};
 
 /// Both modes of one scene and the relief between them.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -29,7 +29,7 @@ pub fn compare(scene: &Scene) -> Result<Comparison, SimError> {
         Ok(result) => result?,
         Err(panic) => std::panic::resume_unwind(panic),
     };
-    let ratio = |v: f64, c: f64| if c > 0.0 { v / c } else { f64::NAN };
+    let ratio = |v: f64, c: f64| dynamic_relief(v, c).unwrap_or(f64::NAN);
     Ok(Comparison {
         beta: ratio(vibratory.mean_fn_n, conventional.mean_fn_n),
         beta_per_pass: conventional

@@ -240,7 +240,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
                 "{d},{f},vibratory,{:.5},{:.5},{:.6},{:.5},{:.5}",
                 v.mean_fn_n,
                 v.mean_fn_n / width_mm,
-                v.mean_fn_n / c.mean_fn_n,
+                v.beta_against(c),
                 v.actual_depth_um,
                 v.material_removed_mm3
             );
@@ -308,7 +308,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "Fig. 13: dynamic relief β",
         "β = F_n vib / F_n conv",
         None,
-        &|v, c| v.mean_fn_n / c.mean_fn_n,
+        &|v, c| v.beta_against(c),
     )?;
     sweep_plot(
         "fig14-actual-depth.svg",
@@ -498,7 +498,7 @@ fn markdown(r: &Reproduction) -> String {
         "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",
         cm.mean_fn_n,
         vm.mean_fn_n,
-        vm.mean_fn_n / cm.mean_fn_n,
+        vm.beta_against(cm),
         cm.actual_depth_um,
         vm.actual_depth_um
     );

@@ -633,7 +633,7 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         .flat_map(|row| {
             row.iter()
                 .zip(&sweep.conventional)
-                .map(|(v, c)| v.mean_fn_n / c.mean_fn_n)
+                .map(|(v, c)| v.beta_against(c))
         })
         .collect();
     let beta_mean = betas.iter().sum::<f64>() / betas.len().max(1) as f64;

@@ -116,7 +116,7 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         );
     }
     if let [c, v] = streamed.metrics.as_slice() {
-        eprintln!("dynamic relief beta = {:.5}", v.mean_fn_n / c.mean_fn_n);
+        eprintln!("dynamic relief beta = {:.5}", v.beta_against(c));
     }
     eprintln!(
         "queue peak {} of {} frames",

@@ -7,6 +7,13 @@ use super::Sample;
 use crate::scene::{Mode, Scene};
 use crate::solver::Stats;
 
+/// The dynamic relief β: the mean normal force of the vibratory run over that of the
+/// conventional one (the paper's measure of what vibration saves). `None` when the
+/// conventional run has no force to compare with.
+pub fn dynamic_relief(vibratory_mean_fn_n: f64, conventional_mean_fn_n: f64) -> Option<f64> {
+    (conventional_mean_fn_n > 0.0).then(|| vibratory_mean_fn_n / conventional_mean_fn_n)
+}
+
 /// Figures of one pass over the workpiece.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct PassMetrics {
@@ -47,6 +54,14 @@ pub struct RunMetrics {
     /// Losses and regains of contact located and stepped onto.
     pub contact_events: u64,
     pub wall_s: f64,
+}
+
+impl RunMetrics {
+    /// β of this (vibratory) run against a conventional one ([`dynamic_relief`]);
+    /// NaN when the conventional run has no force.
+    pub fn beta_against(&self, conventional: &RunMetrics) -> f64 {
+        dynamic_relief(self.mean_fn_n, conventional.mean_fn_n).unwrap_or(f64::NAN)
+    }
 }
 
 #[derive(Debug, Clone, Default)]

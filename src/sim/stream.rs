@@ -10,7 +10,7 @@ use std::collections::VecDeque;
 
 use crossbeam_channel::{Receiver, Sender};
 
-use super::{Metrics, Progress, RunMetrics, Sample, SimError, Simulation};
+use super::{Metrics, Progress, RunMetrics, Sample, SimError, Simulation, dynamic_relief};
 use crate::scene::{Control, ControlState, Event, Mode, Scene};
 
 /// What the simulation thread sends; no viewer types.
@@ -19,13 +19,11 @@ use crate::scene::{Control, ControlState, Event, Mode, Scene};
 #[derive(Debug, Clone)]
 pub enum Frame {
     /// A run of `mode` starts (sent once per mode, before its samples).
-    Begin {
-        mode: Mode,
-        scene: Box<Scene>,
-    },
+    Begin { mode: Mode, scene: Box<Scene> },
     Sample {
         mode: Mode,
         sample: Sample,
+        stats: LiveStats,
     },
     /// Something worth noting at `t_s`: a pass start, the end of infeed, a warning.
     Event {
@@ -41,9 +39,7 @@ pub enum Frame {
         state: ControlState,
     },
     /// The run starts again from t = 0; the recording's time line goes on from `at_s`.
-    Restart {
-        at_s: f64,
-    },
+    Restart { at_s: f64 },
     /// The 3D view's deflection factor changes.
     Exaggerate(f64),
     /// The run of `mode` is over (`interrupted` if it was stopped early).
@@ -52,6 +48,18 @@ pub enum Frame {
         metrics: Box<RunMetrics>,
         interrupted: bool,
     },
+}
+
+/// What the stream derives from a run as it goes, computed here once and carried in
+/// every sample frame (the viewer plots it, the panel shows it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveStats {
+    /// Mean F_n since the run (re)started (N).
+    pub mean_fn_n: f64,
+    /// RMS of the relative z motion over the last few wheel revolutions (µm).
+    pub rms_z_rel_um: f64,
+    /// The running dynamic relief, on the vibratory run's samples in compare mode.
+    pub beta: Option<f64>,
 }
 
 /// How fast simulated time runs against wall time.
@@ -195,7 +203,7 @@ pub fn stream(
                 })
                 .is_ok();
             open &= send_controls(&lane, tx);
-            open &= emit(&mut lane, tx);
+            open &= emit(&mut lane, None, tx);
             lanes.push(lane);
         }
         Ok((lanes, open))
@@ -225,7 +233,7 @@ pub fn stream(
                             message = None;
                             for lane in &mut lanes {
                                 lane.sim.control(c)?;
-                                open &= emit(lane, tx);
+                                open &= emit(lane, None, tx);
                             }
                         }
                     },
@@ -274,6 +282,12 @@ pub fn stream(
         for lane in &mut lanes {
             open &= announce_changes(lane, tx);
         }
+        // β compares with the conventional run's mean as it stands (the lanes advance
+        // in step, the one that lags first).
+        let conventional_mean = match lanes.as_slice() {
+            [c, _] => Some(c.mean_fn()),
+            _ => None,
+        };
         let Some(lane) = lanes
             .iter_mut()
             .filter(|l| !l.sim.done())
@@ -294,7 +308,7 @@ pub fn stream(
         if lane.sim.pass() != pass {
             open &= announce_pass(lane, tx);
         }
-        open &= emit(lane, tx);
+        open &= emit(lane, conventional_mean, tx);
         queue_peak = queue_peak.max(tx.len());
         let t = lane.sim.t();
         if let Pace::Speed(speed) = pace {
@@ -366,7 +380,7 @@ fn status_of(
         })
         .collect();
     let beta = match lanes {
-        [c, v] if c.mean_fn() > 0.0 => Some(v.mean_fn() / c.mean_fn()),
+        [c, v] => dynamic_relief(v.mean_fn(), c.mean_fn()),
         _ => None,
     };
     Status {
@@ -416,9 +430,10 @@ fn announce_changes(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
     open
 }
 
-/// Samples the lane, feeds its metrics and sends the sample; warns once per pass when
-/// the wheel loses contact. Returns whether the receiver is still there.
-fn emit(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
+/// Samples the lane, feeds its metrics and sends the sample with its live figures
+/// (β against `conventional_mean` for a vibratory lane); warns once per pass when the
+/// wheel loses contact. Returns whether the receiver is still there.
+fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> bool {
     let sample = lane.sim.sample();
     lane.metrics.add(&sample);
     let window = LIVE_RMS_REVOLUTIONS * lane.sim.model().wheel_delay_s();
@@ -450,10 +465,19 @@ fn emit(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
             .is_ok();
     }
     lane.in_contact = touching;
+    let mean_fn_n = lane.mean_fn();
+    let stats = LiveStats {
+        mean_fn_n,
+        rms_z_rel_um: lane.live_rms_um(),
+        beta: conventional_mean
+            .filter(|_| lane.mode == Mode::Vibratory)
+            .and_then(|c| dynamic_relief(mean_fn_n, c)),
+    };
     open && tx
         .send(Frame::Sample {
             mode: lane.mode,
             sample,
+            stats,
         })
         .is_ok()
 }

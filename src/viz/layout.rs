@@ -284,7 +284,7 @@ pub fn log_summary(
         md.push_str(&format!(
             "\n**Dynamic relief β = {:.5}** (mean F_n vibratory / conventional). The paper measured β ≈ 0.5; \
              see docs/model.md for why the lumped model gives almost 1.\n",
-            v.mean_fn_n / c.mean_fn_n
+            v.beta_against(c)
         ));
     }
     let t_end = runs.values().map(|m| m.sim_time_s).fold(0.0, f64::max);

@@ -180,7 +180,6 @@ fn log_frames(
     opts: &VizOptions,
 ) -> Result<(), VizError> {
     let mut lanes: BTreeMap<&'static str, Lane> = BTreeMap::new();
-    let mut means: BTreeMap<&'static str, f64> = BTreeMap::new();
     let mut summaries: BTreeMap<&'static str, crate::sim::RunMetrics> = BTreeMap::new();
     let mut scene = None;
     // After a restart the model's time starts again at 0; the recording's goes on.
@@ -225,20 +224,17 @@ fn log_frames(
                 );
                 scene = Some(s);
             }
-            Frame::Sample { mode, mut sample } => {
+            Frame::Sample {
+                mode,
+                mut sample,
+                stats,
+            } => {
                 let Some(lane) = lanes.get_mut(mode.name()) else {
                     continue;
                 };
                 sample.t_s += offset;
                 sample.pass_start_s += offset;
-                let mean = lane.series.push(&sample);
-                means.insert(mode.name(), mean);
-                if mode == Mode::Vibratory
-                    && let Some(&conventional) = means.get(Mode::Conventional.name())
-                    && conventional > 0.0
-                {
-                    lane.series.push_beta(sample.t_s, mean / conventional);
-                }
+                lane.series.push(&sample, &stats);
                 lane.machine.record_surface(&sample);
                 if sample.t_s >= lane.next_geometry_s {
                     lane.next_geometry_s = sample.t_s + 1.0 / opts.geometry_fps;

@@ -3,7 +3,7 @@
 use rerun::{RecordingStream, Scalars, TimeColumn};
 
 use crate::scene::Mode;
-use crate::sim::Sample;
+use crate::sim::{LiveStats, Sample};
 
 /// Samples gathered before a batch goes out.
 pub const BATCH: usize = 1000;
@@ -76,9 +76,6 @@ pub struct Series {
     mean: Vec<f64>,
     beta_times: Vec<f64>,
     beta: Vec<f64>,
-    /// ∫F_n dt so far, for the running mean.
-    impulse: f64,
-    last: Option<(f64, f64)>,
 }
 
 impl Series {
@@ -93,8 +90,6 @@ impl Series {
             mean: Vec::with_capacity(BATCH),
             beta_times: Vec::new(),
             beta: Vec::new(),
-            impulse: 0.0,
-            last: None,
         }
     }
 
@@ -102,28 +97,17 @@ impl Series {
         self.times.len()
     }
 
-    /// Buffers a sample; returns the running mean of F_n up to it.
-    pub fn push(&mut self, s: &Sample) -> f64 {
-        if let Some((t, f)) = self.last {
-            self.impulse += 0.5 * (f + s.f_n_n) * (s.t_s - t);
-        }
-        self.last = Some((s.t_s, s.f_n_n));
-        let mean = if s.t_s > 0.0 {
-            self.impulse / s.t_s
-        } else {
-            s.f_n_n
-        };
+    /// Buffers a sample and the stream's live figures at it.
+    pub fn push(&mut self, s: &Sample, stats: &LiveStats) {
         self.times.push(s.t_s);
         for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
             v.push((q.value)(s));
         }
-        self.mean.push(mean);
-        mean
-    }
-
-    pub fn push_beta(&mut self, t_s: f64, beta: f64) {
-        self.beta_times.push(t_s);
-        self.beta.push(beta);
+        self.mean.push(stats.mean_fn_n);
+        if let Some(beta) = stats.beta {
+            self.beta_times.push(s.t_s);
+            self.beta.push(beta);
+        }
     }
 
     pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {

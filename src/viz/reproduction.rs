@@ -188,7 +188,7 @@ fn log_all(rec: &RecordingStream, rep: &Reproduction) -> Result<(), rerun::Recor
             rec,
             &format!("reproduce/depth_sweep/beta/{tag}"),
             "depth_um",
-            depth_line(&|i| row[i].mean_fn_n / sw.conventional[i].mean_fn_n),
+            depth_line(&|i| row[i].beta_against(&sw.conventional[i])),
             &name,
             shade,
         )?;
