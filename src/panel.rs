@@ -75,38 +75,40 @@ pub fn run(
                     }))),
                     Pace::Max => None,
                 },
-                (KeyCode::Char(c), Some(s)) => s.runs.first().map(|r| r.1).and_then(|state| {
-                    let control = match c {
-                        'v' => Control::Vibration(!state.vibration),
-                        'f' => Control::ExciterFrequencyHz(state.exciter_frequency_hz - 10.0),
-                        'F' => Control::ExciterFrequencyHz(state.exciter_frequency_hz + 10.0),
-                        'a' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um - 1.0),
-                        'A' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um + 1.0),
-                        'd' => Control::DepthOfCutMm(state.depth_of_cut_mm - 0.001),
-                        'D' => Control::DepthOfCutMm(state.depth_of_cut_mm + 0.001),
-                        'e' => Control::FeedMPerMin(state.feed_m_per_min - 1.0),
-                        'E' => Control::FeedMPerMin(state.feed_m_per_min + 1.0),
-                        'w' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s - 1.0),
-                        'W' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s + 1.0),
-                        _ => return None,
-                    };
-                    match control.check() {
-                        Ok(()) => {
-                            note = control.describe();
-                            // Shown at once; the next report confirms it.
-                            if let Some(s) = last.as_mut() {
-                                for run in &mut s.runs {
-                                    run.1 = run.1.with(control);
+                (KeyCode::Char(c), Some(s)) => {
+                    s.runs.first().map(|r| r.controls).and_then(|state| {
+                        let control = match c {
+                            'v' => Control::Vibration(!state.vibration),
+                            'f' => Control::ExciterFrequencyHz(state.exciter_frequency_hz - 10.0),
+                            'F' => Control::ExciterFrequencyHz(state.exciter_frequency_hz + 10.0),
+                            'a' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um - 1.0),
+                            'A' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um + 1.0),
+                            'd' => Control::DepthOfCutMm(state.depth_of_cut_mm - 0.001),
+                            'D' => Control::DepthOfCutMm(state.depth_of_cut_mm + 0.001),
+                            'e' => Control::FeedMPerMin(state.feed_m_per_min - 1.0),
+                            'E' => Control::FeedMPerMin(state.feed_m_per_min + 1.0),
+                            'w' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s - 1.0),
+                            'W' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s + 1.0),
+                            _ => return None,
+                        };
+                        match control.check() {
+                            Ok(()) => {
+                                note = control.describe();
+                                // Shown at once; the next report confirms it.
+                                if let Some(s) = last.as_mut() {
+                                    for run in &mut s.runs {
+                                        run.controls = run.controls.with(control);
+                                    }
                                 }
+                                Some(Command::Control(control))
                             }
-                            Some(Command::Control(control))
+                            Err(why) => {
+                                note = format!("refused: {why}");
+                                None
+                            }
                         }
-                        Err(why) => {
-                            note = format!("refused: {why}");
-                            None
-                        }
-                    }
-                }),
+                    })
+                }
                 _ => None,
             };
             if let Some(command) = command {
@@ -143,7 +145,8 @@ fn draw(s: &Status, note: &str, exaggerate: f64) -> std::io::Result<()> {
         if s.paused { "PAUSED" } else { "running" },
         s.realtime_factor
     )?;
-    for (mode, c, rms, mean_fn) in &s.runs {
+    for run in &s.runs {
+        let (mode, c, rms, mean_fn) = (run.mode, &run.controls, run.rms_z_rel_um, run.mean_fn_n);
         write!(
             out,
             "{:<13} vibration {:<3}  {:>6.1} Hz  {:>5.1} um   depth {:.4} mm   feed {:.1} m/min   wheel {:.1} m/s\r\n\

@@ -124,3 +124,18 @@ fn a_short_compare_run_gives_the_samples_of_its_fixture() {
     }
     check("paper-compare-samples.json", &Value::Object(runs));
 }
+
+/// Results can be stored and read back (as sweeps and merges need): the metrics of a
+/// run survive a round trip through JSON unchanged.
+#[test]
+fn run_metrics_read_back_from_their_json() {
+    let scene = common::scene("paper-vibratory.toml");
+    let m = sim::run(&scene, scene.mode, usize::MAX, |_| {}).expect("runs");
+    let text = serde_json::to_string(&m).expect("serialisable");
+    let back: sim::RunMetrics = serde_json::from_str(&text).expect("deserialisable");
+    assert_eq!(back.mode, Mode::Vibratory);
+    assert_eq!(back.passes.len(), m.passes.len());
+    // serde_json's default parser may round the last bit of a number.
+    assert!((back.mean_fn_n - m.mean_fn_n).abs() <= 1e-15 * m.mean_fn_n);
+    assert!((back.passes[3].rms_z_rel_um - m.passes[3].rms_z_rel_um).abs() <= 1e-15);
+}

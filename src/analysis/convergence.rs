@@ -84,16 +84,22 @@ pub fn refined(scene: &Scene, level: i32) -> Scene {
     s
 }
 
-/// A run sampled at the times `k·output_step_s`.
-struct Trajectory {
+/// The series of a run sampled at the times `k·output_step_s`.
+#[derive(Default)]
+struct Series {
     times: Vec<f64>,
     z_rel_um: Vec<f64>,
     f_n_n: Vec<f64>,
     depth_um: Vec<f64>,
+}
+
+/// A run's series and its metrics.
+struct Trajectory {
+    series: Series,
     metrics: RunMetrics,
 }
 
-impl Trajectory {
+impl Series {
     fn push(&mut self, s: &Sample) {
         self.times.push(s.t_s);
         self.z_rel_um.push(s.z_rel_m * 1e6);
@@ -107,13 +113,7 @@ fn trajectory(scene: &Scene, mode: Mode, output_step_s: f64) -> Result<Trajector
     let mut sim = Simulation::new(scene, mode)?;
     sim.keep_dense_output();
     let mut metrics = Metrics::new(scene, mode);
-    let mut out = Trajectory {
-        times: Vec::new(),
-        z_rel_um: Vec::new(),
-        f_n_n: Vec::new(),
-        depth_um: Vec::new(),
-        metrics: RunMetrics::default(),
-    };
+    let mut out = Series::default();
     let first = sim.sample();
     metrics.add(&first);
     out.push(&first);
@@ -129,8 +129,10 @@ fn trajectory(scene: &Scene, mode: Mode, output_step_s: f64) -> Result<Trajector
         }
         metrics.add(&sim.sample());
     }
-    out.metrics = metrics.finish(sim.stats(), start.elapsed().as_secs_f64());
-    Ok(out)
+    Ok(Trajectory {
+        series: out,
+        metrics: metrics.finish(sim.stats(), start.elapsed().as_secs_f64()),
+    })
 }
 
 /// The largest difference between two series and where it is.
@@ -259,19 +261,23 @@ pub fn study(scene: &Scene) -> Result<Convergence, SimError> {
         })
         .collect();
 
-    let n = own.iter().map(|t| t.times.len()).min().unwrap_or(0);
-    let times = &own[0].times[..n];
+    let n = own.iter().map(|t| t.series.times.len()).min().unwrap_or(0);
+    let times = &own[0].series.times[..n];
     let mut quantities = Vec::new();
-    type Series = fn(&Trajectory) -> &[f64];
-    let series: [(&'static str, Series); 3] = [
-        ("z_rel_um", |t| &t.z_rel_um),
-        ("f_n_n", |t| &t.f_n_n),
-        ("depth_um", |t| &t.depth_um),
+    type Column = fn(&Series) -> &[f64];
+    let columns: [(&'static str, Column); 3] = [
+        ("z_rel_um", |s| &s.z_rel_um),
+        ("f_n_n", |s| &s.f_n_n),
+        ("depth_um", |s| &s.depth_um),
     ];
     let ends = pass_ends(&own[0].metrics);
     let starts = &ends[..ends.len().saturating_sub(1)];
-    for (name, get) in series {
-        let (a, b, c) = (&get(&own[0])[..n], &get(&own[1])[..n], &get(&own[2])[..n]);
+    for (name, get) in columns {
+        let (a, b, c) = (
+            &get(&own[0].series)[..n],
+            &get(&own[1].series)[..n],
+            &get(&own[2].series)[..n],
+        );
         let d1 = largest_difference(times, a, b);
         let d2 = largest_difference(times, b, c).0;
         let mut q = quantity(name, d1, d2);

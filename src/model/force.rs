@@ -12,10 +12,18 @@ pub struct GrindingLaw {
     epsilon: f64,
     wheel_speed_m_per_s: f64,
     k3_n_per_m: f64,
-    /// `Some((ρ, δ_ref, F_ref))` for the Hertz law `δ = δ_ref·(F/F_ref)^ρ`.
-    hertz: Option<(f64, f64, f64)>,
+    /// The Hertz law, if chosen.
+    hertz: Option<Hertz>,
     /// Radial wheel wear of one contact per newton of F_n, λ = k_w / b_D (m/N).
     wear_m_per_n: f64,
+}
+
+/// The Hertz contact law `δ = δ_ref·(F/F_ref)^ρ` (eq. 17).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Hertz {
+    exponent: f64,
+    reference_deflection_m: f64,
+    reference_force_n: f64,
 }
 
 /// The solution of the contact at one instant.
@@ -62,7 +70,11 @@ impl GrindingLaw {
                 let rho = scene.contact.hertz_exponent;
                 let f_ref = scene.contact.hertz_reference_force_n;
                 // dF/dδ = F/(ρ·δ) equals k3 at F_ref (eq. 18).
-                Some((rho, f_ref / (rho * k3), f_ref))
+                Some(Hertz {
+                    exponent: rho,
+                    reference_deflection_m: f_ref / (rho * k3),
+                    reference_force_n: f_ref,
+                })
             }
         };
         let wear_m_per_n = if p.wheel_regeneration {
@@ -97,12 +109,12 @@ impl GrindingLaw {
     fn deflection(&self, f_n: f64) -> (f64, f64) {
         match self.hertz {
             None => (f_n / self.k3_n_per_m, 1.0 / self.k3_n_per_m),
-            Some((rho, d_ref, f_ref)) => {
+            Some(h) => {
                 if f_n <= 0.0 {
                     return (0.0, f64::INFINITY);
                 }
-                let d = d_ref * (f_n / f_ref).powf(rho);
-                (d, rho * d / f_n)
+                let d = h.reference_deflection_m * (f_n / h.reference_force_n).powf(h.exponent);
+                (d, h.exponent * d / f_n)
             }
         }
     }

@@ -315,14 +315,21 @@ pub struct PassClock {
     pub feed_m_per_s: f64,
     /// Drive position x1 − u1 at the pass start (m).
     pub drive_at_start_m: f64,
-    pub previous: Option<(f64, f64)>,
+    pub previous: Option<PreviousPass>,
+}
+
+/// When the pass before the current one started, and at what feed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreviousPass {
+    pub start_s: f64,
+    pub feed_m_per_s: f64,
 }
 
 impl PassClock {
     /// The time at which the previous pass ground the point now under the wheel.
     pub fn previous_time(&self, t: f64, length_m: f64) -> f64 {
         match self.previous {
-            Some((start, feed)) => start + (t - self.start_s) * self.feed_m_per_s / feed,
+            Some(p) => p.start_s + (t - self.start_s) * self.feed_m_per_s / p.feed_m_per_s,
             None => t - length_m / self.feed_m_per_s,
         }
     }
@@ -340,7 +347,10 @@ impl PassClock {
             start_s: t,
             feed_m_per_s,
             drive_at_start_m: self.drive_position(t),
-            previous: Some((self.start_s, self.feed_m_per_s)),
+            previous: Some(PreviousPass {
+                start_s: self.start_s,
+                feed_m_per_s: self.feed_m_per_s,
+            }),
         }
     }
 }

@@ -25,6 +25,12 @@ pub enum Mode {
     Vibratory,
 }
 
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl Mode {
     pub fn name(self) -> &'static str {
         match self {

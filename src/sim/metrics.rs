@@ -1,7 +1,7 @@
 //! Per-pass and whole-run figures of merit, accumulated sample by sample with the
 //! trapezoidal rule, so that memory does not grow with the run.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::Sample;
 use crate::scene::{Mode, Scene};
@@ -15,7 +15,7 @@ pub fn dynamic_relief(vibratory_mean_fn_n: f64, conventional_mean_fn_n: f64) -> 
 }
 
 /// Figures of one pass over the workpiece.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct PassMetrics {
     pub pass: u32,
     pub duration_s: f64,
@@ -31,9 +31,9 @@ pub struct PassMetrics {
 }
 
 /// Figures of a whole run.
-#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RunMetrics {
-    pub mode: &'static str,
+    pub mode: Mode,
     pub passes: Vec<PassMetrics>,
     pub mean_fn_n: f64,
     pub mean_ft_n: f64,
@@ -177,7 +177,7 @@ impl Metrics {
         let material_removed_mm3 = passes.iter().map(|p| p.material_removed_mm3).sum();
         let wheel_wear_mm3 = self.wear_m3_per_n_m * self.wheel_speed_m_per_s * f_n_time * 1e9;
         RunMetrics {
-            mode: self.mode.name(),
+            mode: self.mode,
             mean_fn_n: per_time(|a| a.f_n),
             mean_ft_n: per_time(|a| a.f_t),
             set_depth_um: passes.iter().map(|p| p.set_depth_um).sum(),

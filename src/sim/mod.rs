@@ -5,7 +5,9 @@ mod metrics;
 mod stream;
 
 pub use metrics::{Metrics, PassMetrics, RunMetrics, dynamic_relief};
-pub use stream::{Command, Frame, LiveStats, Pace, Status, StreamOptions, Streamed, stream};
+pub use stream::{
+    Command, Frame, LiveStats, Pace, RunStatus, Status, StreamOptions, Streamed, stream,
+};
 
 use std::path::Path;
 use std::sync::Arc;

@@ -95,13 +95,23 @@ pub struct Status {
     pub pace: Pace,
     /// Simulated seconds per wall second over the last report interval.
     pub realtime_factor: f64,
-    /// Per run: its mode, its controls, the RMS of the relative z motion over the last
-    /// wheel revolutions (µm) and the running mean F_n (N).
-    pub runs: Vec<(Mode, ControlState, f64, f64)>,
+    /// Each run's controls and live figures.
+    pub runs: Vec<RunStatus>,
     /// Running β in compare mode.
     pub beta: Option<f64>,
     /// The answer to the last command, if it was refused.
     pub message: Option<String>,
+}
+
+/// One run in a [`Status`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunStatus {
+    pub mode: Mode,
+    pub controls: ControlState,
+    /// RMS of the relative z motion over the last wheel revolutions (µm).
+    pub rms_z_rel_um: f64,
+    /// Running mean F_n (N).
+    pub mean_fn_n: f64,
 }
 
 /// How a streamed run behaves.
@@ -368,15 +378,13 @@ fn status_of(
     rtf: f64,
     message: Option<String>,
 ) -> Status {
-    let runs: Vec<(Mode, ControlState, f64, f64)> = lanes
+    let runs = lanes
         .iter()
-        .map(|l| {
-            (
-                l.mode,
-                ControlState::of(l.sim.scene(), l.sim.mode()),
-                l.live_rms_um(),
-                l.mean_fn(),
-            )
+        .map(|l| RunStatus {
+            mode: l.mode,
+            controls: ControlState::of(l.sim.scene(), l.sim.mode()),
+            rms_z_rel_um: l.live_rms_um(),
+            mean_fn_n: l.mean_fn(),
         })
         .collect();
     let beta = match lanes {
