@@ -12,4 +12,5 @@ pub mod model;
 pub mod scene;
 pub mod sim;
 pub mod solver;
+#[cfg(feature = "viewer")]
 pub mod viz;

@@ -190,6 +190,7 @@ fn a_recorded_live_run_replays_to_bit_identical_samples() {
     }
 }
 
+#[cfg(feature = "viewer")]
 #[test]
 fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
     let mut s = scene("lesson-switch-on-vibration.toml");

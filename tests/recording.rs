@@ -1,7 +1,7 @@
 //! Recordings read back with rerun's own decoder: the entities are there, the series
 //! hold every sample with the simulation's own values, compare mode holds both
 //! machines, an interrupted run still decodes, and the pinned CLI verifies the files.
-
+#![cfg(feature = "viewer")]
 // Tests may unwrap: a failure is the test failing.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 

@@ -72,8 +72,14 @@ fn quick_reproduction_writes_the_report_its_figures_and_data() {
             "{csv} is ragged"
         );
     }
-    let rrd = out.join("reproduce.rrd");
-    let mut f = std::fs::File::open(&rrd).unwrap();
+    #[cfg(feature = "viewer")]
+    recording_holds_every_case(&out.join("reproduce.rrd"));
+}
+
+/// The reproduction's recording decodes and holds each case's entities.
+#[cfg(feature = "viewer")]
+fn recording_holds_every_case(rrd: &Path) {
+    let mut f = std::fs::File::open(rrd).unwrap();
     let stores =
         rerun::ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::DEFAULT, &mut f).unwrap();
     let entities: Vec<String> = stores

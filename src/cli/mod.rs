@@ -6,6 +6,7 @@ mod check;
 mod converge;
 mod frf;
 mod reproduce;
+#[cfg(feature = "viewer")]
 mod run;
 mod summary;
 
@@ -206,7 +207,7 @@ enum AxisArg {
 pub fn main() -> Result<ExitCode> {
     let args = Args::parse();
     match args.command.unwrap_or(Command::Run(args.run)) {
-        Command::Run(args) => run::run(&args),
+        Command::Run(args) => run_scene(&args),
         Command::Check { scene } => check::check(&scene),
         Command::Summary {
             scene,
@@ -247,6 +248,18 @@ impl std::fmt::Display for Interrupted {
 }
 
 impl std::error::Error for Interrupted {}
+
+#[cfg(feature = "viewer")]
+fn run_scene(args: &RunArgs) -> Result<()> {
+    run::run(args)
+}
+
+#[cfg(not(feature = "viewer"))]
+fn run_scene(_: &RunArgs) -> Result<()> {
+    anyhow::bail!(
+        "this vibrogrind was built without the `viewer` feature, which `run` needs; build it with the default features (cargo build --release)"
+    )
+}
 
 pub(super) fn load(path: &Path) -> Result<Scene> {
     Ok(sim::load(path)?)

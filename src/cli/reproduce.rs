@@ -5,6 +5,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use vibrogrind::analysis::{report, reproduce};
+#[cfg(feature = "viewer")]
 use vibrogrind::viz;
 
 use super::Bar;
@@ -21,8 +22,10 @@ pub(super) fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
     let rep = rep?;
     report::write_report(&rep, out)
         .with_context(|| format!("cannot write the report into {}", out.display()))?;
-    let rrd = out.join("reproduce.rrd");
-    viz::save_reproduction(&rep, &rrd)?;
+    #[cfg(feature = "viewer")]
+    viz::save_reproduction(&rep, &out.join("reproduce.rrd"))?;
+    #[cfg(not(feature = "viewer"))]
+    eprintln!("reproduce.rrd not written: this vibrogrind was built without the `viewer` feature");
     for c in &rep.claims {
         println!("{:<22} {} — model: {}", c.verdict.text(), c.claim, c.model);
     }
