@@ -12,5 +12,6 @@ pub mod model;
 pub mod scene;
 pub mod sim;
 pub mod solver;
+pub mod sweep;
 #[cfg(feature = "viewer")]
 pub mod viz;

@@ -15,6 +15,7 @@ use serde::Serialize;
 
 use crate::scene::{Method, Mode, Scene};
 use crate::sim::{Metrics, RunMetrics, Sample, SimError, Simulation};
+use crate::sweep;
 
 /// Ratio of successive differences below which a quantity is not converging.
 const CONVERGING_RATIO: f64 = 1.5;
@@ -210,7 +211,7 @@ fn pass_ends(metrics: &RunMetrics) -> Vec<f64> {
 }
 
 /// Runs the study for the scene's own mode; a vibratory scene also runs its
-/// conventional twin at each level, for β. The runs go on all cores.
+/// conventional twin at each level, for β. The runs go on all cores ([`sweep`]).
 pub fn study(scene: &Scene) -> Result<Convergence, SimError> {
     let output_step_s = scene.solver.step_s;
     let mut modes = vec![scene.mode];
@@ -220,23 +221,13 @@ pub fn study(scene: &Scene) -> Result<Convergence, SimError> {
     let jobs: Vec<(i32, Mode)> = (0..3)
         .flat_map(|level| modes.iter().map(move |&m| (level, m)))
         .collect();
-    let results: Vec<Result<Trajectory, SimError>> = std::thread::scope(|s| {
-        let handles: Vec<_> = jobs
-            .iter()
-            .map(|&(level, mode)| {
-                let sc = refined(scene, level);
-                s.spawn(move || trajectory(&sc, mode, output_step_s))
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
+    let results = sweep::run_jobs(&jobs, None, |&(level, mode)| {
+        trajectory(&refined(scene, level), mode, output_step_s)
     });
     let mut own = Vec::new();
     let mut twins = Vec::new();
     for ((_, mode), r) in jobs.iter().zip(results) {
-        let t = r?;
+        let t = r.result?;
         if *mode == scene.mode {
             own.push(t);
         } else {

@@ -5,8 +5,6 @@
 //! all cores. The verdicts are computed from the results with the thresholds below.
 
 use std::path::Path;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use serde::Serialize;
@@ -17,6 +15,7 @@ use super::frf::{self, Frf, FrfError};
 use crate::model::Axis;
 use crate::scene::{Mode, Scene, SceneError};
 use crate::sim::{self, Progress, RunMetrics, Sample, SimError};
+use crate::sweep::{self, Finished, SweepError};
 
 #[derive(Debug, Error)]
 pub enum ReproduceError {
@@ -26,8 +25,12 @@ pub enum ReproduceError {
     Sim(#[from] SimError),
     #[error(transparent)]
     Frf(#[from] FrfError),
-    #[error("a case of the reproduction did not report back (a worker thread failed)")]
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    #[error("a case of the reproduction did not report back")]
     Incomplete,
+    #[error("a job of the case `{case}` returned a result of another kind")]
+    Mismatch { case: &'static str },
 }
 
 /// What the paper reports, as numbers to compare with.
@@ -152,9 +155,6 @@ enum Job {
     WhatIf(Mode),
 }
 
-/// A finished job and its wall time (s).
-type Finished = (Result<Done, ReproduceError>, f64);
-
 enum Done {
     Frf(Frf),
     Run(Run),
@@ -200,7 +200,7 @@ const LIFE_DEPTH_MM: f64 = 0.010;
 const LIFE_FREQUENCY_HZ: f64 = 200.0;
 
 impl Plan {
-    fn new(scenes: &Path, quick: bool) -> Result<Self, SceneError> {
+    fn new(scenes: &Path, quick: bool) -> Result<Self, ReproduceError> {
         let base = Scene::load(&scenes.join("paper-conventional.toml"))?;
         let idle = Scene::load(&scenes.join("idle-spindle.toml"))?;
         let what_if = Scene::load(&scenes.join(WHAT_IF_SCENE))?;
@@ -210,7 +210,7 @@ impl Plan {
                 base,
                 idle,
                 what_if,
-                freqs_frf: frf::frequency_grid(120.0, 200.0, 1.0).unwrap_or_default(),
+                freqs_frf: frf::frequency_grid(120.0, 200.0, 1.0)?,
                 depths_um: vec![5.0, 20.0, 40.0],
                 sweep_freqs_hz: vec![140.0, 300.0],
                 life_passes: 6,
@@ -223,7 +223,7 @@ impl Plan {
                 base,
                 idle,
                 what_if,
-                freqs_frf: frf::frequency_grid(1.0, 500.0, 1.0).unwrap_or_default(),
+                freqs_frf: frf::frequency_grid(1.0, 500.0, 1.0)?,
                 depths_um: vec![5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0],
                 sweep_freqs_hz: vec![100.0, 140.0, 200.0, 250.0, 300.0],
                 life_passes: 100,
@@ -351,32 +351,9 @@ pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, Reproduc
     let start = Instant::now();
     let plan = Plan::new(scenes, opts.quick)?;
     let jobs = plan.jobs();
-    let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Finished>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..opts.threads.max(1) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(job) = jobs.get(i) else { break };
-                    let t = Instant::now();
-                    let done = plan.run(job);
-                    let wall = t.elapsed().as_secs_f64();
-                    if let Ok(mut r) = results.lock() {
-                        r[i] = Some((done, wall));
-                    }
-                    let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                    if let Some(p) = &opts.progress {
-                        p.report(n as f64, jobs.len() as f64);
-                    }
-                }
-            });
-        }
-    });
-    let results = results
-        .into_inner()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let results = sweep::on_threads(opts.threads, || {
+        sweep::run_jobs(&jobs, opts.progress.as_ref(), |job| plan.run(job))
+    })?;
     let mut vibratory = plan.base.clone();
     vibratory.mode = Mode::Vibratory;
     let corner = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
@@ -396,7 +373,7 @@ pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, Reproduc
 fn assemble(
     plan: &Plan,
     jobs: &[Job],
-    results: Vec<Option<Finished>>,
+    results: Vec<Finished<Result<Done, ReproduceError>>>,
     wall_s: f64,
 ) -> Result<Reproduction, ReproduceError> {
     let mut timings: Vec<(String, f64)> = Vec::new();
@@ -412,13 +389,12 @@ fn assemble(
     let mut sweep_vib: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nd]; nf];
     let (na, nm) = (plan.map_amps_um.len(), plan.map_freqs_hz.len());
     let mut map: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nm]; na];
-    for (job, result) in jobs.iter().zip(results) {
-        let Some((done, wall)) = result else { continue };
+    for (job, finished) in jobs.iter().zip(results) {
         match timings.iter_mut().find(|(c, _)| c == job.case()) {
-            Some((_, t)) => *t += wall,
-            None => timings.push((job.case().to_string(), wall)),
+            Some((_, t)) => *t += finished.wall_s,
+            None => timings.push((job.case().to_string(), finished.wall_s)),
         }
-        match (job, done?) {
+        match (job, finished.result?) {
             (Job::Frf(Axis::X), Done::Frf(f)) => frfs.0 = Some(f),
             (Job::Frf(Axis::Z), Done::Frf(f)) => frfs.1 = Some(f),
             (Job::Paper(Mode::Conventional), Done::Run(r)) => runs.0 = Some(r),
@@ -442,7 +418,7 @@ fn assemble(
             (Job::MapReference, Done::Metrics(m)) => reference = Some(m),
             (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => what_if.0 = Some(m),
             (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => what_if.1 = Some(m),
-            _ => {}
+            (job, _) => return Err(ReproduceError::Mismatch { case: job.case() }),
         }
     }
     let missing = || ReproduceError::Incomplete;

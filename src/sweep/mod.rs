@@ -1,0 +1,109 @@
+//! Many independent jobs on all cores: the engine under the reproduction of the
+//! paper and the refinement studies (and the parameter sweeps to come). Results come
+//! back in the jobs' order, each with its wall time; a job's error is its result, so
+//! nothing is dropped.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
+use std::time::Instant;
+
+use thiserror::Error;
+
+use crate::sim::Progress;
+
+/// A job's result and how long it took.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finished<R> {
+    pub result: R,
+    pub wall_s: f64,
+}
+
+#[derive(Debug, Error)]
+pub enum SweepError {
+    #[error("cannot start {threads} worker threads")]
+    Threads {
+        threads: usize,
+        #[source]
+        source: rayon::ThreadPoolBuildError,
+    },
+}
+
+/// Runs `run` on every job in parallel on the current rayon pool (all cores, or the
+/// pool of [`on_threads`]), starting them in their order (so that long jobs listed
+/// first start first, on different cores), and returns the results in the jobs'
+/// order. `progress` is told the number of jobs finished after each one. A panicking
+/// job panics the caller.
+pub fn run_jobs<J, R>(
+    jobs: &[J],
+    progress: Option<&Progress>,
+    run: impl Fn(&J) -> R + Sync,
+) -> Vec<Finished<R>>
+where
+    J: Sync,
+    R: Send,
+{
+    let finished = AtomicUsize::new(0);
+    let total = jobs.len() as f64;
+    let slots: Vec<Mutex<Option<Finished<R>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    rayon::scope_fifo(|scope| {
+        for (job, slot) in jobs.iter().zip(&slots) {
+            let (run, finished) = (&run, &finished);
+            scope.spawn_fifo(move |_| {
+                let start = Instant::now();
+                let result = run(job);
+                let wall_s = start.elapsed().as_secs_f64();
+                let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(p) = progress {
+                    p.report(n as f64, total);
+                }
+                *slot.lock().unwrap_or_else(PoisonError::into_inner) =
+                    Some(Finished { result, wall_s });
+            });
+        }
+    });
+    // The scope has run every job (a panic would have ended it), so every slot holds
+    // its result.
+    slots
+        .into_iter()
+        .filter_map(|s| s.into_inner().unwrap_or_else(PoisonError::into_inner))
+        .collect()
+}
+
+/// Runs `work` on a pool of `threads` worker threads (for a chosen core count, as
+/// when measuring how a sweep scales).
+pub fn on_threads<T: Send>(
+    threads: usize,
+    work: impl FnOnce() -> T + Send,
+) -> Result<T, SweepError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|source| SweepError::Threads { threads, source })?;
+    Ok(pool.install(work))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicU64;
+
+    use super::*;
+
+    #[test]
+    fn results_come_back_in_the_jobs_order_and_progress_counts_every_job() {
+        let jobs: Vec<u64> = (0..200).collect();
+        let reports = Arc::new(AtomicU64::new(0));
+        let seen = Arc::clone(&reports);
+        let progress = Progress::new(move |done, total| {
+            assert!(done >= 1.0 && done <= total && total == 200.0);
+            seen.fetch_add(1, Ordering::Relaxed);
+        });
+        for threads in [1, 2, 3] {
+            let out = on_threads(threads, || run_jobs(&jobs, Some(&progress), |&j| j * j)).unwrap();
+            let squares: Vec<u64> = out.iter().map(|f| f.result).collect();
+            assert_eq!(squares, jobs.iter().map(|j| j * j).collect::<Vec<_>>());
+            assert!(out.iter().all(|f| f.wall_s >= 0.0));
+        }
+        assert_eq!(reports.load(Ordering::Relaxed), 600);
+    }
+}
