@@ -123,7 +123,9 @@ fn sweep_and_modal_frequency_responses_peak_within_half_a_hertz() {
         );
         for p in &r.points {
             let rel = (p.amp_sweep_m_per_n - p.amp_modal_m_per_n).abs() / p.amp_modal_m_per_n;
-            assert!(rel < 1e-4, "{axis:?} at {} Hz: {rel:e}", p.freq_hz);
+            // The sweep is the full model in the time domain, read at equal times of
+            // whole periods from the dense output; the receptance is exact.
+            assert!(rel < 5e-6, "{axis:?} at {} Hz: {rel:e}", p.freq_hz);
         }
     }
 }
