@@ -4,7 +4,10 @@
 // Tests may unwrap: a failure is the test failing.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::Path;
+mod common;
+
+use common::scene;
+
 use std::sync::Arc;
 use std::thread;
 use std::time::Duration;
@@ -14,14 +17,6 @@ use vibrogrind::scene::{Control, Mode, Scene, recorded_scene};
 use vibrogrind::sim::{
     Command, Frame, Pace, Sample, Simulation, Status, StreamOptions, Streamed, stream,
 };
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn scene(name: &str) -> Scene {
-    Scene::load(&root().join("scenes").join(name)).unwrap()
-}
 
 /// A live run: its command sender, its status receiver, and a handle that yields the
 /// result and every sample.

@@ -30,7 +30,7 @@ fn without_wall_times(v: &mut Value) {
 /// compared: serde_json writes each f64 in its shortest exact form, so equal text is
 /// equal numbers (parsing it back need not be exact).
 fn check(name: &str, value: &Value) {
-    let path = common::root("tests/fixtures").join(name);
+    let path = common::root().join("tests/fixtures").join(name);
     let text = serde_json::to_string_pretty(value).expect("serialisable") + "\n";
     if std::env::var_os("VIBROGRIND_UPDATE_FIXTURES").is_some() {
         std::fs::write(&path, text).expect("fixture written");
@@ -76,7 +76,7 @@ fn metrics(scene: &Scene) -> Value {
 
 #[test]
 fn every_shipped_scene_gives_the_metrics_of_its_fixture() {
-    let dir = common::root("scenes");
+    let dir = common::root().join("scenes");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .expect("scenes/")
         .filter_map(|e| e.ok()?.file_name().into_string().ok())

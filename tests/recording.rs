@@ -5,6 +5,10 @@
 // Tests may unwrap: a failure is the test failing.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
+use common::root;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -16,12 +20,8 @@ use vibrogrind::scene::{Mode, Scene};
 use vibrogrind::sim::{self, Pace, StreamOptions, Streamed};
 use vibrogrind::viz::{self, VizOptions};
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn scene(name: &str, t_end_s: f64) -> Scene {
-    let mut s = Scene::load(&root().join("scenes").join(name)).unwrap();
+    let mut s = common::scene(name);
     s.t_end_s = t_end_s;
     s
 }

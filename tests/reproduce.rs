@@ -4,21 +4,17 @@
 // Tests may unwrap: a failure is the test failing.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
+use common::{root, scene};
+
 use std::path::Path;
 use std::process::Command;
 
 use vibrogrind::analysis::relief;
 use vibrogrind::analysis::reproduce::{self, Options, Verdict};
-use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::scene::Mode;
 use vibrogrind::sim;
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn scene(name: &str) -> Scene {
-    Scene::load(&root().join("scenes").join(name)).unwrap()
-}
 
 #[test]
 fn quick_reproduction_writes_the_report_its_figures_and_data() {

@@ -5,14 +5,14 @@
 // Tests may unwrap: a failure is the test failing.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::root;
+
+use std::path::PathBuf;
 use std::process::Command;
 
 use vibrogrind::scene::{Mode, Scene};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn expect_error(file: &str) {
     let path: PathBuf = root().join("tests/bad-scenes").join(file);

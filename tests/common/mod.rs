@@ -3,19 +3,19 @@
 // Each test crate uses a part of them.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use vibrogrind::scene::{Mode, Scene};
 use vibrogrind::sim::{self, Sample};
 
-/// A path inside the repository.
-pub fn root(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
+/// The repository's root.
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
 /// A shipped scene, by file name.
 pub fn scene(name: &str) -> Scene {
-    Scene::load(&root("scenes").join(name)).expect("shipped scenes load")
+    Scene::load(&root().join("scenes").join(name)).expect("shipped scenes load")
 }
 
 /// Every sample of a run of `sc` in `mode`.
