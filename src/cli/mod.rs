@@ -238,16 +238,9 @@ pub fn main() -> Result<ExitCode> {
 }
 
 /// A run ended by Ctrl-C; what was computed is saved.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 struct Interrupted(String);
-
-impl std::fmt::Display for Interrupted {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for Interrupted {}
 
 #[cfg(feature = "viewer")]
 fn run_scene(args: &RunArgs) -> Result<()> {

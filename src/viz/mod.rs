@@ -41,14 +41,16 @@ pub enum VizError {
         path: PathBuf,
         cause: std::io::Error,
     },
-    #[error("cannot log to the recording: {0}")]
-    Log(String),
+    #[error("cannot log to the recording")]
+    Log(#[source] rerun::RecordingStreamError),
+    #[error("cannot finish the recording")]
+    Flush(#[source] rerun::sink::SinkFlushError),
     #[error("the viewer URL `{0}` is not valid")]
     Url(String),
 }
 
-fn log_error(e: impl std::fmt::Display) -> VizError {
-    VizError::Log(e.to_string())
+fn log_error(e: rerun::RecordingStreamError) -> VizError {
+    VizError::Log(e)
 }
 
 /// Where the recording goes.
@@ -278,7 +280,7 @@ fn log_frames(
     for lane in lanes.values_mut() {
         lane.series.flush(rec).map_err(log_error)?;
     }
-    rec.flush_blocking().map_err(log_error)
+    rec.flush_blocking().map_err(VizError::Flush)
 }
 
 /// A run that failed in the simulation or in the logger.

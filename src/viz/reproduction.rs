@@ -87,7 +87,7 @@ pub fn save_reproduction(rep: &Reproduction, file: &Path) -> Result<(), VizError
         .with_blueprint(blueprint())
         .save(file)?;
     log_all(&rec, rep).map_err(log_error)?;
-    rec.flush_blocking().map_err(log_error)
+    rec.flush_blocking().map_err(VizError::Flush)
 }
 
 fn log_all(rec: &RecordingStream, rep: &Reproduction) -> Result<(), rerun::RecordingStreamError> {
