@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 
 use vibrogrind::analysis::relief;
 use vibrogrind::scene::Mode;
-use vibrogrind::sim::{self, RunMetrics, Sample};
+use vibrogrind::sim::{self, RunMetrics, SAMPLE_COLUMNS, Sample};
 
 use super::load;
 
@@ -59,7 +59,7 @@ pub(super) fn summary(
             let context = || format!("cannot write {}", file.display());
             let mut out =
                 std::io::BufWriter::new(std::fs::File::create(file).with_context(context)?);
-            writeln!(out, "{}", SAMPLE_COLUMNS.join(",")).with_context(context)?;
+            writeln!(out, "{}", SAMPLE_COLUMNS.map(|c| c.name).join(",")).with_context(context)?;
             let mut failure = None;
             let metrics = sim::run(&scene, scene.mode, 1, |s| {
                 if failure.is_none() {
@@ -81,56 +81,15 @@ pub(super) fn summary(
     Ok(())
 }
 
-const SAMPLE_COLUMNS: [&str; 26] = [
-    "t_s",
-    "pass",
-    "x1_m",
-    "x2_m",
-    "z2_m",
-    "a2y_rad",
-    "x4_m",
-    "z4_m",
-    "a4z_rad",
-    "a4x_rad",
-    "x3_m",
-    "z3_m",
-    "x_rel_m",
-    "z_rel_m",
-    "f_n_n",
-    "f_t_n",
-    "f_w1x_n",
-    "f_w1z_n",
-    "f_w2_n",
-    "f_gx_n",
-    "f_gz_n",
-    "depth_m",
-    "set_depth_m",
-    "v_w_m_per_s",
-    "surface_m",
-    "wheel_wear_m",
-];
-
 fn write_sample(out: &mut impl Write, s: &Sample) -> std::io::Result<()> {
-    write!(out, "{},{}", s.t_s, s.pass)?;
-    for v in s.q.iter().chain(&[
-        s.x3_m,
-        s.z3_m,
-        s.x_rel_m,
-        s.z_rel_m,
-        s.f_n_n,
-        s.f_t_n,
-        s.f_w1x_n,
-        s.f_w1z_n,
-        s.f_w2_n,
-        s.f_gx_n,
-        s.f_gz_n,
-        s.depth_m,
-        s.set_depth_m,
-        s.v_w_m_per_s,
-        s.surface_m,
-        s.wheel_wear_m,
-    ]) {
-        write!(out, ",{v:e}")?;
+    for (i, c) in SAMPLE_COLUMNS.iter().enumerate() {
+        let v = (c.value)(s);
+        // Time and pass as they are, the rest in exponent form.
+        match i {
+            0 => write!(out, "{v}")?,
+            1 => write!(out, ",{v}")?,
+            _ => write!(out, ",{v:e}")?,
+        }
     }
     writeln!(out)
 }

@@ -89,6 +89,49 @@ pub struct Sample {
     pub wheel_wear_m: f64,
 }
 
+/// One column of a [`Sample`] as a table: its name (with its unit) and its value.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleColumn {
+    pub name: &'static str,
+    pub value: fn(&Sample) -> f64,
+}
+
+macro_rules! columns {
+    ($($name:literal => |$s:ident| $value:expr),* $(,)?) => {
+        [$(SampleColumn { name: $name, value: |$s: &Sample| $value }),*]
+    };
+}
+
+/// The columns of a sample, in the order of `summary --samples` (CSV).
+pub const SAMPLE_COLUMNS: [SampleColumn; 26] = columns![
+    "t_s" => |s| s.t_s,
+    "pass" => |s| f64::from(s.pass),
+    "x1_m" => |s| s.q[dof::U1],
+    "x2_m" => |s| s.q[dof::U2],
+    "z2_m" => |s| s.q[dof::Z2],
+    "a2y_rad" => |s| s.q[dof::A2Y],
+    "x4_m" => |s| s.q[dof::X4],
+    "z4_m" => |s| s.q[dof::Z4],
+    "a4z_rad" => |s| s.q[dof::A4Z],
+    "a4x_rad" => |s| s.q[dof::A4X],
+    "x3_m" => |s| s.x3_m,
+    "z3_m" => |s| s.z3_m,
+    "x_rel_m" => |s| s.x_rel_m,
+    "z_rel_m" => |s| s.z_rel_m,
+    "f_n_n" => |s| s.f_n_n,
+    "f_t_n" => |s| s.f_t_n,
+    "f_w1x_n" => |s| s.f_w1x_n,
+    "f_w1z_n" => |s| s.f_w1z_n,
+    "f_w2_n" => |s| s.f_w2_n,
+    "f_gx_n" => |s| s.f_gx_n,
+    "f_gz_n" => |s| s.f_gz_n,
+    "depth_m" => |s| s.depth_m,
+    "set_depth_m" => |s| s.set_depth_m,
+    "v_w_m_per_s" => |s| s.v_w_m_per_s,
+    "surface_m" => |s| s.surface_m,
+    "wheel_wear_m" => |s| s.wheel_wear_m,
+];
+
 /// Infeed passes cut at the set depth; the spark-out passes after them add none.
 fn pass_depth(pass: u32, grinding_passes: u32, depth_of_cut_m: f64) -> f64 {
     if pass < grinding_passes {
