@@ -9,6 +9,7 @@
 
 pub mod analysis;
 pub mod model;
+pub mod report;
 pub mod scene;
 pub mod sim;
 pub mod solver;

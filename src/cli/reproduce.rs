@@ -4,7 +4,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use vibrogrind::analysis::{report, reproduce};
+use vibrogrind::analysis::reproduce;
+use vibrogrind::report;
 #[cfg(feature = "viewer")]
 use vibrogrind::viz;
 

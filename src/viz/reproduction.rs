@@ -10,6 +10,7 @@ use rerun::{
 
 use super::{APP_ID, VizError, layout, log_error};
 use crate::analysis::reproduce::Reproduction;
+use crate::report;
 use crate::scene::Mode;
 use crate::sim::Sample;
 
@@ -93,18 +94,10 @@ pub fn save_reproduction(rep: &Reproduction, file: &Path) -> Result<(), VizError
 fn log_all(rec: &RecordingStream, rep: &Reproduction) -> Result<(), rerun::RecordingStreamError> {
     let conv = layout::color(Mode::Conventional);
     let vib = layout::color(Mode::Vibratory);
-    let mut md = String::from(
-        "# vibrogrind against the paper\n\n| claim | paper | model | verdict |\n|---|---|---|---|\n",
+    let md = format!(
+        "# vibrogrind against the paper\n\n{}",
+        report::claims_table(&rep.claims)
     );
-    for c in &rep.claims {
-        md.push_str(&format!(
-            "| {} | {} | {} | **{}** |\n",
-            c.claim,
-            c.paper,
-            c.model,
-            c.verdict.text()
-        ));
-    }
     rec.log_static("reproduce/report", &TextDocument::from_markdown(md))?;
     for (axis, frf) in [("x", &rep.frf_x), ("z", &rep.frf_z)] {
         let sweep = frf.points.iter().map(|p| (p.freq_hz, p.amp_sweep_m_per_n));

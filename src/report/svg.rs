@@ -1,8 +1,6 @@
 //! Small, dependency-free SVG charts for the reproduction report: line plots with
 //! axes, ticks, units and a legend, and heat maps.
 
-use std::fmt::Write;
-
 /// One line of a plot.
 #[derive(Debug)]
 pub struct Line<'a> {
@@ -104,7 +102,7 @@ impl Plot<'_> {
         let py = |y: f64| H - BOTTOM - (fy(y) - y0) / (y1 - y0) * (H - TOP - BOTTOM);
         let mut s = header(self.title);
         // Axes, grid and ticks.
-        let _ = writeln!(
+        put!(
             s,
             "<rect x=\"{LEFT}\" y=\"{TOP}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>",
             W - LEFT - RIGHT,
@@ -112,7 +110,7 @@ impl Plot<'_> {
         );
         for t in ticks(x0, x1) {
             let x = px(t);
-            let _ = writeln!(
+            put!(
                 s,
                 "<line x1=\"{x:.1}\" y1=\"{TOP}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#ddd\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
                 H - BOTTOM,
@@ -127,7 +125,7 @@ impl Plot<'_> {
             } else {
                 fmt_tick(t)
             };
-            let _ = writeln!(
+            put!(
                 s,
                 "<line x1=\"{LEFT}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{label}</text>",
                 W - RIGHT,
@@ -135,7 +133,7 @@ impl Plot<'_> {
                 y + 4.0
             );
         }
-        let _ = writeln!(
+        put!(
             s,
             "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n<text x=\"18\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 18 {})\">{}</text>",
             (LEFT + W - RIGHT) / 2.0,
@@ -149,7 +147,7 @@ impl Plot<'_> {
             // Staggered, so that labels of nearby markers do not overlap.
             let label_y = TOP + 14.0 + 14.0 * (k % 4) as f64;
             if *x >= x0 && *x <= x1 {
-                let _ = writeln!(
+                put!(
                     s,
                     "<line x1=\"{0:.1}\" y1=\"{TOP}\" x2=\"{0:.1}\" y2=\"{1}\" stroke=\"#888\" stroke-dasharray=\"4 3\"/><text x=\"{2:.1}\" y=\"{3}\" font-size=\"11\" fill=\"#555\">{4}</text>",
                     px(*x),
@@ -161,7 +159,7 @@ impl Plot<'_> {
             }
         }
         // Lines, then the legend on a white panel.
-        let _ = writeln!(
+        put!(
             s,
             "<rect x=\"{}\" y=\"{}\" width=\"232\" height=\"{}\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#ccc\"/>",
             W - RIGHT - 236.0,
@@ -180,14 +178,14 @@ impl Plot<'_> {
             } else {
                 ""
             };
-            let _ = writeln!(
+            put!(
                 s,
                 "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.4\"{dash} points=\"{}\"/>",
                 line.color,
                 path.join(" ")
             );
             let ly = TOP + 16.0 + 16.0 * k as f64;
-            let _ = writeln!(
+            put!(
                 s,
                 "<line x1=\"{0}\" y1=\"{1:.1}\" x2=\"{2}\" y2=\"{1:.1}\" stroke=\"{3}\" stroke-width=\"2\"{dash}/><text x=\"{4}\" y=\"{5:.1}\">{6}</text>",
                 W - RIGHT - 230.0,
@@ -241,7 +239,7 @@ impl HeatMap<'_> {
                 );
                 let (x, y) = (LEFT + c as f64 * cw, H - BOTTOM - (r + 1) as f64 * ch);
                 let text = if u > 0.6 { "#000" } else { "#fff" };
-                let _ = writeln!(
+                put!(
                     s,
                     "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{ch:.1}\" fill=\"rgb({red},{green},{blue})\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"10\" fill=\"{text}\">{}</text>",
                     x + cw / 2.0,
@@ -251,7 +249,7 @@ impl HeatMap<'_> {
             }
         }
         for (c, x) in self.xs.iter().enumerate() {
-            let _ = writeln!(
+            put!(
                 s,
                 "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
                 LEFT + (c as f64 + 0.5) * cw,
@@ -260,7 +258,7 @@ impl HeatMap<'_> {
             );
         }
         for (r, y) in self.ys.iter().enumerate() {
-            let _ = writeln!(
+            put!(
                 s,
                 "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
                 LEFT - 6.0,
@@ -268,7 +266,7 @@ impl HeatMap<'_> {
                 fmt_tick(*y)
             );
         }
-        let _ = writeln!(
+        put!(
             s,
             "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n<text x=\"18\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 18 {})\">{}</text>\n<text x=\"{}\" y=\"{}\">{}: {} … {}</text>",
             LEFT + nx as f64 * cw / 2.0,

@@ -1,12 +1,22 @@
 //! The reproduction report: `report.md`, an SVG per figure and a CSV of every plotted
 //! series, written into one folder.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
-use super::reproduce::{Reproduction, Run, paper};
-use super::svg::{HeatMap, Line, Plot};
+/// Appends a formatted line to a `String`: `writeln!` without a `Result` to drop, as
+/// growing a `String` cannot fail.
+macro_rules! put {
+    ($dst:expr, $($arg:tt)*) => {{
+        $dst.push_str(&format!($($arg)*));
+        $dst.push('\n');
+    }};
+}
+
+mod svg;
+
+use crate::analysis::reproduce::{Claim, Reproduction, Run, paper};
 use crate::sim::Sample;
+use svg::{HeatMap, Line, Plot};
 
 const CONVENTIONAL: &str = "#d95f02";
 const VIBRATORY: &str = "#1f78b4";
@@ -91,7 +101,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "freq_hz,amp_sweep_x_m_per_n,amp_modal_x_m_per_n,amp_sweep_z_m_per_n,amp_modal_z_m_per_n\n",
     );
     for (x, z) in r.frf_x.points.iter().zip(&r.frf_z.points) {
-        let _ = writeln!(
+        put!(
             csv,
             "{},{:e},{:e},{:e},{:e}",
             x.freq_hz,
@@ -102,7 +112,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         );
     }
     write(out, "frf.csv", &csv)?;
-    let pts = |f: &super::frf::Frf, sweep: bool| -> Vec<(f64, f64)> {
+    let pts = |f: &crate::analysis::frf::Frf, sweep: bool| -> Vec<(f64, f64)> {
         f.points
             .iter()
             .map(|p| {
@@ -192,7 +202,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "t_s,pass,conv_z3_m,conv_z_work_m,conv_z_rel_m,conv_f_n_n,vib_z3_m,vib_z_work_m,vib_z_rel_m,vib_f_n_n\n",
     );
     for (c, v) in r.conventional.samples.iter().zip(&r.vibratory.samples) {
-        let _ = writeln!(
+        put!(
             csv,
             "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
             c.t_s,
@@ -213,7 +223,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     );
     for (pass, row) in pass_rows(r) {
         let values: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
-        let _ = writeln!(passes, "{pass},{}", values.join(","));
+        put!(passes, "{pass},{}", values.join(","));
     }
     write(out, "passes.csv", &passes)?;
 
@@ -224,7 +234,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "depth_um,frequency_hz,mode,mean_fn_n,specific_fn_n_per_mm,beta,actual_depth_um,material_removed_mm3\n",
     );
     for (d, c) in sw.depths_um.iter().zip(&sw.conventional) {
-        let _ = writeln!(
+        put!(
             csv,
             "{d},,conventional,{:.5},{:.5},1,{:.5},{:.5}",
             c.mean_fn_n,
@@ -235,7 +245,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     }
     for (f, row) in sw.frequencies_hz.iter().zip(&sw.vibratory) {
         for ((d, v), c) in sw.depths_um.iter().zip(row).zip(&sw.conventional) {
-            let _ = writeln!(
+            put!(
                 csv,
                 "{d},{f},vibratory,{:.5},{:.5},{:.6},{:.5},{:.5}",
                 v.mean_fn_n,
@@ -331,7 +341,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "mode,passes,set_depth_um,actual_depth_um,material_removed_mm3,wheel_wear_mm3,g_ratio\n",
     );
     for m in [lc, lv] {
-        let _ = writeln!(
+        put!(
             csv,
             "{},{},{:.3},{:.3},{:.4},{:.6},{:.4}",
             m.mode,
@@ -354,7 +364,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         .zip(bm.beta.iter().zip(&bm.final_rms_z_um))
     {
         for (f, (b, rms)) in bm.frequencies_hz.iter().zip(brow.iter().zip(rrow)) {
-            let _ = writeln!(csv, "{a},{f},{b:.6},{rms:.6}");
+            put!(csv, "{a},{f},{b:.6},{rms:.6}");
         }
     }
     write(out, "beta-map.csv", &csv)?;
@@ -386,18 +396,35 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     write(out, "report.md", &markdown(r))
 }
 
+/// The claims table, in markdown: each claim of the paper, its value, the model's and
+/// the verdict (the report and the recording show the same table).
+pub fn claims_table(claims: &[Claim]) -> String {
+    let mut md = String::from("| claim | paper | model | verdict |\n|---|---|---|---|\n");
+    for c in claims {
+        put!(
+            md,
+            "| {} | {} | {} | **{}** |",
+            c.claim,
+            c.paper,
+            c.model,
+            c.verdict.text()
+        );
+    }
+    md
+}
+
 /// How far the figures can be trusted: the paper runs at the paper's step and two
 /// halvings of it (`vibrogrind converge`).
 fn accuracy_section(md: &mut String, r: &Reproduction) {
-    let _ = writeln!(md, "## Numerical accuracy\n");
-    let _ = writeln!(
+    put!(md, "## Numerical accuracy\n");
+    put!(
         md,
         "Each paper run at the paper's fixed step h = 1e-4 s and at h/2 and h/4, compared at \
          common times (`vibrogrind converge`): the largest differences over the run, their \
          ratio (2^5 = 32 for a 5th-order method), the lowest ratio around the pass starts and \
          the Richardson estimate of the error of the figures in this report.\n"
     );
-    let _ = writeln!(
+    put!(
         md,
         "| run | quantity | h vs h/2 | h/2 vs h/4 | ratio | at pass starts | error at h |\n|---|---|---|---|---|---|---|"
     );
@@ -409,14 +436,17 @@ fn accuracy_section(md: &mut String, r: &Reproduction) {
             let error = q
                 .error_estimate
                 .map_or("not converging".to_string(), |e| format!("{e:.1e}"));
-            let _ = writeln!(
+            put!(
                 md,
                 "| {name} | {} | {:.2e} | {:.2e} | {:.1} | {local} | {error} |",
-                q.quantity, q.difference_1, q.difference_2, q.ratio
+                q.quantity,
+                q.difference_1,
+                q.difference_2,
+                q.ratio
             );
         }
     }
-    let _ = writeln!(
+    put!(
         md,
         "\nPer-pass figures are integrated from the samples by the trapezoidal rule (2nd \
          order), hence their lower ratio. The β map's corner (its largest amplitude and \
@@ -430,8 +460,8 @@ fn accuracy_section(md: &mut String, r: &Reproduction) {
 
 fn markdown(r: &Reproduction) -> String {
     let mut md = String::new();
-    let _ = writeln!(md, "# vibrogrind against the paper\n");
-    let _ = writeln!(
+    put!(md, "# vibrogrind against the paper\n");
+    put!(
         md,
         "Made by `vibrogrind reproduce{}` in {:.1} s on {} cores from the shipped scenes. \
          Every figure has its CSV beside it, and `reproduce.rrd` holds all cases for the viewer. \
@@ -440,23 +470,13 @@ fn markdown(r: &Reproduction) -> String {
         r.wall_s,
         std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
     );
-    let _ = writeln!(md, "## The paper's claims and what the model gives\n");
-    let _ = writeln!(md, "| claim | paper | model | verdict |\n|---|---|---|---|");
+    put!(md, "## The paper's claims and what the model gives\n");
+    md.push_str(&claims_table(&r.claims));
+    put!(md, "\nWhy:\n");
     for c in &r.claims {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | **{}** |",
-            c.claim,
-            c.paper,
-            c.model,
-            c.verdict.text()
-        );
+        put!(md, "* **{}** — {}", c.claim, c.reason);
     }
-    let _ = writeln!(md, "\nWhy:\n");
-    for c in &r.claims {
-        let _ = writeln!(md, "* **{}** — {}", c.claim, c.reason);
-    }
-    let _ = writeln!(
+    put!(
         md,
         "\nThe defaults are never tuned to match. The verdicts follow fixed thresholds: a \
          frequency agrees within 5 Hz and qualitatively within 20 %; growth means the last \
@@ -466,34 +486,37 @@ fn markdown(r: &Reproduction) -> String {
 
     accuracy_section(&mut md, r);
 
-    let _ = writeln!(md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
-    let _ = writeln!(
+    put!(md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
+    put!(
         md,
         "Idle, non-rotating spindle, unit harmonic force at the contact point; time-domain sweep \
          (steady-state amplitude of the full model) and receptance of the same M, C, K. Peaks: \
          x {:.2} Hz (sweep {:.2} Hz), z {:.2} Hz (sweep {:.2} Hz); the paper: 140 Hz (x), 160 Hz (z).\n",
-        r.frf_x.peak_modal_hz, r.frf_x.peak_sweep_hz, r.frf_z.peak_modal_hz, r.frf_z.peak_sweep_hz
+        r.frf_x.peak_modal_hz,
+        r.frf_x.peak_sweep_hz,
+        r.frf_z.peak_modal_hz,
+        r.frf_z.peak_sweep_hz
     );
 
-    let _ = writeln!(md, "## Conventional and vibratory runs (Figs. 9–11)\n");
-    let _ = writeln!(
+    put!(md, "## Conventional and vibratory runs (Figs. 9–11)\n");
+    put!(
         md,
         "A_0 = 10 µm, v0 = 10 m/min, a_n = 5 µm, d_s = 200 mm; vibratory: 9 µm at 140 Hz. One pass at full depth, then spark-out to t = 1 s.\n"
     );
-    let _ = writeln!(
+    put!(
         md,
         "![Fig. 9](fig9-wheel-z.svg)\n\n![Fig. 10](fig10-workpiece-z.svg)\n\n![Fig. 11](fig11-relative-z.svg)\n"
     );
-    let _ = writeln!(
+    put!(
         md,
         "| pass | RMS z_rel conv (µm) | p-p conv (µm) | RMS z_rel vib (µm) | p-p vib (µm) | RMS conv, gyro off | RMS vib, gyro off |\n|---|---|---|---|---|---|---|"
     );
     for (pass, row) in pass_rows(r) {
         let values: Vec<String> = row[..6].iter().map(|v| format!("{v:.4}")).collect();
-        let _ = writeln!(md, "| {pass} | {} |", values.join(" | "));
+        put!(md, "| {pass} | {} |", values.join(" | "));
     }
     let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
-    let _ = writeln!(
+    put!(
         md,
         "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",
         cm.mean_fn_n,
@@ -504,7 +527,7 @@ fn markdown(r: &Reproduction) -> String {
     );
 
     let sw = &r.depth_sweep;
-    let _ = writeln!(
+    put!(
         md,
         "## Depth-of-cut sweep (Figs. 12–15)\n\nOne pass at each set depth, wheel {} m/s, vibration {} µm at {}.\n",
         sw.wheel_speed_m_per_s,
@@ -516,23 +539,23 @@ fn markdown(r: &Reproduction) -> String {
             .join(", ")
             + " Hz"
     );
-    let _ = writeln!(
+    put!(
         md,
         "![Fig. 12](fig12-specific-force.svg)\n\n![Fig. 13](fig13-beta.svg)\n\n![Fig. 14](fig14-actual-depth.svg)\n\n![Fig. 15](fig15-material.svg)\n"
     );
 
     let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
-    let _ = writeln!(
+    put!(
         md,
         "## Wheel life (Fig. 16)\n\n{} passes of 10 µm (35 m/s; vibratory 15 µm at 200 Hz), Archard wear law of `docs/model.md`.\n",
         r.wheel_life_passes
     );
-    let _ = writeln!(
+    put!(
         md,
         "| mode | set (µm) | removed (µm) | material (mm³) | wheel wear (mm³) | G-ratio |\n|---|---|---|---|---|---|"
     );
     for m in [lc, lv] {
-        let _ = writeln!(
+        put!(
             md,
             "| {} | {:.1} | {:.2} | {:.3} | {:.5} | {:.3} |",
             m.mode,
@@ -545,32 +568,34 @@ fn markdown(r: &Reproduction) -> String {
     }
 
     let bm = &r.beta_map;
-    let _ = writeln!(
+    put!(
         md,
         "\n## β and final vibration over frequency × amplitude\n\nPaper process settings (1 s, one pass at 5 µm, spark-out). The conventional run's final RMS is {:.4} µm.\n\n![β map](beta-map.svg)\n\n![RMS map](rms-map.svg)\n",
         bm.conventional_final_rms_z_um
     );
 
     let (wc, wv) = (&r.what_if_conventional, &r.what_if_vibratory);
-    let _ = writeln!(
+    put!(
         md,
         "## What if the bearings damped less?\n\n`scenes/{}`: bearing damping 400 N·s/m instead of Table 1's 485/920 N·s/m.\n\n| pass | RMS z_rel conv (µm) | RMS z_rel vib (µm) |\n|---|---|---|",
-        super::reproduce::WHAT_IF_SCENE
+        crate::analysis::reproduce::WHAT_IF_SCENE
     );
     for (c, v) in wc.passes.iter().zip(&wv.passes) {
-        let _ = writeln!(
+        put!(
             md,
             "| {} | {:.4} | {:.4} |",
-            c.pass, c.rms_z_rel_um, v.rms_z_rel_um
+            c.pass,
+            c.rms_z_rel_um,
+            v.rms_z_rel_um
         );
     }
-    let _ = writeln!(md);
-    let _ = writeln!(
+    md.push('\n');
+    put!(
         md,
         "## Time per case\n\n| case | wall time summed over its runs (s) |\n|---|---|"
     );
     for (case, t) in &r.timings {
-        let _ = writeln!(md, "| {case} | {t:.2} |");
+        put!(md, "| {case} | {t:.2} |");
     }
     md
 }
