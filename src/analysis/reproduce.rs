@@ -129,6 +129,8 @@ pub struct Reproduction {
     /// The paper runs with less bearing damping (`scenes/what-if-low-bearing-damping.toml`).
     pub what_if_conventional: RunMetrics,
     pub what_if_vibratory: RunMetrics,
+    /// The grinding width b_D of the paper scenes (mm), for specific forces.
+    pub width_mm: f64,
     /// Refinement studies of the two paper runs: how far the figures can be trusted.
     pub accuracy: Vec<(&'static str, Convergence)>,
     /// Wall time per case, summed over its jobs (s).
@@ -465,6 +467,7 @@ fn assemble(
         beta_map,
         what_if_conventional: what_if.0.ok_or_else(missing)?,
         what_if_vibratory: what_if.1.ok_or_else(missing)?,
+        width_mm: plan.base.wheel.width_mm,
         accuracy: Vec::new(),
         timings,
         wall_s,

@@ -229,7 +229,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
 
     // Figs. 12–15: depth-of-cut sweep.
     let sw = &r.depth_sweep;
-    let width_mm = 20.0;
+    let width_mm = r.width_mm;
     let mut csv = String::from(
         "depth_um,frequency_hz,mode,mean_fn_n,specific_fn_n_per_mm,beta,actual_depth_um,material_removed_mm3\n",
     );
@@ -261,7 +261,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         |name: &str,
          title: &str,
          y_label: &str,
-         conv: Option<fn(&crate::sim::RunMetrics) -> f64>,
+         conv: Option<&dyn Fn(&crate::sim::RunMetrics) -> f64>,
          vib: &dyn Fn(&crate::sim::RunMetrics, &crate::sim::RunMetrics) -> f64| {
             let mut lines = Vec::new();
             if let Some(f) = conv {
@@ -310,8 +310,8 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "fig12-specific-force.svg",
         "Fig. 12: specific normal force, one pass, 35 m/s",
         "F_n / b_D (N/mm)",
-        Some(|c| c.mean_fn_n / 20.0),
-        &|v, _| v.mean_fn_n / 20.0,
+        Some(&|c| c.mean_fn_n / width_mm),
+        &|v, _| v.mean_fn_n / width_mm,
     )?;
     sweep_plot(
         "fig13-beta.svg",
@@ -324,14 +324,14 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "fig14-actual-depth.svg",
         "Fig. 14: actual depth of cut removed in the pass",
         "actual depth (µm)",
-        Some(|c| c.actual_depth_um),
+        Some(&|c| c.actual_depth_um),
         &|v, _| v.actual_depth_um,
     )?;
     sweep_plot(
         "fig15-material.svg",
         "Fig. 15: material removed in the pass",
         "material removed (mm³)",
-        Some(|c| c.material_removed_mm3),
+        Some(&|c| c.material_removed_mm3),
         &|v, _| v.material_removed_mm3,
     )?;
 

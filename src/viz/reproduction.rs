@@ -153,7 +153,7 @@ fn log_all(rec: &RecordingStream, rep: &Reproduction) -> Result<(), rerun::Recor
         rec,
         "reproduce/depth_sweep/specific_fn/conventional",
         "depth_um",
-        depth_line(&|i| sw.conventional[i].mean_fn_n / 20.0),
+        depth_line(&|i| sw.conventional[i].mean_fn_n / rep.width_mm),
         "conventional",
         conv,
     )?;
@@ -173,7 +173,7 @@ fn log_all(rec: &RecordingStream, rep: &Reproduction) -> Result<(), rerun::Recor
             rec,
             &format!("reproduce/depth_sweep/specific_fn/{tag}"),
             "depth_um",
-            depth_line(&|i| row[i].mean_fn_n / 20.0),
+            depth_line(&|i| row[i].mean_fn_n / rep.width_mm),
             &name,
             shade,
         )?;
