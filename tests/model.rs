@@ -221,3 +221,36 @@ fn set_depth_is_cut_only_in_the_grinding_passes_and_spark_out_removes_the_rest()
     let g = m.g_ratio.unwrap();
     assert!(g.is_finite() && g > 0.0);
 }
+
+/// The wheel's drawn angle follows its speed through a live change: continuous, and
+/// turning at the new ω0 = 2·v_s/d_s after the event (the viewer used to draw the
+/// mark at the scene's first speed throughout).
+#[test]
+fn the_wheel_angle_is_continuous_and_follows_a_change_of_speed() {
+    let sc = scene("lesson-wheel-speed.toml");
+    let event = &sc.events[0];
+    let new_speed = event
+        .wheel_speed_m_per_s
+        .expect("the lesson changes the wheel speed");
+    let omega_after = 2.0 * new_speed / (sc.wheel.diameter_mm * 1e-3);
+    let omega_before = vibrogrind::model::wheel_speed_rad_per_s(&sc);
+    let s = samples(&sc, sc.mode);
+    for w in s.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let dt = b.t_s - a.t_s;
+        let omega = if a.t_s >= event.t_s + 1e-3 {
+            omega_after
+        } else {
+            omega_before.max(omega_after)
+        };
+        let turned = b.wheel_angle_rad - a.wheel_angle_rad;
+        assert!(
+            turned >= 0.0 && turned <= omega * dt * (1.0 + 1e-9) + 1e-12,
+            "{} s: {turned}",
+            a.t_s
+        );
+        if a.t_s > event.t_s + 1e-3 && dt > 0.0 {
+            assert!((turned / dt - omega_after).abs() < 1e-6 * omega_after);
+        }
+    }
+}

@@ -571,6 +571,10 @@ impl Model {
     pub fn test_force(&self) -> Option<TestForce> {
         self.test_force
     }
+    /// The wheel's angle at `t` (rad), continuous across changes of its speed.
+    pub fn wheel_angle_rad(&self, t: f64) -> f64 {
+        self.wheel_phase.at(t)
+    }
 
     /// A new set depth for the current pass (a depth change, or the first pass).
     pub fn change_set_depth(&mut self, depth_m: f64) {

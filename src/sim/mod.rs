@@ -87,6 +87,8 @@ pub struct Sample {
     pub v_w_m_per_s: f64,
     pub surface_m: f64,
     pub wheel_wear_m: f64,
+    /// The wheel's angle of rotation (rad).
+    pub wheel_angle_rad: f64,
 }
 
 /// One column of a [`Sample`] as a table: its name (with its unit) and its value.
@@ -395,6 +397,7 @@ impl Simulation {
             v_w_m_per_s: f.v_w_m_per_s,
             surface_m: f.surface_m,
             wheel_wear_m: f.wheel_wear_m,
+            wheel_angle_rad: model.wheel_angle_rad(t),
         }
     }
 }

@@ -13,7 +13,7 @@ use rerun::{
 };
 
 use super::layout::color;
-use crate::model::{self, dof};
+use crate::model::dof;
 use crate::scene::{Mode, Scene};
 use crate::sim::Sample;
 
@@ -37,19 +37,20 @@ pub struct Machine {
     root: String,
     mode: Mode,
     lane_x: f32,
-    ex: f64,
-    l4: f64,
-    l5: f64,
-    l3: f64,
-    wheel_radius: f64,
-    wheel_width: f64,
-    length: f64,
-    width: f64,
-    pass_period_s: f64,
-    omega0: f64,
-    depth_of_cut_m: f64,
-    grinding_passes: u32,
-    surface_pass: u32,
+    /// Factor on the deflections drawn.
+    exaggeration: f64,
+    l3_m: f64,
+    l4_m: f64,
+    l5_m: f64,
+    wheel_radius_m: f64,
+    /// The grinding width b_D, the width of wheel and workpiece drawn.
+    width_m: f64,
+    workpiece_length_m: f64,
+    /// The pass whose surface is being drawn, and the nominal depth cut before it
+    /// (the set depths of the passes before, as sampled: live changes included).
+    surface_pass: Option<u32>,
+    cut_before_pass_m: f64,
+    set_depth_m: f64,
     surface: Vec<[f32; 3]>,
     next_surface_s: f64,
 }
@@ -72,26 +73,23 @@ impl Machine {
                 Mode::Conventional => -0.45,
                 Mode::Vibratory => 0.45,
             },
-            ex: exaggerate,
-            l3: s.l3_m,
-            l4: s.l4_m,
-            l5: s.l5_m,
-            wheel_radius: scene.wheel.diameter_mm * 5e-4,
-            wheel_width: scene.wheel.width_mm * 1e-3,
-            length: scene.process.workpiece_length_mm * 1e-3,
-            width: scene.wheel.width_mm * 1e-3,
-            pass_period_s: model::workpiece_delay_s(scene),
-            omega0: model::wheel_speed_rad_per_s(scene),
-            depth_of_cut_m: scene.process.depth_of_cut_mm * 1e-3,
-            grinding_passes: scene.process.grinding_passes,
-            surface_pass: 0,
+            exaggeration: exaggerate,
+            l3_m: s.l3_m,
+            l4_m: s.l4_m,
+            l5_m: s.l5_m,
+            wheel_radius_m: scene.wheel.diameter_mm * 5e-4,
+            width_m: scene.wheel.width_mm * 1e-3,
+            workpiece_length_m: scene.process.workpiece_length_mm * 1e-3,
+            surface_pass: None,
+            cut_before_pass_m: 0.0,
+            set_depth_m: 0.0,
             surface: Vec::new(),
             next_surface_s: 0.0,
         }
     }
 
     pub fn set_exaggeration(&mut self, factor: f64) {
-        self.ex = factor;
+        self.exaggeration = factor;
     }
 
     fn path(&self, tail: &str) -> String {
@@ -99,18 +97,18 @@ impl Machine {
     }
 
     fn wheel_centre_z(&self) -> f64 {
-        f64::from(CONTACT_Z) + self.wheel_radius
+        f64::from(CONTACT_Z) + self.wheel_radius_m
     }
 
     /// Bodies that never change, and the frames they hang in.
     pub fn log_static(&self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
         let grey = [150, 150, 155];
         let (l3, l4, l5, r, b) = (
-            self.l3,
-            self.l4,
-            self.l5,
-            self.wheel_radius,
-            self.wheel_width,
+            self.l3_m,
+            self.l4_m,
+            self.l5_m,
+            self.wheel_radius_m,
+            self.width_m,
         );
         let zc = self.wheel_centre_z();
         let along_y = RotationAxisAngle::new([1.0, 0.0, 0.0], Angle::from_degrees(-90.0));
@@ -127,7 +125,11 @@ impl Machine {
             &Boxes3D::from_centers_and_sizes([[0.0, -0.17, 0.1]], [[0.7, 0.62, 0.2]])
                 .with_colors([grey])
                 .with_fill_mode(FillMode::Solid)
-                .with_labels([format!("{}: deflections ×{:.0}", self.mode.name(), self.ex)]),
+                .with_labels([format!(
+                    "{}: deflections ×{:.0}",
+                    self.mode.name(),
+                    self.exaggeration
+                )]),
         )?;
         rec.log_static(
             self.path("column"),
@@ -165,8 +167,8 @@ impl Machine {
             &Boxes3D::from_centers_and_sizes(
                 [[0.0, 0.0, 0.02 + WORKPIECE_HALF_HEIGHT]],
                 [v3(
-                    self.length,
-                    self.width,
+                    self.workpiece_length_m,
+                    self.width_m,
                     2.0 * f64::from(WORKPIECE_HALF_HEIGHT),
                 )],
             )
@@ -230,37 +232,40 @@ impl Machine {
 
     /// Where the surface point of this sample lies along the workpiece (true scale).
     fn along_workpiece(&self, s: &Sample) -> f64 {
-        0.5 * self.length - s.feed_m_per_s * (s.t_s - s.pass_start_s)
-    }
-
-    /// Nominal level of pass `k`'s cut below the stock surface.
-    fn nominal_m(&self, pass: u32) -> f64 {
-        f64::from((pass + 1).min(self.grinding_passes)) * self.depth_of_cut_m
+        0.5 * self.workpiece_length_m - s.feed_m_per_s * (s.t_s - s.pass_start_s)
     }
 
     /// Adds the sample to the surface profile being ground.
     pub fn record_surface(&mut self, s: &Sample) {
-        if s.pass != self.surface_pass {
-            self.surface_pass = s.pass;
+        if self.surface_pass != Some(s.pass) {
+            if self.surface_pass.is_some() {
+                self.cut_before_pass_m += self.set_depth_m;
+            }
+            self.surface_pass = Some(s.pass);
             self.surface.clear();
             self.next_surface_s = 0.0;
         }
+        // The set depth in force now: a live change of the depth moves the level.
+        self.set_depth_m = s.set_depth_m;
         if s.t_s < self.next_surface_s {
             return;
         }
-        self.next_surface_s = s.t_s + self.pass_period_s / SURFACE_POINTS_PER_PASS;
-        let height = s.surface_m - self.nominal_m(s.pass);
+        let pass_period_s = self.workpiece_length_m / s.feed_m_per_s;
+        self.next_surface_s = s.t_s + pass_period_s / SURFACE_POINTS_PER_PASS;
+        // The surface's height below the stock: the nominal cut of the passes so far.
+        let nominal_m = self.cut_before_pass_m + self.set_depth_m;
+        let height = s.surface_m - nominal_m;
         let top = 0.02 + 2.0 * f64::from(WORKPIECE_HALF_HEIGHT);
         self.surface.push(v3(
             self.along_workpiece(s),
-            -0.5 * self.width - 0.002,
-            top + self.ex * height,
+            -0.5 * self.width_m - 0.002,
+            top + self.exaggeration * height,
         ));
     }
 
     /// Logs the moving parts at the sample's time.
     pub fn log_frame(&self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
-        let e = self.ex;
+        let e = self.exaggeration;
         let q = &s.q;
         rec.set_duration_secs("sim_time", s.t_s);
         let u1 = q[dof::U1] - s.drive_m;
@@ -279,7 +284,7 @@ impl Machine {
         let spindle = Transform3D::from_translation_rotation(
             v3(
                 e * q[dof::X4],
-                -self.l4,
+                -self.l4_m,
                 self.wheel_centre_z() + e * q[dof::Z4],
             ),
             Quat::from_rotation_z(-(e * q[dof::A4Z]) as f32)
@@ -288,7 +293,7 @@ impl Machine {
         rec.log(self.path("spindle"), &spindle)?;
         rec.log(
             self.path("spindle/wheel/rotor"),
-            &Transform3D::from_rotation(Quat::from_rotation_y((self.omega0 * s.t_s) as f32)),
+            &Transform3D::from_rotation(Quat::from_rotation_y(s.wheel_angle_rad as f32)),
         )?;
         if self.surface.len() > 1 {
             rec.log(
@@ -302,15 +307,15 @@ impl Machine {
     }
 
     fn log_forces(&self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
-        let e = self.ex;
+        let e = self.exaggeration;
         let q = &s.q;
         // In front of the wheel's outer face, where the camera sees them.
-        let front = (0.5 * self.wheel_width + 0.015) as f32;
+        let front = (0.5 * self.width_m + 0.015) as f32;
         let contact = Vec3::new((e * s.x3_m) as f32, front, CONTACT_Z + (e * s.z3_m) as f32);
         let wheel = Vec3::new(
-            (e * (q[dof::X4] + self.l4 * q[dof::A4Z])) as f32,
+            (e * (q[dof::X4] + self.l4_m * q[dof::A4Z])) as f32,
             front,
-            (self.wheel_centre_z() + e * (q[dof::Z4] + self.l4 * q[dof::A4X])) as f32,
+            (self.wheel_centre_z() + e * (q[dof::Z4] + self.l4_m * q[dof::A4X])) as f32,
         );
         let u2 = q[dof::U2] - s.drive_m;
         let exciter = Vec3::new(
