@@ -203,7 +203,10 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
         progress: None,
         commands: None,
     };
-    let streamed = vibrogrind::viz::record(&rec, &s, &opts, &Default::default()).unwrap();
+    let streamed = vibrogrind::session::run(&s, &opts, |frames| {
+        vibrogrind::viz::log_session(&rec, frames, &Default::default())
+    })
+    .unwrap();
     drop(rec);
     assert_eq!(streamed.applied.len(), 1);
     assert!(streamed.applied[0].t_s >= 0.9 && streamed.applied[0].t_s < 0.9 + 2e-4);

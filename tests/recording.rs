@@ -45,7 +45,10 @@ fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions
 /// Records `scene` headless into `file`.
 fn record(scene: &Scene, opts: &StreamOptions, file: &Path) -> Streamed {
     let rec = RecordingStreamBuilder::new(viz::APP_ID).save(file).unwrap();
-    let streamed = viz::record(&rec, scene, opts, &VizOptions::default()).unwrap();
+    let streamed = vibrogrind::session::run(scene, opts, |frames| {
+        viz::log_session(&rec, frames, &VizOptions::default())
+    })
+    .unwrap();
     drop(rec);
     streamed
 }

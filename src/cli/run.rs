@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result};
 
 use vibrogrind::scene::{self, Mode};
+use vibrogrind::session;
 use vibrogrind::sim::{Pace, StreamOptions};
 use vibrogrind::viz::{self, Target, VizOptions};
 
@@ -84,7 +85,9 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
     let panel_thread = panel.then(|| {
         std::thread::spawn(move || crate::panel::run(&command_tx, &status_rx, exaggerate))
     });
-    let streamed = viz::record(&recording.stream, &scene, &opts, &viz_opts);
+    let streamed = session::run(&scene, &opts, |frames| {
+        viz::log_session(&recording.stream, frames, &viz_opts)
+    });
     bar.finish();
     // The panel ends when the stream's status channel closes.
     drop(opts);
@@ -121,7 +124,7 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
     eprintln!(
         "queue peak {} of {} frames",
         streamed.queue_peak,
-        viz::QUEUE_FRAMES
+        session::QUEUE_FRAMES
     );
     let saved = recording.file.as_ref().map_or_else(String::new, |f| {
         format!("; recording saved to {}", f.display())

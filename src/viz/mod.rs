@@ -17,8 +17,8 @@ use crossbeam_channel::Receiver;
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use thiserror::Error;
 
-use crate::scene::{Mode, Scene};
-use crate::sim::{Frame, SimError, StreamOptions, Streamed};
+use crate::scene::Mode;
+use crate::sim::Frame;
 
 /// Application id of every vibrogrind recording.
 pub const APP_ID: &str = "vibrogrind";
@@ -175,8 +175,9 @@ impl Default for VizOptions {
     }
 }
 
-/// Logs every frame from `frames` until the sender hangs up, then flushes.
-fn log_frames(
+/// Logs every frame of a session to `rec`, then flushes: the viewer's consumer for
+/// [`crate::session::run`]. What was logged before an error is kept.
+pub fn log_session(
     rec: &RecordingStream,
     frames: &Receiver<Frame>,
     opts: &VizOptions,
@@ -284,41 +285,6 @@ fn log_frames(
 }
 
 /// A run that failed in the simulation or in the logger.
-#[derive(Debug, Error)]
-pub enum RunError {
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error(transparent)]
-    Viz(#[from] VizError),
-}
-
-/// Frames the simulation may run ahead of the logger.
-pub const QUEUE_FRAMES: usize = 8192;
-
-/// Runs `scene` in a simulation thread and logs its frames to `rec` from this one,
-/// then flushes. Whatever happens, what was logged before is kept.
-pub fn record(
-    rec: &RecordingStream,
-    scene: &Scene,
-    opts: &StreamOptions,
-    viz: &VizOptions,
-) -> Result<Streamed, RunError> {
-    let (tx, rx) = crossbeam_channel::bounded(QUEUE_FRAMES);
-    let (streamed, logged) = std::thread::scope(|s| {
-        let sim = s.spawn(move || crate::sim::stream(scene, opts, &tx));
-        let logged = log_frames(rec, &rx, viz);
-        // If logging failed, draining lets the simulation thread finish.
-        for _ in rx.iter() {}
-        (sim.join(), logged)
-    });
-    let streamed = match streamed {
-        Ok(result) => result?,
-        Err(panic) => std::panic::resume_unwind(panic),
-    };
-    logged?;
-    Ok(streamed)
-}
-
 struct Lane {
     machine: machine::Machine,
     series: plots::Series,

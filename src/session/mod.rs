@@ -1,0 +1,101 @@
+//! A session: a scene streamed from a simulation thread to a consumer on the calling
+//! thread (the viewer's logger, a test's collector). The simulation paces itself and
+//! obeys the session's commands (`sim::StreamOptions`); the consumer only reads frames.
+//! Whatever the consumer logged before an error is kept.
+
+use crossbeam_channel::Receiver;
+use thiserror::Error;
+
+use crate::scene::Scene;
+use crate::sim::{Frame, SimError, StreamOptions, Streamed, stream};
+
+/// Frames the simulation may run ahead of the consumer.
+pub const QUEUE_FRAMES: usize = 8192;
+
+#[derive(Debug, Error)]
+pub enum SessionError<E: std::error::Error + 'static> {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The consumer failed (the simulation was let finish).
+    #[error(transparent)]
+    Consumer(E),
+}
+
+/// Runs `scene` in a simulation thread and hands its frames to `consume` on this
+/// thread, through a queue of [`QUEUE_FRAMES`]. When `consume` returns early (an error,
+/// a viewer gone), the remaining frames are drained so that the simulation finishes.
+pub fn run<E: std::error::Error + 'static>(
+    scene: &Scene,
+    opts: &StreamOptions,
+    consume: impl FnOnce(&Receiver<Frame>) -> Result<(), E>,
+) -> Result<Streamed, SessionError<E>> {
+    let (tx, rx) = crossbeam_channel::bounded(QUEUE_FRAMES);
+    let (streamed, consumed) = std::thread::scope(|s| {
+        let sim = s.spawn(move || stream(scene, opts, &tx));
+        let consumed = consume(&rx);
+        for _ in rx.iter() {}
+        (sim.join(), consumed)
+    });
+    let streamed = match streamed {
+        Ok(result) => result?,
+        Err(panic) => std::panic::resume_unwind(panic),
+    };
+    consumed.map_err(SessionError::Consumer)?;
+    Ok(streamed)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::scene::Mode;
+    use crate::sim::Pace;
+
+    #[derive(Debug, Error)]
+    #[error("the consumer gave up")]
+    struct GaveUp;
+
+    fn options() -> StreamOptions {
+        StreamOptions {
+            modes: vec![Mode::Conventional],
+            pace: Pace::Max,
+            stop: Arc::default(),
+            progress: None,
+            commands: None,
+        }
+    }
+
+    fn short_scene() -> Scene {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-conventional.toml");
+        let mut s = Scene::load(&path).unwrap();
+        s.t_end_s = 0.02;
+        s
+    }
+
+    #[test]
+    fn every_frame_reaches_the_consumer_and_the_run_ends() {
+        let mut samples = 0;
+        let streamed = run(&short_scene(), &options(), |rx| {
+            samples = rx
+                .iter()
+                .filter(|f| matches!(f, Frame::Sample { .. }))
+                .count();
+            Ok::<(), GaveUp>(())
+        })
+        .unwrap();
+        assert!(samples > 200, "{samples} samples");
+        assert_eq!(streamed.metrics.len(), 1);
+        assert!(streamed.interrupted_at_s.is_none());
+    }
+
+    #[test]
+    fn a_consumer_that_gives_up_ends_the_session_with_its_error() {
+        let result = run(&short_scene(), &options(), |rx| {
+            let _ = rx.recv();
+            Err(GaveUp)
+        });
+        assert!(matches!(result, Err(SessionError::Consumer(GaveUp))));
+    }
+}
