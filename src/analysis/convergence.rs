@@ -60,6 +60,20 @@ pub struct QuantityConvergence {
     pub lowest_ratio_at_pass_starts: Option<f64>,
 }
 
+impl QuantityConvergence {
+    /// The error estimate as text, or why there is none.
+    pub fn error_text(&self) -> String {
+        self.error_estimate
+            .map_or_else(|| "not converging".to_string(), |e| format!("{e:.1e}"))
+    }
+
+    /// The lowest ratio around the pass starts as text (a dash for per-run figures).
+    pub fn pass_start_ratio_text(&self) -> String {
+        self.lowest_ratio_at_pass_starts
+            .map_or_else(|| "–".to_string(), |r| format!("{r:.1}"))
+    }
+}
+
 /// The whole study.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Convergence {

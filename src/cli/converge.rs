@@ -29,15 +29,15 @@ pub(super) fn converge(path: &Path, json: bool) -> Result<()> {
         "quantity        |0-1|       |1-2|       ratio   at_s      ratio at pass starts  error of level 0"
     );
     for q in &c.quantities {
-        let error = q
-            .error_estimate
-            .map_or("not converging".to_string(), |e| format!("{e:.2e}"));
-        let local = q
-            .lowest_ratio_at_pass_starts
-            .map_or("-".to_string(), |r| format!("{r:.1}"));
         println!(
-            "{:<15} {:<11.3e} {:<11.3e} {:<7.1} {:<9.4} {local:<21} {error}",
-            q.quantity, q.difference_1, q.difference_2, q.ratio, q.at_s
+            "{:<15} {:<11.3e} {:<11.3e} {:<7.1} {:<9.4} {:<21} {}",
+            q.quantity,
+            q.difference_1,
+            q.difference_2,
+            q.ratio,
+            q.at_s,
+            q.pass_start_ratio_text(),
+            q.error_text()
         );
     }
     println!();

@@ -430,19 +430,15 @@ fn accuracy_section(md: &mut String, r: &Reproduction) {
     );
     for (name, c) in &r.accuracy {
         for q in &c.quantities {
-            let local = q
-                .lowest_ratio_at_pass_starts
-                .map_or("–".to_string(), |v| format!("{v:.1}"));
-            let error = q
-                .error_estimate
-                .map_or("not converging".to_string(), |e| format!("{e:.1e}"));
             put!(
                 md,
-                "| {name} | {} | {:.2e} | {:.2e} | {:.1} | {local} | {error} |",
+                "| {name} | {} | {:.2e} | {:.2e} | {:.1} | {} | {} |",
                 q.quantity,
                 q.difference_1,
                 q.difference_2,
-                q.ratio
+                q.ratio,
+                q.pass_start_ratio_text(),
+                q.error_text()
             );
         }
     }
