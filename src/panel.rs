@@ -8,7 +8,7 @@ use std::time::Duration;
 use crossbeam_channel::{Receiver, Sender};
 use crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 use crossterm::{cursor, execute, terminal};
-use vibrogrind::scene::Control;
+use vibrogrind::scene::{Control, PARAMETERS};
 use vibrogrind::sim::{Command, Pace, Status};
 
 const HELP: &str = "space pause/resume   v vibration on/off   f/F frequency -/+10 Hz   a/A amplitude -/+1 um\r\n\
@@ -77,19 +77,14 @@ pub fn run(
                 },
                 (KeyCode::Char(c), Some(s)) => {
                     s.runs.first().map(|r| r.controls).and_then(|state| {
-                        let control = match c {
-                            'v' => Control::Vibration(!state.vibration),
-                            'f' => Control::ExciterFrequencyHz(state.exciter_frequency_hz - 10.0),
-                            'F' => Control::ExciterFrequencyHz(state.exciter_frequency_hz + 10.0),
-                            'a' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um - 1.0),
-                            'A' => Control::ExciterAmplitudeUm(state.exciter_amplitude_um + 1.0),
-                            'd' => Control::DepthOfCutMm(state.depth_of_cut_mm - 0.001),
-                            'D' => Control::DepthOfCutMm(state.depth_of_cut_mm + 0.001),
-                            'e' => Control::FeedMPerMin(state.feed_m_per_min - 1.0),
-                            'E' => Control::FeedMPerMin(state.feed_m_per_min + 1.0),
-                            'w' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s - 1.0),
-                            'W' => Control::WheelSpeedMPerS(state.wheel_speed_m_per_s + 1.0),
-                            _ => return None,
+                        let control = if c == 'v' {
+                            Control::Vibration(!state.vibration)
+                        } else {
+                            let (p, up) = PARAMETERS.iter().find_map(|p| {
+                                (c == p.keys.0 || c == p.keys.1).then_some((p, c == p.keys.1))
+                            })?;
+                            let step = if up { p.step } else { -p.step };
+                            (p.set)((p.get)(&state) + step)
                         };
                         match control.check() {
                             Ok(()) => {

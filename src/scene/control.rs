@@ -21,36 +21,112 @@ pub enum Control {
     WheelSpeedMPerS(f64),
 }
 
-/// Allowed ranges `(lo, hi]` of the numeric controls: what the exciter (50 µm) and a
-/// surface grinder's drives can do, and what the solver's step resolves.
-pub const FREQUENCY_HZ: (f64, f64) = (0.0, 2000.0);
-pub const AMPLITUDE_UM: (f64, f64) = (-1e-12, 50.0);
-pub const DEPTH_MM: (f64, f64) = (-1e-12, 0.1);
-pub const FEED_M_PER_MIN: (f64, f64) = (1.0, 30.0);
-pub const WHEEL_SPEED_M_PER_S: (f64, f64) = (5.0, 60.0);
+/// What a numeric control is: its name for people, its unit, the range it may take
+/// `(lo, hi]`, and how the control panel steps it. One row per numeric control; the
+/// checks, the descriptions and the panel's keys all read this table.
+#[derive(Debug, Clone, Copy)]
+pub struct Parameter {
+    pub label: &'static str,
+    pub unit: &'static str,
+    pub range: (f64, f64),
+    /// Said after the value when the change waits (the feed, until the next pass).
+    pub note: &'static str,
+    /// The panel's keys that lower and raise it, and by how much.
+    pub keys: (char, char),
+    pub step: f64,
+    /// The control that sets it to a value.
+    pub set: fn(f64) -> Control,
+    /// Its value in a state.
+    pub get: fn(&ControlState) -> f64,
+}
 
-fn within(name: &str, unit: &str, v: f64, (lo, hi): (f64, f64)) -> Result<(), String> {
+/// The numeric controls. The ranges are what the exciter (50 µm) and a surface
+/// grinder's drives can do, and what the solver's step resolves.
+pub const PARAMETERS: [Parameter; 5] = [
+    Parameter {
+        label: "vibration frequency",
+        unit: "Hz",
+        range: (0.0, 2000.0),
+        note: "",
+        keys: ('f', 'F'),
+        step: 10.0,
+        set: Control::ExciterFrequencyHz,
+        get: |s| s.exciter_frequency_hz,
+    },
+    Parameter {
+        label: "vibration amplitude",
+        unit: "µm",
+        range: (-1e-12, 50.0),
+        note: "",
+        keys: ('a', 'A'),
+        step: 1.0,
+        set: Control::ExciterAmplitudeUm,
+        get: |s| s.exciter_amplitude_um,
+    },
+    Parameter {
+        label: "depth of cut",
+        unit: "mm",
+        range: (-1e-12, 0.1),
+        note: "",
+        keys: ('d', 'D'),
+        step: 0.001,
+        set: Control::DepthOfCutMm,
+        get: |s| s.depth_of_cut_mm,
+    },
+    Parameter {
+        label: "table feed",
+        unit: "m/min",
+        range: (1.0, 30.0),
+        note: " (from the next pass)",
+        keys: ('e', 'E'),
+        step: 1.0,
+        set: Control::FeedMPerMin,
+        get: |s| s.feed_m_per_min,
+    },
+    Parameter {
+        label: "wheel speed",
+        unit: "m/s",
+        range: (5.0, 60.0),
+        note: "",
+        keys: ('w', 'W'),
+        step: 1.0,
+        set: Control::WheelSpeedMPerS,
+        get: |s| s.wheel_speed_m_per_s,
+    },
+];
+
+fn within(p: &Parameter, v: f64) -> Result<(), String> {
+    let (lo, hi) = p.range;
     if v.is_finite() && v > lo && v <= hi {
         Ok(())
     } else {
         Err(format!(
-            "{name} {v} {unit} is outside {} … {hi} {unit}",
-            lo.max(0.0)
+            "{} {v} {unit} is outside {} … {hi} {unit}",
+            p.label,
+            lo.max(0.0),
+            unit = p.unit
         ))
     }
 }
 
 impl Control {
+    /// The numeric parameter this control sets, and its value (none for the
+    /// vibration switch).
+    pub fn parameter(&self) -> Option<(&'static Parameter, f64)> {
+        let (row, v) = match *self {
+            Control::Vibration(_) => return None,
+            Control::ExciterFrequencyHz(v) => (0, v),
+            Control::ExciterAmplitudeUm(v) => (1, v),
+            Control::DepthOfCutMm(v) => (2, v),
+            Control::FeedMPerMin(v) => (3, v),
+            Control::WheelSpeedMPerS(v) => (4, v),
+        };
+        Some((&PARAMETERS[row], v))
+    }
+
     /// Refuses a value outside its range, with a message for the user.
     pub fn check(&self) -> Result<(), String> {
-        match *self {
-            Control::Vibration(_) => Ok(()),
-            Control::ExciterFrequencyHz(v) => within("vibration frequency", "Hz", v, FREQUENCY_HZ),
-            Control::ExciterAmplitudeUm(v) => within("vibration amplitude", "µm", v, AMPLITUDE_UM),
-            Control::DepthOfCutMm(v) => within("depth of cut", "mm", v, DEPTH_MM),
-            Control::FeedMPerMin(v) => within("table feed", "m/min", v, FEED_M_PER_MIN),
-            Control::WheelSpeedMPerS(v) => within("wheel speed", "m/s", v, WHEEL_SPEED_M_PER_S),
-        }
+        self.parameter().map_or(Ok(()), |(p, v)| within(p, v))
     }
 
     /// Writes the change into the scene and mode a run is using.
@@ -75,14 +151,10 @@ impl Control {
     }
 
     pub fn describe(&self) -> String {
-        match *self {
-            Control::Vibration(true) => "vibration on (vibratory mode)".into(),
-            Control::Vibration(false) => "vibration off (conventional mode)".into(),
-            Control::ExciterFrequencyHz(v) => format!("vibration frequency {v} Hz"),
-            Control::ExciterAmplitudeUm(v) => format!("vibration amplitude {v} µm"),
-            Control::DepthOfCutMm(v) => format!("depth of cut {v} mm"),
-            Control::FeedMPerMin(v) => format!("table feed {v} m/min (from the next pass)"),
-            Control::WheelSpeedMPerS(v) => format!("wheel speed {v} m/s"),
+        match (self, self.parameter()) {
+            (_, Some((p, v))) => format!("{} {v} {}{}", p.label, p.unit, p.note),
+            (Control::Vibration(true), None) => "vibration on (vibratory mode)".into(),
+            (_, None) => "vibration off (conventional mode)".into(),
         }
     }
 }
@@ -200,4 +272,38 @@ pub fn recorded_scene(
     Ok(format!(
         "# Recorded by `vibrogrind run --record-controls`: replays the live run exactly.\n{text}"
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_parameter_row_is_the_one_its_control_names() {
+        for (row, p) in PARAMETERS.iter().enumerate() {
+            let control = (p.set)(1.5);
+            let (named, v) = control.parameter().unwrap();
+            assert!(std::ptr::eq(named, &PARAMETERS[row]), "{}", p.label);
+            assert_eq!(v, 1.5);
+            let state = ControlState {
+                vibration: false,
+                exciter_frequency_hz: 0.0,
+                exciter_amplitude_um: 0.0,
+                depth_of_cut_mm: 0.0,
+                feed_m_per_min: 0.0,
+                wheel_speed_m_per_s: 0.0,
+            }
+            .with(control);
+            assert_eq!((p.get)(&state), 1.5, "{}", p.label);
+        }
+        let keys: Vec<char> = PARAMETERS
+            .iter()
+            .flat_map(|p| [p.keys.0, p.keys.1])
+            .collect();
+        let mut unique = keys.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), keys.len(), "panel keys collide: {keys:?}");
+        assert!(!keys.contains(&'v'), "'v' is the vibration switch");
+    }
 }

@@ -8,7 +8,7 @@
 mod control;
 mod validate;
 
-pub use control::{Control, ControlState, Event, recorded_scene};
+pub use control::{Control, ControlState, Event, PARAMETERS, Parameter, recorded_scene};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
