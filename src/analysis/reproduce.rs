@@ -131,6 +131,9 @@ pub struct Reproduction {
     pub what_if_vibratory: RunMetrics,
     /// The grinding width b_D of the paper scenes (mm), for specific forces.
     pub width_mm: f64,
+    /// The paper's scene and the what-if scene, whose parameters the reasons quote.
+    pub base_scene: Scene,
+    pub what_if_scene: Scene,
     /// Refinement studies of the two paper runs: how far the figures can be trusted.
     pub accuracy: Vec<(&'static str, Convergence)>,
     /// Wall time per case, summed over its jobs (s).
@@ -468,6 +471,8 @@ fn assemble(
         what_if_conventional: what_if.0.ok_or_else(missing)?,
         what_if_vibratory: what_if.1.ok_or_else(missing)?,
         width_mm: plan.base.wheel.width_mm,
+        base_scene: plan.base.clone(),
+        what_if_scene: plan.what_if.clone(),
         accuracy: Vec::new(),
         timings,
         wall_s,
@@ -489,15 +494,51 @@ fn change(a: f64, b: f64) -> f64 {
 
 /// A pass-by-pass growth counts when the RMS of the last complete pass exceeds that
 /// of the first spark-out pass by this factor.
-const GROWTH: f64 = 1.2;
+pub const GROWTH: f64 = 1.2;
 /// A frequency agrees within this much, and qualitatively within `FREQ_ROUGH`.
-const FREQ_CLOSE_HZ: f64 = 5.0;
-const FREQ_ROUGH: f64 = 0.2;
+pub const FREQ_CLOSE_HZ: f64 = 5.0;
+pub const FREQ_ROUGH: f64 = 0.2;
 /// A difference between the modes counts when it exceeds this fraction.
-const SIGNIFICANT: f64 = 0.01;
+pub const SIGNIFICANT: f64 = 0.01;
+/// Switching the gyroscopic term off is negligible below this change of the final RMS.
+pub const GYRO_NEGLIGIBLE: f64 = 0.05;
+
+/// Figures of a scene's spindle that the reasons quote, computed from its parameters.
+struct SpindleFigures {
+    /// The tilt modes √((k4 + k5)·l3²/Bz)/2π (Hz) and their bearing stiffness k4 (N/m).
+    tilt_hz: [f64; 2],
+    stiffness_n_per_m: [f64; 2],
+    /// c4 + c5 (N·s/m) and the tilt modes' damping ratios.
+    damping_ns_per_m: [f64; 2],
+    damping_ratio: [f64; 2],
+    /// The gyroscopic coefficient J·ω0/l4² (N·s/m).
+    gyroscopic_ns_per_m: f64,
+}
+
+fn spindle_figures(scene: &Scene) -> SpindleFigures {
+    let s = &scene.spindle;
+    let l3 = s.l3_m;
+    let pairs = [
+        (s.k4x_n_per_m, s.k5x_n_per_m, s.c4x_ns_per_m, s.c5x_ns_per_m),
+        (s.k4z_n_per_m, s.k5z_n_per_m, s.c4z_ns_per_m, s.c5z_ns_per_m),
+    ];
+    let stiffness = |(k4, k5, _, _): (f64, f64, f64, f64)| (k4 + k5) * l3 * l3;
+    let damping = |(_, _, c4, c5): (f64, f64, f64, f64)| (c4 + c5) * l3 * l3;
+    SpindleFigures {
+        tilt_hz: pairs.map(|p| (stiffness(p) / s.bz_kg_m2).sqrt() / (2.0 * std::f64::consts::PI)),
+        stiffness_n_per_m: pairs.map(|p| p.0),
+        damping_ns_per_m: pairs.map(|p| p.2 + p.3),
+        damping_ratio: pairs.map(|p| damping(p) / (2.0 * (stiffness(p) * s.bz_kg_m2).sqrt())),
+        gyroscopic_ns_per_m: scene.wheel.polar_inertia_kg_m2
+            * crate::model::wheel_speed_rad_per_s(scene)
+            / (s.l4_m * s.l4_m),
+    }
+}
 
 fn claims(r: &Reproduction) -> Vec<Claim> {
     let mut out = Vec::new();
+    let base = spindle_figures(&r.base_scene);
+    let weak = spindle_figures(&r.what_if_scene);
     for (axis, frf, paper_hz) in [
         ("x", &r.frf_x, paper::RESONANCE_X_HZ),
         ("z", &r.frf_z, paper::RESONANCE_Z_HZ),
@@ -515,11 +556,13 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             paper: format!("{paper_hz:.0} Hz"),
             model: format!("{:.1} Hz (sweep {:.1} Hz)", frf.peak_modal_hz, frf.peak_sweep_hz),
             verdict,
-            reason: "The peak is the spindle tilt mode, √(2k·l3²/Bz)/2π with Table 1's bearing \
-                     stiffness: 170.5 Hz in x (k = 8.72e6 N/m) and 154.9 Hz in z (k = 7.2e6 N/m). \
-                     With these values the x mode must lie above the z mode; the paper's order is \
-                     the reverse, so its labels may be swapped or its model used values not in Table 1."
-                .into(),
+            reason: format!(
+                "The peak is the spindle tilt mode, √((k4 + k5)·l3²/Bz)/2π with Table 1's bearing \
+                 stiffness: {:.1} Hz in x (k = {:.3e} N/m) and {:.1} Hz in z (k = {:.3e} N/m). \
+                 With these values the x mode must lie above the z mode; the paper's order is \
+                 the reverse, so its labels may be swapped or its model used values not in Table 1.",
+                base.tilt_hz[0], base.stiffness_n_per_m[0], base.tilt_hz[1], base.stiffness_n_per_m[1]
+            ),
         });
     }
     let (gc, gv) = (
@@ -531,11 +574,12 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         growth(&r.what_if_vibratory),
     );
     let what_if = format!(
-        " In `scenes/{WHAT_IF_SCENE}` (bearing damping 400 N·s/m, tilt-mode damping ratio \
-         ≈ 0.027, within the 0.02–0.05 of rolling spindle bearings) the conventional spark-out \
-         grows {wc:.2}× from the first spark-out pass to the last complete one, and the \
-         vibratory {wv:.2}×: the chatter the paper shows appears, but the vibration does not \
-         suppress it in the model."
+        " In `scenes/{WHAT_IF_SCENE}` (bearing dampers {:.0} N·s/m each, tilt-mode damping \
+         ratios {:.3} in x and {:.3} in z, within the 0.02–0.05 of rolling spindle bearings) \
+         the conventional spark-out grows {wc:.2}× from the first spark-out pass to the last \
+         complete one, and the vibratory {wv:.2}×: the chatter the paper shows appears, but \
+         the vibration does not suppress it in the model.",
+        r.what_if_scene.spindle.c4x_ns_per_m, weak.damping_ratio[0], weak.damping_ratio[1]
     );
     out.push(Claim {
         claim: "conventional spark-out: relative z vibration grows pass by pass (Figs. 9a, 11a)",
@@ -598,12 +642,18 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             100.0 * gyro[0],
             100.0 * gyro[1]
         ),
-        verdict: if worst < 0.05 { Verdict::Agrees } else { Verdict::Disagrees },
-        reason: "J·ω0/l4² = 52 N·s/m, small against 970–1840 N·s/m of bearing damping: it \
-                 hardly moves the forces or the removal, but the spark-out RMS it is judged \
-                 by is small (about 0.06 µm in the last pass), so a few nanometres of change \
-                 reach the 5 % threshold of this verdict."
-            .into(),
+        verdict: if worst < GYRO_NEGLIGIBLE { Verdict::Agrees } else { Verdict::Disagrees },
+        reason: format!(
+            "J·ω0/l4² = {:.0} N·s/m, small against {:.0}–{:.0} N·s/m of bearing damping: it \
+             hardly moves the forces or the removal, but the spark-out RMS it is judged by is \
+             small ({:.3} µm in the last complete pass), so a few nanometres of change reach \
+             the {:.0} % threshold of this verdict.",
+            base.gyroscopic_ns_per_m,
+            base.damping_ns_per_m[0].min(base.damping_ns_per_m[1]),
+            base.damping_ns_per_m[0].max(base.damping_ns_per_m[1]),
+            final_rms(&r.conventional.metrics),
+            100.0 * GYRO_NEGLIGIBLE
+        ),
     });
     let sweep = &r.depth_sweep;
     let betas: Vec<f64> = sweep

@@ -14,7 +14,7 @@ macro_rules! put {
 
 mod svg;
 
-use crate::analysis::reproduce::{Claim, Reproduction, Run, paper};
+use crate::analysis::reproduce::{self, Claim, Reproduction, Run, paper};
 use crate::sim::Sample;
 use svg::{HeatMap, Line, Plot};
 
@@ -475,9 +475,15 @@ fn markdown(r: &Reproduction) -> String {
     put!(
         md,
         "\nThe defaults are never tuned to match. The verdicts follow fixed thresholds: a \
-         frequency agrees within 5 Hz and qualitatively within 20 %; growth means the last \
-         complete pass has 1.2× the RMS of the first spark-out pass; a difference between the \
-         modes counts above 1 %.\n"
+         frequency agrees within {} Hz and qualitatively within {} %; growth means the last \
+         complete pass has {}× the RMS of the first spark-out pass; a difference between the \
+         modes counts above {} %; the gyroscopic term is negligible below {} % of the final \
+         RMS.\n",
+        reproduce::FREQ_CLOSE_HZ,
+        100.0 * reproduce::FREQ_ROUGH,
+        reproduce::GROWTH,
+        100.0 * reproduce::SIGNIFICANT,
+        100.0 * reproduce::GYRO_NEGLIGIBLE
     );
 
     accuracy_section(&mut md, r);
@@ -573,8 +579,11 @@ fn markdown(r: &Reproduction) -> String {
     let (wc, wv) = (&r.what_if_conventional, &r.what_if_vibratory);
     put!(
         md,
-        "## What if the bearings damped less?\n\n`scenes/{}`: bearing damping 400 N·s/m instead of Table 1's 485/920 N·s/m.\n\n| pass | RMS z_rel conv (µm) | RMS z_rel vib (µm) |\n|---|---|---|",
-        crate::analysis::reproduce::WHAT_IF_SCENE
+        "## What if the bearings damped less?\n\n`scenes/{}`: bearing dampers of {} N·s/m instead of Table 1's {}/{} N·s/m (x/z).\n\n| pass | RMS z_rel conv (µm) | RMS z_rel vib (µm) |\n|---|---|---|",
+        reproduce::WHAT_IF_SCENE,
+        r.what_if_scene.spindle.c4x_ns_per_m,
+        r.base_scene.spindle.c4x_ns_per_m,
+        r.base_scene.spindle.c4z_ns_per_m
     );
     for (c, v) in wc.passes.iter().zip(&wv.passes) {
         put!(
