@@ -60,21 +60,33 @@ fn next_status(rx: &Receiver<Status>) -> Status {
         .expect("a status report")
 }
 
+/// The first status report that satisfies `condition` (within 100 reports, some
+/// seconds), so that a test waits for a state and not for a guessed time.
+fn status_when(rx: &Receiver<Status>, condition: impl Fn(&Status) -> bool) -> Status {
+    for _ in 0..100 {
+        let s = next_status(rx);
+        if condition(&s) {
+            return s;
+        }
+    }
+    panic!("no status report met the condition")
+}
+
 #[test]
 fn pause_halts_simulated_time_and_resume_goes_on() {
     let mut s = scene("paper-conventional.toml");
     s.t_end_s = 5.0;
     let (commands, status, handle) = live(s, Pace::Speed(0.5));
     commands.send(Command::TogglePause).unwrap();
-    let first = next_status(&status);
-    thread::sleep(Duration::from_millis(300));
-    let later = next_status(&status);
-    assert!(later.paused);
-    assert_eq!(first.t_s, later.t_s, "time moved while paused");
+    let first = status_when(&status, |s| s.paused);
+    // Several reports later, simulated time has not moved.
+    for _ in 0..3 {
+        let later = next_status(&status);
+        assert!(later.paused);
+        assert_eq!(first.t_s, later.t_s, "time moved while paused");
+    }
     commands.send(Command::TogglePause).unwrap();
-    thread::sleep(Duration::from_millis(300));
-    let resumed = next_status(&status);
-    assert!(!resumed.paused && resumed.t_s > later.t_s);
+    status_when(&status, |s| !s.paused && s.t_s > first.t_s);
     commands.send(Command::Quit).unwrap();
     let (streamed, _) = handle.join().unwrap();
     assert!(streamed.quit);
