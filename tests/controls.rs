@@ -168,8 +168,11 @@ fn a_recorded_live_run_replays_to_bit_identical_samples() {
         Control::WheelSpeedMPerS(40.0),
         Control::FeedMPerMin(12.0),
     ];
+    // Each change once the run has gone on a little past the one before: it may
+    // arrive on a pass start or a breaking point, which the replay must meet alike.
+    let mut t_s = 0.0;
     for c in changes {
-        thread::sleep(Duration::from_millis(70));
+        t_s = status_when(&status, |s| s.t_s > t_s + 0.05).t_s;
         commands.send(Command::Control(c)).unwrap();
     }
     // The panel goes away; the run finishes on its own.

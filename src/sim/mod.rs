@@ -265,6 +265,13 @@ impl Simulation {
         }
     }
 
+    /// Whether the run has no action of its own pending at this instant (a pass start
+    /// to apply, the right-hand side of a breaking point to take). A change is applied
+    /// only then, so that where it lands does not depend on when it arrived.
+    pub fn is_settled(&self) -> bool {
+        !self.at_pass_start && !self.solver.on_breaking_point()
+    }
+
     /// Applies a change now, at a step boundary, keeping the state and its past. A new
     /// feed waits for the next pass start.
     pub fn control(&mut self, control: Control) -> Result<(), SimError> {
@@ -293,8 +300,11 @@ impl Simulation {
     /// live control applied between calls, then sampled, gives the same sequence.
     pub fn advance(&mut self) -> Result<(), SimError> {
         let t = self.t();
-        // One event per call, so that each is sampled, as each live control is.
-        if let Some(&(at, c)) = self.scheduled.last()
+        // The run's own pending actions come first (see [`Simulation::is_settled`]),
+        // then the scene's events, one per call so that each is sampled, as each live
+        // control is: a live run and its recorded replay then take the same calls.
+        if self.is_settled()
+            && let Some(&(at, c)) = self.scheduled.last()
             && at <= t
         {
             self.scheduled.pop();

@@ -242,6 +242,10 @@ pub fn stream(
                         None => {
                             message = None;
                             for lane in &mut lanes {
+                                // Settle first, as a replay of the change will.
+                                while !lane.sim.is_settled() {
+                                    open &= step(lane, None, tx)?;
+                                }
                                 lane.sim.control(c)?;
                                 open &= emit(lane, None, tx);
                             }
@@ -313,12 +317,7 @@ pub fn stream(
             std::thread::sleep(Duration::from_millis(20));
             continue;
         }
-        let pass = lane.sim.pass();
-        lane.sim.advance()?;
-        if lane.sim.pass() != pass {
-            open &= announce_pass(lane, tx);
-        }
-        open &= emit(lane, conventional_mean, tx);
+        open &= step(lane, conventional_mean, tx)?;
         queue_peak = queue_peak.max(tx.len());
         let t = lane.sim.t();
         if let Pace::Speed(speed) = pace {
@@ -488,6 +487,22 @@ fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> 
             stats,
         })
         .is_ok()
+}
+
+/// Advances the lane by one call and sends what it brought: a pass start's note and
+/// the sample. Returns whether the receiver is still there.
+fn step(
+    lane: &mut Lane,
+    conventional_mean: Option<f64>,
+    tx: &Sender<Frame>,
+) -> Result<bool, SimError> {
+    let pass = lane.sim.pass();
+    lane.sim.advance()?;
+    let mut open = true;
+    if lane.sim.pass() != pass {
+        open &= announce_pass(lane, tx);
+    }
+    Ok(open & emit(lane, conventional_mean, tx))
 }
 
 fn announce_pass(lane: &Lane, tx: &Sender<Frame>) -> bool {
