@@ -218,7 +218,7 @@ impl Event {
 }
 
 /// The values the controls act on, as plotted in the recording.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ControlState {
     pub vibration: bool,
     pub exciter_frequency_hz: f64,
@@ -285,15 +285,7 @@ mod tests {
             let (named, v) = control.parameter().unwrap();
             assert!(std::ptr::eq(named, &PARAMETERS[row]), "{}", p.label);
             assert_eq!(v, 1.5);
-            let state = ControlState {
-                vibration: false,
-                exciter_frequency_hz: 0.0,
-                exciter_amplitude_um: 0.0,
-                depth_of_cut_mm: 0.0,
-                feed_m_per_min: 0.0,
-                wheel_speed_m_per_s: 0.0,
-            }
-            .with(control);
+            let state = ControlState::default().with(control);
             assert_eq!((p.get)(&state), 1.5, "{}", p.label);
         }
         let keys: Vec<char> = PARAMETERS

@@ -91,14 +91,8 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
             )?;
         }
     }
-    let any = ControlState {
-        vibration: false,
-        exciter_frequency_hz: 0.0,
-        exciter_amplitude_um: 0.0,
-        depth_of_cut_mm: 0.0,
-        feed_m_per_min: 0.0,
-        wheel_speed_m_per_s: 0.0,
-    };
+    // Only the names and legends are used here.
+    let any = ControlState::default();
     for mode in [Mode::Conventional, Mode::Vibratory] {
         for (name, legend, _) in control_values(&any) {
             rec.log_static(
