@@ -39,3 +39,9 @@ for scene in paper-compare paper-conventional paper-vibratory lesson-switch-on-v
   ./target/release/vibrogrind run "scenes/$scene.toml" --headless
   shoot "recordings/$scene.rrd" "screenshots/$scene.png"
 done
+
+# The stability chart: the gain per pass over work speed × exciter amplitude.
+./target/release/vibrogrind stability scenes/paper-vibratory.toml \
+  --chart work_speed_m_per_min=1:19:19 --chart exciter_amplitude_um=0:30:16 \
+  --out recordings/stability >/dev/null
+shoot recordings/stability/stability.rrd screenshots/stability-chart.png

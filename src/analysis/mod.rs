@@ -7,3 +7,4 @@ pub mod convergence;
 pub mod frf;
 pub mod relief;
 pub mod reproduce;
+pub mod stability;

@@ -17,6 +17,10 @@ use crate::scene::{Mode, Scene, SceneError};
 use crate::sim::{self, Progress, RunMetrics, Sample, SimError};
 use crate::sweep::{self, Finished, SweepError};
 
+use super::stability::chart::{self as stability_chart, Chart, ChartAxis, Parameter};
+use super::stability::twin::{self, TwinRun};
+use super::stability::{self, Stability, StabilityError};
+
 #[derive(Debug, Error)]
 pub enum ReproduceError {
     #[error(transparent)]
@@ -27,6 +31,8 @@ pub enum ReproduceError {
     Frf(#[from] FrfError),
     #[error(transparent)]
     Sweep(#[from] SweepError),
+    #[error(transparent)]
+    Stability(#[from] StabilityError),
     #[error("a case of the reproduction did not report back")]
     Incomplete,
     #[error("a job of the case `{case}` returned a result of another kind")]
@@ -129,11 +135,16 @@ pub struct Reproduction {
     /// The paper runs with less bearing damping (`scenes/what-if-low-bearing-damping.toml`).
     pub what_if_conventional: RunMetrics,
     pub what_if_vibratory: RunMetrics,
+    /// The paper's vibratory run at 143.3 Hz (`scenes/what-if-exciter-half-period.toml`).
+    pub half_period_vibratory: RunMetrics,
     /// The grinding width b_D of the paper scenes (mm), for specific forces.
     pub width_mm: f64,
     /// The paper's scene and the what-if scene, whose parameters the reasons quote.
     pub base_scene: Scene,
     pub what_if_scene: Scene,
+    /// The linear stability of the paper's and the what-if processes, with twin runs
+    /// and two charts.
+    pub stability: StabilityStudy,
     /// Refinement studies of the two paper runs: how far the figures can be trusted.
     pub accuracy: Vec<(&'static str, Convergence)>,
     /// Wall time per case, summed over its jobs (s).
@@ -141,6 +152,30 @@ pub struct Reproduction {
     pub wall_s: f64,
     pub claims: Vec<Claim>,
 }
+
+/// One process analysed for its stability.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityCase {
+    pub name: &'static str,
+    pub analysis: Stability,
+    /// Twin runs seeded at the rightmost root.
+    pub twin: TwinRun,
+}
+
+/// The stability section of the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityStudy {
+    /// Paper conventional, paper vibratory, what-if conventional, what-if vibratory,
+    /// and the paper's vibratory run at 143.3 Hz.
+    pub cases: Vec<StabilityCase>,
+    /// Gain per pass over exciter frequency × amplitude at the paper's settings.
+    pub exciter_chart: Chart,
+    /// Gain per pass over work speed × exciter amplitude at 140 Hz.
+    pub work_speed_chart: Chart,
+}
+
+/// The what-if scene at f·τ_p = 21.5.
+pub const HALF_PERIOD_SCENE: &str = "what-if-exciter-half-period.toml";
 
 enum Job {
     Frf(Axis),
@@ -158,6 +193,7 @@ enum Job {
     },
     MapReference,
     WhatIf(Mode),
+    HalfPeriod,
 }
 
 enum Done {
@@ -176,6 +212,7 @@ impl Job {
             Job::WheelLife(_) => "wheel life (Fig. 16)",
             Job::Map { .. } | Job::MapReference => "beta map",
             Job::WhatIf(_) => "what-if: low bearing damping",
+            Job::HalfPeriod => "what-if: exciter at 143.3 Hz",
         }
     }
 }
@@ -188,6 +225,7 @@ struct Plan {
     base: Scene,
     idle: Scene,
     what_if: Scene,
+    half_period: Scene,
     freqs_frf: Vec<f64>,
     depths_um: Vec<f64>,
     sweep_freqs_hz: Vec<f64>,
@@ -209,12 +247,14 @@ impl Plan {
         let base = Scene::load(&scenes.join("paper-conventional.toml"))?;
         let idle = Scene::load(&scenes.join("idle-spindle.toml"))?;
         let what_if = Scene::load(&scenes.join(WHAT_IF_SCENE))?;
+        let half_period = Scene::load(&scenes.join(HALF_PERIOD_SCENE))?;
         Ok(if quick {
             Self {
                 quick,
                 base,
                 idle,
                 what_if,
+                half_period,
                 freqs_frf: frf::frequency_grid(120.0, 200.0, 1.0)?,
                 depths_um: vec![5.0, 20.0, 40.0],
                 sweep_freqs_hz: vec![140.0, 300.0],
@@ -228,6 +268,7 @@ impl Plan {
                 base,
                 idle,
                 what_if,
+                half_period,
                 freqs_frf: frf::frequency_grid(1.0, 500.0, 1.0)?,
                 depths_um: vec![5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0],
                 sweep_freqs_hz: vec![100.0, 140.0, 200.0, 250.0, 300.0],
@@ -239,7 +280,7 @@ impl Plan {
     }
 
     fn jobs(&self) -> Vec<Job> {
-        let mut jobs = vec![Job::Frf(Axis::X), Job::Frf(Axis::Z)];
+        let mut jobs = vec![Job::Frf(Axis::X), Job::Frf(Axis::Z), Job::HalfPeriod];
         for mode in [Mode::Conventional, Mode::Vibratory] {
             jobs.extend([
                 Job::Paper(mode),
@@ -337,8 +378,72 @@ impl Plan {
             )?),
             Job::MapReference => Done::Metrics(metrics(&self.base, Mode::Conventional)?),
             Job::WhatIf(mode) => Done::Metrics(metrics(&self.what_if, mode)?),
+            Job::HalfPeriod => Done::Metrics(metrics(&self.half_period, Mode::Vibratory)?),
         })
     }
+}
+
+/// The processes of the report analysed, each checked by twin runs at its rightmost
+/// root, and the two charts.
+fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
+    let vib = |s: &Scene| {
+        let mut s = s.clone();
+        s.mode = Mode::Vibratory;
+        s
+    };
+    let conv = |s: &Scene| {
+        let mut s = s.clone();
+        s.mode = Mode::Conventional;
+        s
+    };
+    let processes = [
+        ("paper, conventional", conv(&plan.base)),
+        ("paper, vibratory 140 Hz", vib(&plan.base)),
+        ("what-if, conventional", conv(&plan.what_if)),
+        ("what-if, vibratory 140 Hz", vib(&plan.what_if)),
+        ("paper, vibratory 143.3 Hz", vib(&plan.half_period)),
+    ];
+    let mut cases = Vec::new();
+    for (name, scene) in processes {
+        let analysis = stability::analyse(&scene, &stability::Options::default())?;
+        let f = analysis
+            .rightmost_root
+            .map_or(analysis.chatter_frequency_hz, |r| r.frequency_hz);
+        let passes = if plan.quick { 14 } else { twin::PASSES };
+        let skip = if plan.quick { 4 } else { twin::SKIP };
+        let mut runs = twin::measure(&scene, scene.mode, &[f], twin::SEED_M, passes, skip)?;
+        let twin = runs.pop().ok_or(ReproduceError::Incomplete)?;
+        cases.push(StabilityCase {
+            name,
+            analysis,
+            twin,
+        });
+    }
+    let axis = |parameter, from: f64, to: f64, n: usize| ChartAxis {
+        parameter,
+        values: (0..n)
+            .map(|i| from + (to - from) * i as f64 / (n - 1).max(1) as f64)
+            .collect(),
+    };
+    let (nf, na, nw) = if plan.quick { (3, 2, 3) } else { (15, 7, 10) };
+    let base = vib(&plan.base);
+    let exciter_chart = stability_chart::chart(
+        &base,
+        &axis(Parameter::ExciterFrequencyHz, 50.0, 400.0, nf),
+        &axis(Parameter::ExciterAmplitudeUm, 0.0, 30.0, na),
+        None,
+    )?;
+    let work_speed_chart = stability_chart::chart(
+        &base,
+        &axis(Parameter::WorkSpeedMPerMin, 1.0, 19.0, nw),
+        &axis(Parameter::ExciterAmplitudeUm, 0.0, 30.0, na),
+        None,
+    )?;
+    Ok(StabilityStudy {
+        cases,
+        exciter_chart,
+        work_speed_chart,
+    })
 }
 
 /// RMS of the relative z motion in the last complete pass.
@@ -369,7 +474,14 @@ pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, Reproduc
         ("vibratory", convergence::study(&vibratory)?),
         ("β map corner", convergence::study(&map_corner)?),
     ];
-    let mut rep = assemble(&plan, &jobs, results, start.elapsed().as_secs_f64())?;
+    let stability = sweep::on_threads(opts.threads, || stability_study(&plan))??;
+    let mut rep = assemble(
+        &plan,
+        &jobs,
+        results,
+        stability,
+        start.elapsed().as_secs_f64(),
+    )?;
     rep.accuracy = accuracy;
     rep.wall_s = start.elapsed().as_secs_f64();
     Ok(rep)
@@ -379,6 +491,7 @@ fn assemble(
     plan: &Plan,
     jobs: &[Job],
     results: Vec<Finished<Result<Done, ReproduceError>>>,
+    stability: StabilityStudy,
     wall_s: f64,
 ) -> Result<Reproduction, ReproduceError> {
     let mut timings: Vec<(String, f64)> = Vec::new();
@@ -388,6 +501,7 @@ fn assemble(
     let mut life = (None, None);
     let mut what_if = (None, None);
     let mut reference = None;
+    let mut half_period = None;
     let nd = plan.depths_um.len();
     let nf = plan.sweep_freqs_hz.len();
     let mut sweep_conv: Vec<Option<RunMetrics>> = vec![None; nd];
@@ -423,6 +537,7 @@ fn assemble(
             (Job::MapReference, Done::Metrics(m)) => reference = Some(m),
             (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => what_if.0 = Some(m),
             (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => what_if.1 = Some(m),
+            (Job::HalfPeriod, Done::Metrics(m)) => half_period = Some(m),
             (job, _) => return Err(ReproduceError::Mismatch { case: job.case() }),
         }
     }
@@ -470,9 +585,11 @@ fn assemble(
         beta_map,
         what_if_conventional: what_if.0.ok_or_else(missing)?,
         what_if_vibratory: what_if.1.ok_or_else(missing)?,
+        half_period_vibratory: half_period.ok_or_else(missing)?,
         width_mm: plan.base.wheel.width_mm,
         base_scene: plan.base.clone(),
         what_if_scene: plan.what_if.clone(),
+        stability,
         accuracy: Vec::new(),
         timings,
         wall_s,
@@ -569,59 +686,124 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         growth(&r.conventional.metrics),
         growth(&r.vibratory.metrics),
     );
-    let (wc, wv) = (
-        growth(&r.what_if_conventional),
-        growth(&r.what_if_vibratory),
-    );
-    let what_if = format!(
-        " In `scenes/{WHAT_IF_SCENE}` (bearing dampers {:.0} N·s/m each, tilt-mode damping \
-         ratios {:.3} in x and {:.3} in z, within the 0.02–0.05 of rolling spindle bearings) \
-         the conventional spark-out grows {wc:.2}× from the first spark-out pass to the last \
-         complete one, and the vibratory {wv:.2}×: the chatter the paper shows appears, but \
-         the vibration does not suppress it in the model.",
-        r.what_if_scene.spindle.c4x_ns_per_m, weak.damping_ratio[0], weak.damping_ratio[1]
-    );
+    let wc = growth(&r.what_if_conventional);
+    let st = &r.stability;
+    let case = |i: usize| &st.cases[i];
+    let per_pass = |c: &StabilityCase| {
+        c.analysis
+            .rightmost_root
+            .map_or(c.analysis.gain_per_pass, |root| {
+                (root.re * c.analysis.workpiece_delay_s).exp()
+            })
+    };
+    let (pc, pv, wc_case, wv_case, half) = (case(0), case(1), case(2), case(3), case(4));
+    let grows = per_pass(pc) > 1.0 && pc.twin.gain_per_pass > 1.0;
     out.push(Claim {
-        claim: "conventional spark-out: relative z vibration grows pass by pass (Figs. 9a, 11a)",
+        claim: "conventional: the relative z vibration grows pass by pass (Figs. 9a, 11a)",
         paper: "grows, with beating".into(),
-        model: format!("last/first spark-out pass RMS = {gc:.2}"),
-        verdict: if gc > GROWTH {
+        model: format!(
+            "gain per pass ×{:.4} at {:.1} Hz (rightmost root), twin runs ×{:.4}",
+            per_pass(pc),
+            pc.twin.analysis_frequency_hz,
+            pc.twin.gain_per_pass
+        ),
+        verdict: if grows {
             Verdict::Agrees
         } else {
             Verdict::Disagrees
         },
-        reason: "With Table 1's damping the regenerative loop is only weakly unstable: the \
-                 linearised loop gives at most ~15 % growth per pass near 186 Hz. The \
-                 spark-out depth falls pass by pass, which raises the process stiffness \
-                 k_p = ε·C·a^(ε−1) (ε − 1 < 0) and with it the loop gain, so the loop does \
-                 not calm down as the depth falls. But the per-pass RMS of the total relative \
-                 z motion is dominated by the forced unbalance response and the start \
-                 transient, so a slow regenerative growth does not show in it within 1 s: \
-                 this verdict rests on weak evidence, and a linear gain per pass is the test \
-                 to use."
-            .to_string()
-            + &what_if,
+        reason: format!(
+            "Linearised at steady infeed (docs/model.md §8), a waviness at {:.1} Hz grows ×{:.4} \
+             per pass, ×{:.2} per second; twin runs of the simulator seeded there measure ×{:.4}. \
+             The per-pass RMS of the total relative z motion cannot show it within 1 s (last/first \
+             spark-out pass {gc:.2}): the forced unbalance response and the start transient swamp \
+             it. With the what-if bearings (`scenes/{WHAT_IF_SCENE}`, {:.0} N·s/m, tilt-mode \
+             damping ratios {:.3} in x and {:.3} in z) the gain is ×{:.3} per pass (twin ×{:.3}) \
+             and the RMS grows {wc:.2}× over the spark-out.",
+            pc.twin.analysis_frequency_hz,
+            per_pass(pc),
+            (per_pass(pc).ln() / pc.analysis.workpiece_delay_s).exp(),
+            pc.twin.gain_per_pass,
+            r.what_if_scene.spindle.c4x_ns_per_m,
+            weak.damping_ratio[0],
+            weak.damping_ratio[1],
+            per_pass(wc_case),
+            wc_case.twin.gain_per_pass,
+        ),
     });
+    // How much the vibration can change the gain: the largest relative change from
+    // zero amplitude in the work-speed chart.
+    let ws = &st.work_speed_chart;
+    let nx = ws.x.values.len();
+    let (best_change, best_speed, best_amp) = ws
+        .points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            (
+                p.gain_per_pass / ws.points[i % nx].gain_per_pass - 1.0,
+                p.x,
+                p.y,
+            )
+        })
+        .fold((0.0f64, 0.0, 0.0), |a, b| {
+            if b.0.abs() > a.0.abs() { b } else { a }
+        });
+    // The exciter's own effect: the harmonic map against the LTI loop of the same
+    // machine (table on its guideways) at the same operating point.
+    let lti_vib = pv
+        .analysis
+        .harmonic
+        .as_ref()
+        .map_or(pv.analysis.gain_per_pass, |h| h.lti_gain_per_pass);
+    let vib_change = pv.analysis.gain_per_pass / lti_vib - 1.0;
+    let release_change = per_pass(pv) / per_pass(pc) - 1.0;
     out.push(Claim {
         claim: "vibratory: relative z vibration stays at the same level (Figs. 9b, 11b)",
         paper: "bounded, lower than conventional".into(),
         model: format!(
-            "last/first spark-out pass RMS = {gv:.2}; final RMS {:.3} µm vs conventional {:.3} µm",
-            final_rms(&r.vibratory.metrics),
-            final_rms(&r.conventional.metrics)
+            "gain per pass ×{:.4} (conventional ×{:.4}); the RMS grows {gv:.2}× at 140 Hz, where a pass holds f·τ_p = {:.2} periods (build-up {:.1}), and {:.2}× at 143.3 Hz ({:.2} periods, build-up {:.2})",
+            per_pass(pv),
+            per_pass(pc),
+            pv.analysis.exciter_cycles_per_pass,
+            pv.analysis.build_up,
+            growth(&r.half_period_vibratory),
+            half.analysis.exciter_cycles_per_pass,
+            half.analysis.build_up,
         ),
-        verdict: if gv <= GROWTH && final_rms(&r.vibratory.metrics) < final_rms(&r.conventional.metrics) {
+        verdict: if per_pass(pv) <= 1.0 {
             Verdict::Agrees
-        } else if gv <= GROWTH {
+        } else if vib_change < -SIGNIFICANT {
             Verdict::AgreesQualitatively
         } else {
             Verdict::Disagrees
         },
-        reason: "The exciter force also tilts the oscillating table (eq. 8, lever l2), which \
-                 moves the contact in z at the exciter frequency; 0.15 s passes hold a whole number \
-                 of 140 Hz periods, so each pass's waviness meets the next in phase and builds up."
-            .to_string()
-            + &what_if,
+        reason: format!(
+            "The exciter changes the largest gain per pass by {:+.2e} against the same machine \
+             with the exciter off (harmonic pass map, docs/model.md §8.5; twin runs ×{:.4}), and \
+             releasing the table onto its guideways changes the rightmost root by {:+.2e}: at \
+             10 m/min the oscillation speed is {:.1} % of the feed and the process coefficients \
+             vary by a few per cent over the exciter period. The \
+             growth of the vibratory RMS is forced, not chatter: each pass's exciter waviness \
+             ({:.3} µm) meets the next in phase when f·τ_p is a whole number and builds up \
+             (1/|1 − P·e^(−iωτ_p)| = {:.1}); at 143.3 Hz it alternates in sign and stays \
+             bounded ({:.2}). The vibration can change the gain by O(1) only when the \
+             oscillation speed approaches the feed: the largest change on the chart over work \
+             speed × amplitude is {:+.1} % at {:.1} m/min and {:.0} µm. The what-if process \
+             gives ×{:.3} per pass with vibration against ×{:.3} without.",
+            vib_change,
+            pv.twin.gain_per_pass,
+            release_change,
+            100.0 * pv.analysis.harmonic.as_ref().map_or(0.0, |h| h.speed_ratio),
+            pv.analysis.harmonic.as_ref().map_or(0.0, |h| h.forced_waviness_um),
+            pv.analysis.build_up,
+            half.analysis.build_up,
+            100.0 * best_change,
+            best_speed,
+            best_amp,
+            per_pass(wv_case),
+            per_pass(wc_case),
+        ),
     });
     let gyro = [
         change(

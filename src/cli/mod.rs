@@ -8,6 +8,7 @@ mod frf;
 mod reproduce;
 #[cfg(feature = "viewer")]
 mod run;
+mod stability;
 mod summary;
 
 use std::path::{Path, PathBuf};
@@ -136,12 +137,42 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Linear stability of the regenerative loop: gain per pass, growth rate,
+    /// margin and characteristic roots.
+    Stability {
+        scene: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Write the gain spectrum |P(iω)| to this CSV file.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Operating depth a0 in µm (default: steady infeed at the set depth).
+        #[arg(long)]
+        depth: Option<f64>,
+        /// Also measure the gain with twin runs of the simulator.
+        #[arg(long)]
+        twin: bool,
+        /// A chart axis, KEY=from:to:n (give two): wheel_speed_m_per_s,
+        /// work_speed_m_per_min, depth_um, exciter_frequency_hz, exciter_amplitude_um,
+        /// bearing_damping_factor.
+        #[arg(long = "chart", value_name = "KEY=from:to:n")]
+        charts: Vec<vibrogrind::analysis::stability::chart::ChartAxis>,
+        /// Folder for the CSV, SVG and .rrd files (default with a chart:
+        /// stability/<scene>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Time the simulation alone, without output.
     Bench {
         scene: PathBuf,
         /// Number of timed runs; the fastest is reported.
         #[arg(long, default_value_t = 5)]
         repeat: u32,
+        /// Time the stability analysis instead: a 100 × 100 conventional chart, a
+        /// 20 × 20 vibratory chart and the twin-run validation of the scene.
+        #[arg(long)]
+        stability: bool,
     },
 }
 
@@ -224,7 +255,28 @@ pub fn main() -> Result<ExitCode> {
             csv,
         } => frf::frequency_response(&scene, axis, from, to, step, csv.as_deref()),
         Command::Converge { scene, json } => converge::converge(&scene, json),
-        Command::Bench { scene, repeat } => bench::bench(&scene, repeat),
+        Command::Stability {
+            scene,
+            json,
+            csv,
+            depth,
+            twin,
+            charts,
+            out,
+        } => stability::stability(&stability::StabilityArgs {
+            scene: &scene,
+            json,
+            csv: csv.as_deref(),
+            depth_um: depth,
+            twin,
+            charts: &charts,
+            out: out.as_deref(),
+        }),
+        Command::Bench {
+            scene,
+            repeat,
+            stability,
+        } => bench::bench(&scene, repeat, stability),
         Command::Reproduce { out, quick, scenes } => reproduce::reproduce(&out, quick, &scenes),
     }
     .map(|()| ExitCode::SUCCESS)

@@ -119,6 +119,39 @@ impl GrindingLaw {
         }
     }
 
+    /// Eq. (13) and its slopes at `(v_w, a)`: `(F, ∂F/∂a, ∂F/∂v_w)` =
+    /// `(F, ε·F/a, (2ε−1)·F/v_w)`, the process stiffness and speed coefficient of the
+    /// linearised process; all zero without engagement.
+    pub fn force_and_slopes(&self, v_w_m_per_s: f64, depth_m: f64) -> (f64, f64, f64) {
+        let f = self.force(v_w_m_per_s, depth_m);
+        if f == 0.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        let eps = self.epsilon;
+        (f, eps * f / depth_m, (2.0 * eps - 1.0) * f / v_w_m_per_s)
+    }
+
+    /// The depth at which eq. (13) gives `f_n` at workpiece speed `v_w` (its inverse).
+    pub fn depth_for_force(&self, v_w_m_per_s: f64, f_n: f64) -> f64 {
+        (f_n / (self.coefficient * self.speed_factor(v_w_m_per_s))).powf(1.0 / self.epsilon)
+    }
+
+    /// The contact compression δ at `f_n` (eqs. 6, 17).
+    pub fn contact_deflection_m(&self, f_n: f64) -> f64 {
+        self.deflection(f_n).0
+    }
+
+    /// The contact compliance dδ/dF at `f_n` (1/k3, or the Hertz tangent, eq. 18).
+    pub fn contact_compliance_m_per_n(&self, f_n: f64) -> f64 {
+        self.deflection(f_n).1
+    }
+
+    /// λ = k_w / b_D, the radial wheel wear of one contact per newton (eq. 15); zero
+    /// when the wheel does not regenerate.
+    pub fn wear_m_per_n(&self) -> f64 {
+        self.wear_m_per_n
+    }
+
     /// The x-direction contact compression F_t / k3 (eq. 3).
     pub fn tangential_deflection(&self, f_t: f64) -> f64 {
         f_t / self.k3_n_per_m

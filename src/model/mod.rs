@@ -252,16 +252,39 @@ impl Structure {
 
     /// Complex receptance `output·(K − ω²M + iω(C+G))⁻¹·input` at `f_hz` (m/N).
     pub fn receptance(&self, f_hz: f64, input: &Vec8, output: &Vec8) -> Complex<f64> {
-        let w = 2.0 * PI * f_hz;
-        let dynamic = SMatrix::<Complex<f64>, NQ, NQ>::from_fn(|i, j| {
-            let mass = if i == j { self.m[i] * w * w } else { 0.0 };
-            Complex::new(self.k[(i, j)] - mass, w * (self.c[(i, j)] + self.g[(i, j)]))
-        });
-        let rhs = input.map(|v| Complex::new(v, 0.0));
-        match dynamic.lu().solve(&rhs) {
-            Some(x) => output.iter().zip(x.iter()).map(|(&o, &xi)| xi * o).sum(),
-            None => Complex::new(f64::INFINITY, 0.0),
+        self.transfer(Complex::new(0.0, 2.0 * PI * f_hz), input, output)
+    }
+
+    /// The transfer function `output·(s²M + s(C+G) + K)⁻¹·input` at a complex `s`
+    /// (1/s): the receptance off the imaginary axis, where characteristic roots lie.
+    pub fn transfer(&self, s: Complex<f64>, input: &Vec8, output: &Vec8) -> Complex<f64> {
+        let x = self.response(s, input);
+        if x.iter().any(|v| !v.is_finite()) {
+            return Complex::new(f64::INFINITY, 0.0);
         }
+        output.iter().zip(x.iter()).map(|(&o, &xi)| xi * o).sum()
+    }
+
+    /// The displacement `(s²M + s(C+G) + K)⁻¹·input` at a complex `s` (infinite
+    /// where the matrix is singular, on an undamped mode).
+    pub fn response(&self, s: Complex<f64>, input: &Vec8) -> SVector<Complex<f64>, NQ> {
+        // Written so that on the imaginary axis (s.re = 0) every entry is rounded
+        // exactly as K − m·ω·ω + iω(C+G).
+        let (sr, w) = (s.re, s.im);
+        let dynamic = SMatrix::<Complex<f64>, NQ, NQ>::from_fn(|i, j| {
+            let cg = self.c[(i, j)] + self.g[(i, j)];
+            let (mass_re, mass_im) = if i == j {
+                let m = self.m[i];
+                (m * w * w - m * sr * sr, 2.0 * m * sr * w)
+            } else {
+                (0.0, 0.0)
+            };
+            Complex::new(self.k[(i, j)] - mass_re + sr * cg, w * cg + mass_im)
+        });
+        dynamic
+            .lu()
+            .solve(&input.map(|v| Complex::new(v, 0.0)))
+            .unwrap_or_else(|| SVector::from_element(Complex::new(f64::INFINITY, 0.0)))
     }
 
     /// Static deflection `K⁻¹·Q`.
@@ -400,6 +423,13 @@ impl Forces {
     }
 }
 
+/// A sinusoidal height of the stock surface over time, `A·sin(2πf·t)` for t < 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Waviness {
+    pub amplitude_m: f64,
+    pub frequency_hz: f64,
+}
+
 /// The wheel's engagement with the surface before the contact solve.
 #[derive(Debug, Clone, Copy)]
 struct Engagement {
@@ -443,6 +473,11 @@ pub struct Model {
     exciter_phase: Phase,
     wheel_phase: Phase,
     test_force: Option<TestForce>,
+    /// A waviness of the stock surface before the first pass (the initial function
+    /// of ζ); flat when `None`.
+    stock_waviness: Option<Waviness>,
+    /// Height ζ of the stock surface before the first pass (zero: the nominal level).
+    stock_height_m: f64,
     /// The last contact solution, the starting guess of the next solve.
     warm: Cell<Guess>,
 }
@@ -507,6 +542,8 @@ impl Model {
             exciter_phase: Phase::new(2.0 * PI * scene.exciter.frequency_hz),
             wheel_phase: Phase::new(omega0),
             test_force: None,
+            stock_waviness: None,
+            stock_height_m: 0.0,
             warm: Cell::new(Guess::default()),
             structure,
             mode,
@@ -523,6 +560,8 @@ impl Model {
         m.set_depth_m = self.set_depth_m;
         m.warm = self.warm.clone();
         m.test_force = self.test_force;
+        m.stock_waviness = self.stock_waviness;
+        m.stock_height_m = self.stock_height_m;
         m.exciter_phase = self
             .exciter_phase
             .continued(t, 2.0 * PI * scene.exciter.frequency_hz);
@@ -576,6 +615,19 @@ impl Model {
         self.wheel_phase.at(t)
     }
 
+    /// Eq. (13) with the contact law and the wear of one contact.
+    pub fn law(&self) -> &GrindingLaw {
+        &self.law
+    }
+    /// μ = F_t / F_n.
+    pub fn force_ratio(&self) -> f64 {
+        self.force_ratio
+    }
+    /// Whether the surface met is the one left one pass back (eq. 14).
+    pub fn workpiece_regeneration(&self) -> bool {
+        self.in_contact && self.workpiece_regeneration
+    }
+
     /// A new set depth for the current pass (a depth change, or the first pass).
     pub fn change_set_depth(&mut self, depth_m: f64) {
         self.set_depth_m = depth_m;
@@ -593,6 +645,31 @@ impl Model {
         self.unbalance_n = 0.0;
         self.exciter_n = 0.0;
         self.test_force = Some(test_force);
+        self
+    }
+
+    /// The machine meeting a stock surface with a waviness instead of a flat one: the
+    /// seed of the twin runs that measure the regenerative gain per pass.
+    pub fn with_stock_waviness(mut self, waviness: Waviness) -> Model {
+        self.stock_waviness = Some(waviness);
+        self
+    }
+
+    /// The machine already cutting steadily with force `f_n` at the feed speed: it
+    /// starts deflected under that force (and the friction), and the stock surface
+    /// stands so high that the first pass cuts the depth that gives `f_n`. A run
+    /// from here skips the entry into the cut, whose transient would otherwise
+    /// regenerate through every pass (the twin runs start so).
+    pub fn in_steady_cut(mut self, f_n: f64) -> Model {
+        let s = &self.structure;
+        let f_t = self.force_ratio * f_n;
+        let load = self.load + (s.wheel_z - s.work_z) * f_n + (s.wheel_x - s.work_x) * f_t;
+        self.equilibrium = s.static_deflection(&load);
+        let approach = s.wheel_z.dot(&self.equilibrium) - s.work_z.dot(&self.equilibrium);
+        let depth = self.law.depth_for_force(self.passes.feed_m_per_s, f_n);
+        // free depth = a + δ + λF (the solve's equation), with W = 0 before the start.
+        let free = depth + self.law.contact_deflection_m(f_n) + self.law.wear_m_per_n() * f_n;
+        self.stock_height_m = free + approach - self.set_depth_m;
         self
     }
 
@@ -800,9 +877,15 @@ impl DelaySystem for Model {
         if i < NQ { self.equilibrium[i] } else { 0.0 }
     }
 
-    /// Before the first pass the surface is flat at its nominal height and the wheel
-    /// is true: ζ = 0, W = 0.
-    fn initial_aux(&self, _t: f64, _j: usize) -> f64 {
-        0.0
+    /// Before the first pass the surface is flat at its nominal height (or has the
+    /// stock waviness of a twin run) and the wheel is true: ζ = 0, W = 0.
+    fn initial_aux(&self, t: f64, j: usize) -> f64 {
+        if j != aux::SURFACE {
+            return 0.0;
+        }
+        self.stock_height_m
+            + self.stock_waviness.map_or(0.0, |w| {
+                w.amplitude_m * (2.0 * PI * w.frequency_hz * t).sin()
+            })
     }
 }

@@ -12,7 +12,10 @@ macro_rules! put {
     }};
 }
 
-mod svg;
+mod stability;
+pub mod svg;
+
+pub use stability::{summary_markdown, write_stability};
 
 use crate::analysis::reproduce::{self, Claim, Reproduction, Run, paper};
 use crate::sim::Sample;
@@ -60,6 +63,7 @@ fn time_plot(
         ],
         markers: Vec::new(),
         log_y: false,
+        equal_aspect: false,
     };
     write(out, name, &plot.to_svg())
 }
@@ -170,6 +174,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
             ),
         ],
         log_y: true,
+        equal_aspect: false,
     };
     write(out, "frf.svg", &frf.to_svg())?;
 
@@ -303,6 +308,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
                 lines,
                 markers: Vec::new(),
                 log_y: false,
+                equal_aspect: false,
             };
             write(out, name, &plot.to_svg())
         };
@@ -377,6 +383,8 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
             ys: bm.amplitudes_um.clone(),
             values: values.clone(),
             value_label: label,
+            marker: None,
+            diverging_at: None,
         };
         write(out, name, &h.to_svg())
     };
@@ -393,7 +401,8 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         &bm.final_rms_z_um,
     )?;
 
-    write(out, "report.md", &markdown(r))
+    let stability_md = stability::study_section(&r.stability, out)?;
+    write(out, "report.md", &markdown(r, &stability_md))
 }
 
 /// The claims table, in markdown: each claim of the paper, its value, the model's and
@@ -454,7 +463,7 @@ fn accuracy_section(md: &mut String, r: &Reproduction) {
     );
 }
 
-fn markdown(r: &Reproduction) -> String {
+fn markdown(r: &Reproduction, stability_md: &str) -> String {
     let mut md = String::new();
     put!(md, "# vibrogrind against the paper\n");
     put!(
@@ -594,6 +603,8 @@ fn markdown(r: &Reproduction) -> String {
             v.rms_z_rel_um
         );
     }
+    md.push('\n');
+    md.push_str(stability_md);
     md.push('\n');
     put!(
         md,

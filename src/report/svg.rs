@@ -20,6 +20,8 @@ pub struct Plot<'a> {
     /// Vertical markers (x, label), e.g. the paper's resonances.
     pub markers: Vec<(f64, String)>,
     pub log_y: bool,
+    /// One unit is as long on both axes (the Nyquist plot's circle stays round).
+    pub equal_aspect: bool,
 }
 
 const W: f64 = 760.0;
@@ -97,7 +99,19 @@ impl Plot<'_> {
             y1 = y0 + 1.0;
         }
         let pad = 0.05 * (y1 - y0);
-        let (y0, y1) = (y0 - pad, y1 + pad);
+        let (mut y0, mut y1) = (y0 - pad, y1 + pad);
+        if self.equal_aspect {
+            // Widen the shorter span about its middle to the plot area's proportions.
+            let (pw, ph) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
+            let (sx, sy) = (x1 - x0, y1 - y0);
+            if sx / pw > sy / ph {
+                let (mid, half) = (0.5 * (y0 + y1), 0.5 * sx * ph / pw);
+                (y0, y1) = (mid - half, mid + half);
+            } else {
+                let (mid, half) = (0.5 * (x0 + x1), 0.5 * sy * pw / ph);
+                (x0, x1) = (mid - half, mid + half);
+            }
+        }
         let px = |x: f64| LEFT + (x - x0) / (x1 - x0) * (W - LEFT - RIGHT);
         let py = |y: f64| H - BOTTOM - (fy(y) - y0) / (y1 - y0) * (H - TOP - BOTTOM);
         let mut s = header(self.title);
@@ -202,6 +216,27 @@ impl Plot<'_> {
     }
 }
 
+/// A colour diverging around `mid`: white there, towards blue at `lo` and red at
+/// `hi` (the gain-per-pass maps, around 1).
+pub fn diverging(v: f64, lo: f64, hi: f64, mid: f64) -> [u8; 3] {
+    let d = if v >= mid {
+        (v - mid) / (hi - mid).max(f64::MIN_POSITIVE)
+    } else {
+        (v - mid) / (mid - lo).max(f64::MIN_POSITIVE)
+    };
+    let d = if d.is_finite() {
+        d.clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    let fade = |full: f64| (255.0 - (255.0 - full) * d.abs()) as u8;
+    if d >= 0.0 {
+        [fade(200.0), fade(30.0), fade(30.0)]
+    } else {
+        [fade(30.0), fade(80.0), fade(200.0)]
+    }
+}
+
 /// A heat map of `values[row][col]` over `xs` (columns) and `ys` (rows).
 #[derive(Debug)]
 pub struct HeatMap<'a> {
@@ -212,6 +247,11 @@ pub struct HeatMap<'a> {
     pub ys: Vec<f64>,
     pub values: Vec<Vec<f64>>,
     pub value_label: &'a str,
+    /// A point to mark (the scene's operating point), in axis units.
+    pub marker: Option<(f64, f64)>,
+    /// Colour diverging around this value (blue below, red above), instead of the
+    /// sequential scale: for a gain per pass, around 1.
+    pub diverging_at: Option<f64>,
 }
 
 impl HeatMap<'_> {
@@ -228,59 +268,157 @@ impl HeatMap<'_> {
         let cw = (W - LEFT - RIGHT - 90.0) / nx as f64;
         let ch = (H - TOP - BOTTOM) / ny as f64;
         let mut s = header(self.title);
+        // Values in the cells only while they stay legible.
+        let labelled = nx * ny <= 120;
         for (r, row) in self.values.iter().enumerate() {
             for (c, v) in row.iter().enumerate() {
                 let u = if v.is_finite() { (v - lo) / span } else { 0.0 };
-                // Dark blue (low) to yellow (high).
-                let (red, green, blue) = (
-                    (40.0 + 215.0 * u) as u8,
-                    (40.0 + 190.0 * u) as u8,
-                    (120.0 - 90.0 * u) as u8,
-                );
+                let (red, green, blue, dark) = match self.diverging_at {
+                    Some(mid) => {
+                        let [r, g, b] = diverging(*v, lo, hi, mid);
+                        let far = (f64::from(r.min(g).min(b))) < 110.0;
+                        (r, g, b, far)
+                    }
+                    // Dark blue (low) to yellow (high).
+                    None => (
+                        (40.0 + 215.0 * u) as u8,
+                        (40.0 + 190.0 * u) as u8,
+                        (120.0 - 90.0 * u) as u8,
+                        u <= 0.6,
+                    ),
+                };
                 let (x, y) = (LEFT + c as f64 * cw, H - BOTTOM - (r + 1) as f64 * ch);
-                let text = if u > 0.6 { "#000" } else { "#fff" };
                 put!(
                     s,
-                    "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{ch:.1}\" fill=\"rgb({red},{green},{blue})\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"10\" fill=\"{text}\">{}</text>",
-                    x + cw / 2.0,
-                    y + ch / 2.0 + 4.0,
-                    fmt_tick(*v)
+                    "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"rgb({red},{green},{blue})\"/>",
+                    cw + 0.3,
+                    ch + 0.3
+                );
+                if labelled {
+                    let text = if dark { "#fff" } else { "#000" };
+                    put!(
+                        s,
+                        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"10\" fill=\"{text}\">{}</text>",
+                        x + cw / 2.0,
+                        y + ch / 2.0 + 4.0,
+                        fmt_tick(*v)
+                    );
+                }
+            }
+        }
+        if let Some((mx, my)) = self.marker {
+            // Cell centres sit at the values; interpolate between them.
+            let place = |v: f64, axis: &[f64]| -> Option<f64> {
+                let (a, b) = (*axis.first()?, *axis.last()?);
+                if axis.len() < 2 || a == b {
+                    return Some(0.5);
+                }
+                let u = (v - a) / (b - a) * (axis.len() - 1) as f64 + 0.5;
+                (u >= 0.0 && u <= axis.len() as f64).then_some(u)
+            };
+            if let (Some(u), Some(w)) = (place(mx, &self.xs), place(my, &self.ys)) {
+                put!(
+                    s,
+                    "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"6\" fill=\"none\" stroke=\"#000\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">scene</text>",
+                    LEFT + u * cw,
+                    H - BOTTOM - w * ch,
+                    LEFT + u * cw + 8.0,
+                    H - BOTTOM - w * ch - 6.0
                 );
             }
         }
-        for (c, x) in self.xs.iter().enumerate() {
+        // Axis labels: each cell's value when there are few, round ticks otherwise.
+        let axis_ticks = |axis: &[f64]| -> Vec<(f64, f64)> {
+            let n = axis.len();
+            let (Some(&a), Some(&b)) = (axis.first(), axis.last()) else {
+                return Vec::new();
+            };
+            if n <= 12 || a == b {
+                return axis
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| (i as f64 + 0.5, v))
+                    .collect();
+            }
+            ticks(a.min(b), a.max(b))
+                .into_iter()
+                .map(|t| ((t - a) / (b - a) * (n - 1) as f64 + 0.5, t))
+                .collect()
+        };
+        for (u, x) in axis_ticks(&self.xs) {
             put!(
                 s,
                 "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-                LEFT + (c as f64 + 0.5) * cw,
+                LEFT + u * cw,
                 H - BOTTOM + 16.0,
-                fmt_tick(*x)
+                fmt_tick(x)
             );
         }
-        for (r, y) in self.ys.iter().enumerate() {
+        for (u, y) in axis_ticks(&self.ys) {
             put!(
                 s,
                 "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
                 LEFT - 6.0,
-                H - BOTTOM - (r as f64 + 0.5) * ch + 4.0,
-                fmt_tick(*y)
+                H - BOTTOM - u * ch + 4.0,
+                fmt_tick(y)
             );
         }
         put!(
             s,
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n<text x=\"18\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 18 {})\">{}</text>\n<text x=\"{}\" y=\"{}\">{}: {} … {}</text>",
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n<text x=\"18\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 18 {})\">{}</text>",
             LEFT + nx as f64 * cw / 2.0,
             H - 12.0,
             escape(self.x_label),
             (TOP + H - BOTTOM) / 2.0,
             (TOP + H - BOTTOM) / 2.0,
-            escape(self.y_label),
-            W - RIGHT - 85.0,
-            TOP + 14.0,
-            escape(self.value_label),
-            fmt_tick(lo),
-            fmt_tick(hi)
+            escape(self.y_label)
         );
+        // The colour bar, with the value's name above it.
+        let (bx, bh) = (LEFT + nx as f64 * cw + 30.0, H - TOP - BOTTOM);
+        put!(
+            s,
+            "<text x=\"{bx}\" y=\"{}\" font-size=\"11\">{}</text>",
+            TOP - 6.0,
+            escape(self.value_label)
+        );
+        let steps = 40u32;
+        for k in 0..steps {
+            let v = lo + span * (f64::from(k) + 0.5) / f64::from(steps);
+            let [r, g, b] = match self.diverging_at {
+                Some(mid) => diverging(v, lo, hi, mid),
+                None => {
+                    let u = (v - lo) / span;
+                    [
+                        (40.0 + 215.0 * u) as u8,
+                        (40.0 + 190.0 * u) as u8,
+                        (120.0 - 90.0 * u) as u8,
+                    ]
+                }
+            };
+            put!(
+                s,
+                "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.2}\" fill=\"rgb({r},{g},{b})\"/>",
+                TOP + bh * (1.0 - f64::from(k + 1) / f64::from(steps)),
+                bh / f64::from(steps) + 0.3
+            );
+        }
+        for (v, y) in [(hi, TOP + 4.0), (lo, TOP + bh)] {
+            put!(
+                s,
+                "<text x=\"{}\" y=\"{y:.1}\" font-size=\"11\">{}</text>",
+                bx + 18.0,
+                fmt_tick(v)
+            );
+        }
+        if let Some(mid) = self.diverging_at.filter(|m| *m > lo && *m < hi) {
+            put!(
+                s,
+                "<text x=\"{}\" y=\"{:.1}\" font-size=\"11\">{}</text>",
+                bx + 18.0,
+                TOP + bh * (1.0 - (mid - lo) / span) + 4.0,
+                fmt_tick(mid)
+            );
+        }
         s.push_str("</svg>\n");
         s
     }
@@ -320,6 +458,7 @@ mod tests {
             ],
             markers: vec![(1.5, "paper".into())],
             log_y: true,
+            equal_aspect: false,
         };
         let svg = plot.to_svg();
         for text in [
@@ -332,5 +471,70 @@ mod tests {
             assert!(svg.contains(text), "{text}");
         }
         assert_eq!(svg.matches("<polyline").count(), 2);
+    }
+
+    #[test]
+    fn an_equal_aspect_plot_keeps_a_circle_round() {
+        let circle: Vec<(f64, f64)> = (0..=360)
+            .map(|k| {
+                let a = f64::from(k).to_radians();
+                (a.cos(), 0.5 + a.sin())
+            })
+            .collect();
+        let plot = Plot {
+            title: "t",
+            x_label: "Re",
+            y_label: "Im",
+            lines: vec![Line {
+                label: "circle",
+                color: "#000",
+                points: circle,
+                dashed: false,
+            }],
+            markers: Vec::new(),
+            log_y: false,
+            equal_aspect: true,
+        };
+        let svg = plot.to_svg();
+        let points = svg
+            .split("points=\"")
+            .nth(1)
+            .and_then(|rest| rest.split('"').next())
+            .unwrap();
+        let xy: Vec<(f64, f64)> = points
+            .split(' ')
+            .map(|p| {
+                let (x, y) = p.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect();
+        let span = |f: fn(&(f64, f64)) -> f64| {
+            let v: Vec<f64> = xy.iter().map(f).collect();
+            v.iter().copied().fold(f64::MIN, f64::max) - v.iter().copied().fold(f64::MAX, f64::min)
+        };
+        let (w, h) = (span(|p| p.0), span(|p| p.1));
+        assert!((w / h - 1.0).abs() < 0.01, "{w} × {h}");
+    }
+
+    #[test]
+    fn the_diverging_scale_is_white_at_its_middle_and_saturates_at_the_ends() {
+        assert_eq!(diverging(1.0, 0.5, 2.0, 1.0), [255, 255, 255]);
+        assert_eq!(diverging(2.0, 0.5, 2.0, 1.0), [200, 30, 30]);
+        assert_eq!(diverging(0.5, 0.5, 2.0, 1.0), [30, 80, 200]);
+        let map = HeatMap {
+            title: "t",
+            x_label: "x",
+            y_label: "y",
+            xs: (0..50).map(f64::from).collect(),
+            ys: (0..40).map(f64::from).collect(),
+            values: vec![vec![1.0; 50]; 40],
+            value_label: "gain",
+            marker: Some((10.0, 20.0)),
+            diverging_at: Some(1.0),
+        };
+        let svg = map.to_svg();
+        assert_eq!(svg.matches("<circle").count(), 1);
+        // 2000 cells are too many to label.
+        assert!(!svg.contains("font-size=\"10\""));
     }
 }

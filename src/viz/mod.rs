@@ -6,8 +6,10 @@ mod layout;
 mod machine;
 mod plots;
 mod reproduction;
+mod stability;
 
 pub use reproduction::save_reproduction;
+pub use stability::save_stability;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,280 @@
+//! Stability charts: the gain per pass and the exciter build-up mapped over two
+//! process parameters, on all cores.
+//!
+//! With τ_p = 0.15 s the lobes of a classical stability chart lie 6.7 Hz apart, so a
+//! stable/unstable map says little; the gain per pass says how fast a waviness
+//! grows or dies. The structure's receptances are computed once per structure (the
+//! axes that change it are the wheel speed, through the gyroscopic term, and the
+//! bearing damping) and shared by every point on it.
+
+use std::collections::HashMap;
+use std::str::FromStr;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::{Process, Receptances, StabilityError, harmonic, lti};
+use crate::scene::{Mode, Scene};
+use crate::sim::Progress;
+
+/// A parameter a chart can map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Parameter {
+    WheelSpeedMPerS,
+    WorkSpeedMPerMin,
+    DepthUm,
+    ExciterFrequencyHz,
+    ExciterAmplitudeUm,
+    /// A factor on the four bearing dampers c4x, c5x, c4z, c5z.
+    BearingDampingFactor,
+}
+
+impl Parameter {
+    pub const ALL: [Parameter; 6] = [
+        Parameter::WheelSpeedMPerS,
+        Parameter::WorkSpeedMPerMin,
+        Parameter::DepthUm,
+        Parameter::ExciterFrequencyHz,
+        Parameter::ExciterAmplitudeUm,
+        Parameter::BearingDampingFactor,
+    ];
+
+    /// The key on the command line and in the CSV header.
+    pub fn key(self) -> &'static str {
+        match self {
+            Parameter::WheelSpeedMPerS => "wheel_speed_m_per_s",
+            Parameter::WorkSpeedMPerMin => "work_speed_m_per_min",
+            Parameter::DepthUm => "depth_um",
+            Parameter::ExciterFrequencyHz => "exciter_frequency_hz",
+            Parameter::ExciterAmplitudeUm => "exciter_amplitude_um",
+            Parameter::BearingDampingFactor => "bearing_damping_factor",
+        }
+    }
+
+    /// A label with its unit, for plots.
+    pub fn label(self) -> &'static str {
+        match self {
+            Parameter::WheelSpeedMPerS => "wheel speed v_s (m/s)",
+            Parameter::WorkSpeedMPerMin => "work speed v_0 (m/min)",
+            Parameter::DepthUm => "set depth a (µm)",
+            Parameter::ExciterFrequencyHz => "exciter frequency f (Hz)",
+            Parameter::ExciterAmplitudeUm => "exciter amplitude (µm)",
+            Parameter::BearingDampingFactor => "bearing damping (× scene)",
+        }
+    }
+
+    /// Whether it changes the structure (and so its receptances).
+    fn structural(self) -> bool {
+        matches!(
+            self,
+            Parameter::WheelSpeedMPerS | Parameter::BearingDampingFactor
+        )
+    }
+
+    /// Its value in `scene`.
+    pub fn value(self, scene: &Scene) -> f64 {
+        match self {
+            Parameter::WheelSpeedMPerS => scene.wheel.speed_m_per_s,
+            Parameter::WorkSpeedMPerMin => scene.process.feed_m_per_min,
+            Parameter::DepthUm => scene.process.depth_of_cut_mm * 1e3,
+            Parameter::ExciterFrequencyHz => scene.exciter.frequency_hz,
+            Parameter::ExciterAmplitudeUm => scene.exciter.displacement_amplitude_um.unwrap_or(0.0),
+            Parameter::BearingDampingFactor => 1.0,
+        }
+    }
+
+    /// Sets it in `scene` (`base` holds the dampers the factor multiplies).
+    fn apply(self, scene: &mut Scene, base: &Scene, v: f64) {
+        match self {
+            Parameter::WheelSpeedMPerS => scene.wheel.speed_m_per_s = v,
+            Parameter::WorkSpeedMPerMin => scene.process.feed_m_per_min = v,
+            Parameter::DepthUm => scene.process.depth_of_cut_mm = v * 1e-3,
+            Parameter::ExciterFrequencyHz => scene.exciter.frequency_hz = v,
+            Parameter::ExciterAmplitudeUm => {
+                scene.exciter.displacement_amplitude_um = Some(v);
+                scene.exciter.force_amplitude_n = None;
+            }
+            Parameter::BearingDampingFactor => {
+                let (b, s) = (&base.spindle, &mut scene.spindle);
+                s.c4x_ns_per_m = v * b.c4x_ns_per_m;
+                s.c5x_ns_per_m = v * b.c5x_ns_per_m;
+                s.c4z_ns_per_m = v * b.c4z_ns_per_m;
+                s.c5z_ns_per_m = v * b.c5z_ns_per_m;
+            }
+        }
+    }
+}
+
+impl FromStr for Parameter {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Parameter::ALL
+            .into_iter()
+            .find(|p| p.key() == s)
+            .ok_or_else(|| {
+                let keys: Vec<&str> = Parameter::ALL.iter().map(|p| p.key()).collect();
+                format!(
+                    "`{s}` is not a chart parameter; use one of {}",
+                    keys.join(", ")
+                )
+            })
+    }
+}
+
+/// One axis of a chart: `KEY=from:to:n`, n values from `from` to `to`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChartAxis {
+    pub parameter: Parameter,
+    pub values: Vec<f64>,
+}
+
+impl FromStr for ChartAxis {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (key, range) = s
+            .split_once('=')
+            .ok_or_else(|| format!("`{s}`: write KEY=from:to:n"))?;
+        let parameter: Parameter = key.parse()?;
+        let parts: Vec<&str> = range.split(':').collect();
+        let [from, to, n] = parts[..] else {
+            return Err(format!("`{range}`: write from:to:n"));
+        };
+        let num = |t: &str| {
+            t.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("`{t}` in `{s}` is not a finite number"))
+        };
+        let (from, to) = (num(from)?, num(to)?);
+        let n: usize = n
+            .parse()
+            .ok()
+            .filter(|&n| (1..=1000).contains(&n))
+            .ok_or_else(|| format!("`{n}` in `{s}`: the number of values must be 1 … 1000"))?;
+        let values = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    from
+                } else {
+                    from + (to - from) * i as f64 / (n - 1) as f64
+                }
+            })
+            .collect();
+        Ok(ChartAxis { parameter, values })
+    }
+}
+
+/// One point of a chart.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct ChartPoint {
+    pub x: f64,
+    pub y: f64,
+    pub gain_per_pass: f64,
+    pub growth_rate_per_s: f64,
+    pub chatter_frequency_hz: f64,
+    /// 1/|1 − P(iω_e)·e^{−iω_eτ_p}| at the exciter frequency.
+    pub build_up: f64,
+}
+
+/// A chart over two parameters.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Chart {
+    pub mode: Mode,
+    pub x: ChartAxis,
+    pub y: ChartAxis,
+    /// Row-major: `points[iy * nx + ix]`.
+    pub points: Vec<ChartPoint>,
+    /// The scene's own values of the two parameters (the operating point).
+    pub scene_x: f64,
+    pub scene_y: f64,
+    pub wall_s: f64,
+}
+
+/// Maps the gain per pass of `scene` (its mode) over `x` × `y`.
+pub fn chart(
+    scene: &Scene,
+    x: &ChartAxis,
+    y: &ChartAxis,
+    progress: Option<&Progress>,
+) -> Result<Chart, StabilityError> {
+    if x.parameter == y.parameter {
+        return Err(StabilityError::Chart(format!(
+            "both axes are {}",
+            x.parameter.key()
+        )));
+    }
+    let start = std::time::Instant::now();
+    let at = |ix: usize, iy: usize| {
+        let mut s = scene.clone();
+        x.parameter.apply(&mut s, scene, x.values[ix]);
+        y.parameter.apply(&mut s, scene, y.values[iy]);
+        s
+    };
+    // One receptance grid per structure.
+    let key = |ix: usize, iy: usize| {
+        (
+            x.parameter.structural().then_some(ix),
+            y.parameter.structural().then_some(iy),
+        )
+    };
+    let (nx, ny) = (x.values.len(), y.values.len());
+    let mut structures: Vec<(usize, usize)> = Vec::new();
+    let mut seen = HashMap::new();
+    for iy in 0..ny {
+        for ix in 0..nx {
+            seen.entry(key(ix, iy)).or_insert_with(|| {
+                structures.push((ix, iy));
+                structures.len() - 1
+            });
+        }
+    }
+    let grids: Vec<Vec<Receptances>> = structures
+        .par_iter()
+        .map(|&(ix, iy)| Process::new(&at(ix, iy), scene.mode, None).map(|p| p.receptance_grid()))
+        .collect::<Result<_, _>>()?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = (nx * ny) as f64;
+    let points: Vec<ChartPoint> = (0..nx * ny)
+        .into_par_iter()
+        .map(|i| {
+            let (ix, iy) = (i % nx, i / nx);
+            let s = at(ix, iy);
+            let process = Process::new(&s, scene.mode, None)?;
+            let grid = &grids[seen[&key(ix, iy)]];
+            let (gain, frequency_hz) = if scene.mode == Mode::Vibratory && process.exciter_n != 0.0
+            {
+                let h = harmonic::analyse_with(
+                    &process,
+                    grid,
+                    harmonic::Resolution::for_process(&process),
+                )?;
+                (h.gain_per_pass, h.chatter_frequency_hz)
+            } else {
+                let p = lti(&process, grid);
+                (p.gain, p.frequency_hz)
+            };
+            if let Some(p) = progress {
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                p.report(n as f64, total);
+            }
+            Ok(ChartPoint {
+                x: x.values[ix],
+                y: y.values[iy],
+                gain_per_pass: gain,
+                growth_rate_per_s: gain.ln() / process.workpiece_delay_s(),
+                chatter_frequency_hz: frequency_hz,
+                build_up: super::build_up(&process),
+            })
+        })
+        .collect::<Result<_, StabilityError>>()?;
+    Ok(Chart {
+        mode: scene.mode,
+        x: x.clone(),
+        y: y.clone(),
+        points,
+        scene_x: x.parameter.value(scene),
+        scene_y: y.parameter.value(scene),
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,399 @@
+//! The stability analysis as files: the gain spectrum and its Nyquist plot, the
+//! chart over two parameters (CSV and SVG), and a short markdown summary.
+
+use std::path::Path;
+
+use super::svg::{HeatMap, Line, Plot};
+use super::write;
+use crate::analysis::reproduce::{StabilityCase, StabilityStudy};
+use crate::analysis::stability::Stability;
+use crate::analysis::stability::chart::Chart;
+use crate::analysis::stability::twin::TwinRun;
+
+/// The unit circle, for the Nyquist plot.
+fn unit_circle() -> Vec<(f64, f64)> {
+    (0..=360)
+        .map(|k| {
+            let a = f64::from(k).to_radians();
+            (a.cos(), a.sin())
+        })
+        .collect()
+}
+
+/// P(iω) against the unit circle, with equal axes.
+fn nyquist<'a>(title: &'a str, spectrum: &[crate::analysis::stability::GainPoint]) -> Plot<'a> {
+    Plot {
+        title,
+        x_label: "Re P",
+        y_label: "Im P",
+        lines: vec![
+            Line {
+                label: "P(iω), 1 Hz … top",
+                color: "#1f78b4",
+                points: spectrum.iter().map(|p| (p.re, p.im)).collect(),
+                dashed: false,
+            },
+            Line {
+                label: "unit circle",
+                color: "#888",
+                points: unit_circle(),
+                dashed: true,
+            },
+        ],
+        markers: Vec::new(),
+        log_y: false,
+        equal_aspect: true,
+    }
+}
+
+/// The analysis in a few lines of markdown (`stability.md`, and the recording's text).
+pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun]) -> String {
+    let mut s = String::new();
+    put!(
+        s,
+        "# Stability of the {} process
+",
+        r.mode
+    );
+    put!(
+        s,
+        "Linearised at steady infeed: depth a0 = {:.4} µm, F0 = {:.3} N, process stiffness k_p = {:.4e} N/m, speed coefficient c_v = {:.4e} N·s/m; τ_p = {:.4} s, τ_s = {:.5} s.\n",
+        r.operating_depth_um,
+        r.operating_force_n,
+        r.process_stiffness_n_per_m,
+        r.speed_coefficient_ns_per_m,
+        r.workpiece_delay_s,
+        r.wheel_delay_s
+    );
+    put!(s, "| quantity | value |\n|---|---|");
+    put!(
+        s,
+        "| largest gain per pass | {:.5} at {:.2} Hz |",
+        r.gain_per_pass,
+        r.chatter_frequency_hz
+    );
+    put!(
+        s,
+        "| growth rate ln(gain)/τ_p | {:+.4} 1/s |",
+        r.growth_rate_per_s
+    );
+    if let Some(root) = r.rightmost_root {
+        put!(
+            s,
+            "| rightmost root | {:+.4} 1/s at {:.3} Hz (×{:.5} per pass) |",
+            root.re,
+            root.frequency_hz,
+            (root.re * r.workpiece_delay_s).exp()
+        );
+    }
+    put!(s, "| margin k_p/k_lim | {:.4} |", r.margin);
+    if let Some(h) = &r.harmonic {
+        put!(
+            s,
+            "| LTI gain at the same point | {:.5} |",
+            h.lti_gain_per_pass
+        );
+        put!(s, "| oscillation speed / feed | {:.3} |", h.speed_ratio);
+        put!(
+            s,
+            "| contact over the exciter period | {:.1} % |",
+            100.0 * h.contact_fraction
+        );
+        put!(
+            s,
+            "| forced waviness per pass / built up | {:.4} / {:.4} µm |",
+            h.forced_waviness_um,
+            h.built_up_waviness_um
+        );
+    }
+    put!(
+        s,
+        "| exciter f·τ_p, build-up | {:.3}, {:.3} at {:.2} Hz |",
+        r.exciter_cycles_per_pass,
+        r.build_up,
+        r.exciter_frequency_hz
+    );
+    if !twins.is_empty() {
+        put!(s, "\n## Twin runs\n");
+        put!(
+            s,
+            "| seeded at (Hz) | mode found (Hz) | measured gain per pass | analysis |\n|---|---|---|---|"
+        );
+        for t in twins {
+            put!(
+                s,
+                "| {:.3} | {:.3} | {:.5} | {:.5} |",
+                t.frequency_hz,
+                t.mode_frequency_hz,
+                t.gain_per_pass,
+                t.analysis_gain_per_pass
+            );
+        }
+    }
+    if let Some(c) = chart {
+        put!(
+            s,
+            "\nChart: {} × {} ({} points, {:.2} s).",
+            c.x.parameter.key(),
+            c.y.parameter.key(),
+            c.points.len(),
+            c.wall_s
+        );
+    }
+    s
+}
+
+/// `stability.md`, `spectrum.csv`, `gain.svg` and `nyquist.svg` of one analysis, and
+/// `chart.csv`, `chart.svg` and `chart-build-up.svg` of a chart, into `out`.
+pub fn write_stability(
+    r: &Stability,
+    chart: Option<&Chart>,
+    twins: &[TwinRun],
+    out: &Path,
+) -> std::io::Result<()> {
+    std::fs::create_dir_all(out)?;
+    write(out, "stability.md", &summary_markdown(r, chart, twins))?;
+    let mut csv = String::from("frequency_hz,gain_per_pass,re,im\n");
+    for p in &r.spectrum {
+        put!(
+            csv,
+            "{},{},{},{}",
+            p.frequency_hz,
+            p.gain_per_pass,
+            p.re,
+            p.im
+        );
+    }
+    write(out, "spectrum.csv", &csv)?;
+    let markers = r
+        .roots
+        .iter()
+        .take(3)
+        .map(|root| {
+            (
+                root.frequency_hz,
+                format!(
+                    "root {:.1} Hz, ×{:.3}/pass",
+                    root.frequency_hz,
+                    (root.re * r.workpiece_delay_s).exp()
+                ),
+            )
+        })
+        .collect();
+    let (f0, f1) = (
+        r.spectrum.first().map_or(0.0, |p| p.frequency_hz),
+        r.spectrum.last().map_or(1.0, |p| p.frequency_hz),
+    );
+    let gain = Plot {
+        title: "gain per pass |P(iω)| of the workpiece loop",
+        x_label: "frequency (Hz)",
+        y_label: "gain per pass",
+        lines: vec![
+            Line {
+                label: "|P(iω)|",
+                color: "#1f78b4",
+                points: r
+                    .spectrum
+                    .iter()
+                    .map(|p| (p.frequency_hz, p.gain_per_pass))
+                    .collect(),
+                dashed: false,
+            },
+            Line {
+                label: "neutral: 1",
+                color: "#888",
+                points: vec![(f0, 1.0), (f1, 1.0)],
+                dashed: true,
+            },
+        ],
+        markers,
+        log_y: false,
+        equal_aspect: false,
+    };
+    write(out, "gain.svg", &gain.to_svg())?;
+    let nyquist = nyquist(
+        "P(iω) against the unit circle (outside: the waviness grows)",
+        &r.spectrum,
+    );
+    write(out, "nyquist.svg", &nyquist.to_svg())?;
+    if let Some(c) = chart {
+        write_chart_files(c, out, "chart")?;
+    }
+    Ok(())
+}
+
+/// `<stem>.csv`, `<stem>.svg` (gain per pass) and `<stem>-build-up.svg`.
+fn write_chart_files(c: &Chart, out: &Path, stem: &str) -> std::io::Result<()> {
+    let (xk, yk) = (c.x.parameter.key(), c.y.parameter.key());
+    let mut csv =
+        format!("{xk},{yk},gain_per_pass,growth_rate_per_s,chatter_frequency_hz,build_up\n");
+    for p in &c.points {
+        put!(
+            csv,
+            "{},{},{},{},{},{}",
+            p.x,
+            p.y,
+            p.gain_per_pass,
+            p.growth_rate_per_s,
+            p.chatter_frequency_hz,
+            p.build_up
+        );
+    }
+    write(out, &format!("{stem}.csv"), &csv)?;
+    let nx = c.x.values.len();
+    let rows = |f: fn(&crate::analysis::stability::chart::ChartPoint) -> f64| -> Vec<Vec<f64>> {
+        c.points
+            .chunks(nx)
+            .map(|row| row.iter().map(f).collect())
+            .collect()
+    };
+    let title_gain = format!("gain per pass ({} process)", c.mode);
+    let gain = HeatMap {
+        title: &title_gain,
+        x_label: c.x.parameter.label(),
+        y_label: c.y.parameter.label(),
+        xs: c.x.values.clone(),
+        ys: c.y.values.clone(),
+        values: rows(|p| p.gain_per_pass),
+        value_label: "gain per pass",
+        marker: Some((c.scene_x, c.scene_y)),
+        diverging_at: Some(1.0),
+    };
+    write(out, &format!("{stem}.svg"), &gain.to_svg())?;
+    let build = HeatMap {
+        title: "pass build-up of the exciter's waviness 1/|1 − P·e^(−iω_eτ_p)|",
+        x_label: c.x.parameter.label(),
+        y_label: c.y.parameter.label(),
+        xs: c.x.values.clone(),
+        ys: c.y.values.clone(),
+        values: rows(|p| p.build_up.log10()),
+        value_label: "log10 build-up",
+        marker: Some((c.scene_x, c.scene_y)),
+        diverging_at: None,
+    };
+    write(out, &format!("{stem}-build-up.svg"), &build.to_svg())
+}
+
+/// The report's stability section: a table of the processes with their twin runs,
+/// the gain spectra, the Nyquist plot and the two charts (files written into `out`).
+pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<String> {
+    let mut md = String::new();
+    put!(md, "## Stability: the gain per pass\n");
+    put!(
+        md,
+        "Each process linearised at steady infeed (docs/model.md §8): the largest gain per pass \
+         max|P(iω)|, the rightmost characteristic root (for the vibratory process the Floquet \
+         root of the harmonic map), twin runs of the simulator seeded with a 1 nm waviness at \
+         that root's frequency, and the build-up of the exciter's waviness over the passes.\n"
+    );
+    put!(
+        md,
+        "| process | max gain per pass (Hz) | rightmost root ×/pass (Hz) | twin runs ×/pass (Hz) | margin k_p/k_lim | f·τ_p | build-up |\n|---|---|---|---|---|---|---|"
+    );
+    let mut csv = String::from(
+        "process,gain_per_pass,chatter_frequency_hz,root_multiplier,root_frequency_hz,twin_gain_per_pass,twin_frequency_hz,margin,exciter_cycles_per_pass,build_up\n",
+    );
+    for c in &st.cases {
+        let (a, t) = (&c.analysis, &c.twin);
+        let v = [
+            a.gain_per_pass,
+            a.chatter_frequency_hz,
+            t.analysis_gain_per_pass,
+            t.analysis_frequency_hz,
+            t.gain_per_pass,
+            t.mode_frequency_hz,
+            a.margin,
+            a.exciter_cycles_per_pass,
+            a.build_up,
+        ];
+        put!(
+            md,
+            "| {} | {:.5} ({:.2}) | {:.5} ({:.3}) | {:.5} ({:.3}) | {:.2} | {:.2} | {:.3} |",
+            c.name,
+            v[0],
+            v[1],
+            v[2],
+            v[3],
+            v[4],
+            v[5],
+            v[6],
+            v[7],
+            v[8]
+        );
+        let fields: Vec<String> = v.iter().map(f64::to_string).collect();
+        put!(csv, "{},{}", c.name, fields.join(","));
+    }
+    write(out, "stability.csv", &csv)?;
+    let spectrum = |c: &StabilityCase| -> Vec<(f64, f64)> {
+        c.analysis
+            .spectrum
+            .iter()
+            .map(|p| (p.frequency_hz, p.gain_per_pass))
+            .collect()
+    };
+    let mut lines: Vec<Line<'_>> = st
+        .cases
+        .iter()
+        .filter(|c| c.analysis.mode == crate::scene::Mode::Conventional)
+        .zip(["#d95f02", "#6a3d9a"])
+        .map(|(c, color)| Line {
+            label: c.name,
+            color,
+            points: spectrum(c),
+            dashed: false,
+        })
+        .collect();
+    let top = st
+        .cases
+        .first()
+        .and_then(|c| c.analysis.spectrum.last())
+        .map_or(1.0, |p| p.frequency_hz);
+    lines.push(Line {
+        label: "neutral: 1",
+        color: "#888",
+        points: vec![(0.0, 1.0), (top, 1.0)],
+        dashed: true,
+    });
+    let gain = Plot {
+        title: "gain per pass |P(iω)|: paper and what-if (conventional)",
+        x_label: "frequency (Hz)",
+        y_label: "gain per pass",
+        lines,
+        markers: Vec::new(),
+        log_y: false,
+        equal_aspect: false,
+    };
+    write(out, "stability-gain.svg", &gain.to_svg())?;
+    if let Some(c) = st.cases.first() {
+        let nyquist = nyquist(
+            "P(iω) of the paper's conventional process against the unit circle",
+            &c.analysis.spectrum,
+        );
+        write(out, "stability-nyquist.svg", &nyquist.to_svg())?;
+    }
+    put!(
+        md,
+        "\n![gain per pass](stability-gain.svg)\n\n![Nyquist](stability-nyquist.svg)\n"
+    );
+    for (c, name, what) in [
+        (
+            &st.exciter_chart,
+            "stability-exciter-chart",
+            "over exciter frequency × amplitude at the paper's settings (10 m/min)",
+        ),
+        (
+            &st.work_speed_chart,
+            "stability-work-speed-chart",
+            "over work speed × exciter amplitude at 140 Hz",
+        ),
+    ] {
+        write_chart_files(c, out, name)?;
+        put!(
+            md,
+            "Gain per pass of the vibratory process {what}; the circle marks the paper's setting ({} points, {:.1} s):\n\n![{name}]({name}.svg)\n",
+            c.points.len(),
+            c.wall_s
+        );
+    }
+    Ok(md)
+}

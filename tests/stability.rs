@@ -1,0 +1,372 @@
+//! The stability analysis (docs/model.md §8): its roots, margin and harmonic map
+//! checked against their definitions, and its gain per pass against twin runs of the
+//! full simulator.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use nalgebra::Complex;
+use vibrogrind::analysis::stability::chart::{self, ChartAxis, Parameter};
+use vibrogrind::analysis::stability::harmonic::{self, Resolution};
+use vibrogrind::analysis::stability::{
+    self, Options, Process, StabilityError, lti, root_near, twin,
+};
+use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::sim;
+
+use common::scene;
+
+fn vibratory(name: &str) -> Scene {
+    let mut s = scene(name);
+    s.mode = Mode::Vibratory;
+    s
+}
+
+/// Seeded at the rightmost root, the twin runs measure its multiplier e^{s·τ_p}
+/// within 2 % and its frequency within 1 Hz (the tolerances); the analysis'
+/// gain at that frequency agrees as well. Paper scene and what-if, both modes.
+#[test]
+fn twin_runs_measure_the_rightmost_root() {
+    for (name, sc) in [
+        ("paper, conventional", scene("paper-conventional.toml")),
+        ("paper, vibratory", scene("paper-vibratory.toml")),
+        (
+            "what-if, conventional",
+            scene("what-if-low-bearing-damping.toml"),
+        ),
+        (
+            "what-if, vibratory",
+            vibratory("what-if-low-bearing-damping.toml"),
+        ),
+    ] {
+        let a = stability::analyse(&sc, &Options::default()).unwrap();
+        let root = a.rightmost_root.unwrap();
+        let multiplier = (root.re * a.workpiece_delay_s).exp();
+        let runs = twin::measure(
+            &sc,
+            sc.mode,
+            &[root.frequency_hz],
+            twin::SEED_M,
+            twin::PASSES,
+            twin::SKIP,
+        )
+        .unwrap();
+        let t = &runs[0];
+        assert!(
+            t.linear_passes >= 10,
+            "{name}: only {} linear passes",
+            t.linear_passes
+        );
+        let gain_error = (t.gain_per_pass / multiplier - 1.0).abs();
+        assert!(
+            gain_error < 0.02,
+            "{name}: measured {} against the root's {multiplier}",
+            t.gain_per_pass
+        );
+        // The root the analysis finds from the seed's frequency (for the vibratory
+        // process, the Floquet root of the harmonic map).
+        assert!(
+            (t.gain_per_pass / t.analysis_gain_per_pass - 1.0).abs() < 0.02,
+            "{name}: measured {} against the analysis' {}",
+            t.gain_per_pass,
+            t.analysis_gain_per_pass
+        );
+        assert!((t.mode_frequency_hz - t.analysis_frequency_hz).abs() < 1.0);
+        assert!(
+            (t.mode_frequency_hz - root.frequency_hz).abs() < 1.0,
+            "{name}: mode at {} Hz, root at {} Hz",
+            t.mode_frequency_hz,
+            root.frequency_hz
+        );
+        // Far better than the tolerance where the base run stays quiet.
+        if name.starts_with("paper") {
+            assert!(gain_error < 1e-3, "{name}: {gain_error}");
+        }
+    }
+}
+
+#[test]
+fn the_twin_difference_is_linear_in_the_seed() {
+    let sc = scene("paper-conventional.toml");
+    let f = 179.695;
+    let gain = |seed: f64| twin::measure(&sc, sc.mode, &[f], seed, 20, 6).unwrap()[0].clone();
+    let (small, large) = (gain(1e-9), gain(1e-8));
+    assert!(
+        (small.gain_per_pass / large.gain_per_pass - 1.0).abs() < 1e-4,
+        "1 nm: {}, 10 nm: {}",
+        small.gain_per_pass,
+        large.gain_per_pass
+    );
+    // And the amplitudes scale by the seed.
+    let ratio = large.amplitude_per_pass_m[10] / small.amplitude_per_pass_m[10];
+    assert!((ratio - 10.0).abs() < 1e-3, "amplitude ratio {ratio}");
+    // The measurement is converged in the step (docs/model.md §8.7).
+    let mut fine = sc.clone();
+    fine.solver.step_s /= 2.0;
+    let half = twin::measure(&fine, fine.mode, &[f], 1e-9, 20, 6).unwrap()[0].clone();
+    assert!(
+        (half.gain_per_pass / small.gain_per_pass - 1.0).abs() < 1e-5,
+        "h: {}, h/2: {}",
+        small.gain_per_pass,
+        half.gain_per_pass
+    );
+}
+
+/// Each root satisfies e^{sτ_p} = P(s), the pass-map form of D(s) = 0, and the
+/// fastest lies within one branch spacing of the gain's peak.
+#[test]
+fn the_roots_satisfy_the_pass_map() {
+    let sc = scene("paper-conventional.toml");
+    let a = stability::analyse(&sc, &Options::default()).unwrap();
+    let p = Process::new(&sc, sc.mode, None).unwrap();
+    assert!(a.roots.len() >= 5);
+    for r in &a.roots {
+        let s = Complex::new(r.re, r.im);
+        let lhs = (s * a.workpiece_delay_s).exp();
+        let rhs = p.pass_transfer(s);
+        assert!((lhs - rhs).norm() < 1e-8, "root {r:?}: {lhs} vs {rhs}");
+    }
+    let fastest = a.rightmost_root.unwrap();
+    assert!((fastest.frequency_hz - a.chatter_frequency_hz).abs() < 1.0 / a.workpiece_delay_s);
+    assert!(fastest.re <= a.growth_rate_per_s + 1e-9);
+    // Wheel regeneration: one slow root per wheel harmonic below the spectrum's top.
+    assert!(!a.wheel_roots.is_empty());
+    for w in &a.wheel_roots {
+        let n = (w.frequency_hz * a.wheel_delay_s).round();
+        assert!((w.frequency_hz - n / a.wheel_delay_s).abs() < 0.01, "{w:?}");
+        assert!(w.re.abs() < 0.01, "{w:?}");
+    }
+}
+
+/// Scaling the cutting coefficient by 1/margin (at a fixed operating depth, so that
+/// k_p and c_v scale with it) makes the largest gain per pass 1.
+#[test]
+fn the_margin_is_where_the_gain_reaches_one() {
+    let sc = scene("what-if-low-bearing-damping.toml");
+    let depth = Options {
+        depth_m: Some(5e-6),
+    };
+    let a = stability::analyse(&sc, &depth).unwrap();
+    assert!(a.margin > 1.0 && a.gain_per_pass > 1.0);
+    let mut neutral = sc.clone();
+    neutral.process.force_coefficient_n_per_mm2 /= a.margin;
+    let b = stability::analyse(&neutral, &depth).unwrap();
+    assert!(
+        (b.gain_per_pass - 1.0).abs() < 1e-4,
+        "gain {} at the limit",
+        b.gain_per_pass
+    );
+    assert!(
+        (b.margin - 1.0).abs() < 1e-6,
+        "margin {} at the limit",
+        b.margin
+    );
+    let mut softer = sc;
+    softer.process.force_coefficient_n_per_mm2 /= 2.0 * a.margin;
+    let c = stability::analyse(&softer, &depth).unwrap();
+    assert!(
+        c.gain_per_pass <= 1.0 + 1e-9,
+        "gain {} below the limit",
+        c.gain_per_pass
+    );
+}
+
+/// At zero amplitude every coefficient is constant, the harmonic map is diagonal
+/// with entries P(s_n), and its gain is the LTI gain.
+#[test]
+fn the_harmonic_map_reduces_to_the_lti_result_at_zero_amplitude() {
+    let mut sc = scene("paper-vibratory.toml");
+    sc.exciter.displacement_amplitude_um = Some(0.0);
+    let p = Process::new(&sc, Mode::Vibratory, None).unwrap();
+    let grid = p.receptance_grid();
+    let h = harmonic::analyse_with(&p, &grid, Resolution::for_process(&p)).unwrap();
+    let l = lti(&p, &grid);
+    assert!(
+        (h.gain_per_pass - l.gain).abs() < 1e-7,
+        "harmonic {} vs LTI {}",
+        h.gain_per_pass,
+        l.gain
+    );
+    assert!((h.chatter_frequency_hz - l.frequency_hz).abs() < 0.05);
+    assert!(
+        h.orbit
+            .force_n
+            .iter()
+            .all(|&f| (f - p.point().force_n).abs() < 1e-9 * f)
+    );
+}
+
+/// The multipliers cluster near the unit circle (1.157 per pass is 1.007 per exciter
+/// period), so the map must be converged far below 1e-3: more harmonics and a finer
+/// orbit change the gain by less than 1e-6.
+#[test]
+fn the_harmonic_map_is_converged_in_harmonics_and_orbit_samples() {
+    for sc in [scene("paper-vibratory.toml"), {
+        // Low work speed: the oscillation speed reaches the feed, contact is lost.
+        let mut s = scene("paper-vibratory.toml");
+        s.process.feed_m_per_min = 2.0;
+        s.exciter.displacement_amplitude_um = Some(20.0);
+        s
+    }] {
+        let p = Process::new(&sc, Mode::Vibratory, None).unwrap();
+        let grid = p.receptance_grid();
+        let r = Resolution::for_process(&p);
+        let base = harmonic::analyse_with(&p, &grid, r).unwrap();
+        let finer = harmonic::analyse_with(
+            &p,
+            &grid,
+            Resolution {
+                harmonics: r.harmonics + 4,
+                orbit_samples: 2 * r.orbit_samples,
+            },
+        )
+        .unwrap();
+        let change = (base.gain_per_pass - finer.gain_per_pass).abs();
+        let speed = base.summary().speed_ratio;
+        assert!(
+            change < 1e-6 * base.gain_per_pass.max(1.0) || (speed > 0.9 && change < 1e-4),
+            "gain {} vs {} (speed ratio {speed})",
+            base.gain_per_pass,
+            finer.gain_per_pass
+        );
+    }
+}
+
+/// f·τ_p = 21 puts each pass's forced waviness in phase with the last, 21.5 in
+/// antiphase: the build-up factor says so, and so do the simulator's runs (the RMS
+/// of relative z grows over the spark-out passes at 140 Hz and falls at 143.3 Hz).
+#[test]
+fn the_exciter_build_up_follows_the_periods_per_pass() {
+    let in_phase = scene("paper-vibratory.toml");
+    let antiphase = scene("what-if-exciter-half-period.toml");
+    let a = stability::analyse(&in_phase, &Options::default()).unwrap();
+    let b = stability::analyse(&antiphase, &Options::default()).unwrap();
+    assert!((a.exciter_cycles_per_pass - 21.0).abs() < 1e-9);
+    assert!((b.exciter_cycles_per_pass - 21.5).abs() < 1e-9);
+    assert!(
+        a.build_up > 5.0 && b.build_up < 1.0,
+        "{} and {}",
+        a.build_up,
+        b.build_up
+    );
+    let trend = |sc: &Scene| {
+        let m = sim::run(sc, Mode::Vibratory, usize::MAX, |_| {}).unwrap();
+        m.passes[5].rms_z_rel_um / m.passes[1].rms_z_rel_um
+    };
+    assert!(trend(&in_phase) > 1.2 && trend(&antiphase) < 0.8);
+}
+
+#[test]
+fn the_json_has_the_documented_keys() {
+    let sc = scene("paper-conventional.toml");
+    let v = serde_json::to_value(stability::analyse(&sc, &Options::default()).unwrap()).unwrap();
+    for key in [
+        "operating_depth_um",
+        "operating_force_n",
+        "process_stiffness_n_per_m",
+        "gain_per_pass",
+        "chatter_frequency_hz",
+        "growth_rate_per_s",
+        "margin",
+        "roots",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert!(v["roots"][0]["re"].is_f64() && v["roots"][0]["im"].is_f64());
+}
+
+#[test]
+fn a_scene_without_a_pass_loop_or_depth_is_refused() {
+    let mut sc = scene("paper-conventional.toml");
+    sc.process.workpiece_regeneration = false;
+    assert_eq!(
+        Process::new(&sc, sc.mode, None).err(),
+        Some(StabilityError::NoRegeneration)
+    );
+    let sc = scene("paper-conventional.toml");
+    assert!(matches!(
+        stability::analyse(&sc, &Options { depth_m: Some(0.0) }),
+        Err(StabilityError::Depth { .. })
+    ));
+    // Twin runs need a whole number of steps per pass.
+    let mut odd = scene("paper-conventional.toml");
+    odd.solver.step_s = 0.7e-4;
+    assert!(matches!(
+        twin::measure(&odd, odd.mode, &[180.0], 1e-9, 12, 3),
+        Err(StabilityError::Twin(_))
+    ));
+}
+
+#[test]
+fn a_chart_agrees_with_the_single_analysis_at_its_points() {
+    let sc = scene("paper-conventional.toml");
+    let x: ChartAxis = "depth_um=2:8:3".parse().unwrap();
+    let y: ChartAxis = "bearing_damping_factor=0.5:1.5:3".parse().unwrap();
+    let c = chart::chart(&sc, &x, &y, None).unwrap();
+    assert_eq!(c.points.len(), 9);
+    // The middle point is the scene at 5 µm and its own damping.
+    let mid = c.points[4];
+    let mut at = sc.clone();
+    at.process.depth_of_cut_mm = 0.005;
+    let a = stability::analyse(&at, &Options::default()).unwrap();
+    assert!((mid.gain_per_pass - a.gain_per_pass).abs() < 1e-12);
+    assert!((mid.build_up - a.build_up).abs() < 1e-12);
+    // Less bearing damping, more gain.
+    assert!(c.points[1].gain_per_pass > mid.gain_per_pass);
+    assert!(mid.gain_per_pass > c.points[7].gain_per_pass);
+    assert_eq!((c.scene_x, c.scene_y), (5.0, 1.0));
+    // The same on one thread: the chart does not depend on the pool.
+    let one = vibrogrind::sweep::on_threads(1, || chart::chart(&sc, &x, &y, None))
+        .unwrap()
+        .unwrap();
+    assert_eq!(one.points, c.points);
+}
+
+#[test]
+fn chart_axes_are_parsed_strictly() {
+    for (text, wanted) in [
+        ("depth=1:2:3", "not a chart parameter"),
+        ("depth_um=1:2", "write from:to:n"),
+        ("depth_um=1:x:3", "not a finite number"),
+        ("depth_um=1:2:0", "must be 1"),
+        ("depth_um", "KEY=from:to:n"),
+    ] {
+        let e = text.parse::<ChartAxis>().unwrap_err();
+        assert!(e.contains(wanted), "{text}: {e}");
+    }
+    let a: ChartAxis = "work_speed_m_per_min=1:20:20".parse().unwrap();
+    assert_eq!(a.parameter, Parameter::WorkSpeedMPerMin);
+    assert_eq!(a.values.len(), 20);
+    assert_eq!((a.values[0], a.values[19]), (1.0, 20.0));
+}
+
+/// The root search from any frequency lands on a root of the listed set: the
+/// branch nearest that frequency.
+#[test]
+fn a_root_near_a_frequency_is_one_of_the_roots() {
+    let sc = scene("paper-conventional.toml");
+    let a = stability::analyse(&sc, &Options::default()).unwrap();
+    let p = Process::new(&sc, sc.mode, None).unwrap();
+    for r in a.roots.iter().take(4) {
+        let near = root_near(&p, r.frequency_hz + 1.0).unwrap();
+        assert!(
+            (near.re - r.re).abs() < 1e-9 && (near.im - r.im).abs() < 1e-7,
+            "{near:?} vs {r:?}"
+        );
+    }
+    // The vibratory Floquet root at zero amplitude is the LTI root.
+    let mut still = scene("paper-vibratory.toml");
+    still.exciter.displacement_amplitude_um = Some(1e-6);
+    let pv = Process::new(&still, Mode::Vibratory, None).unwrap();
+    let lti_root = {
+        let mut zero = still.clone();
+        zero.exciter.displacement_amplitude_um = Some(0.0);
+        root_near(&Process::new(&zero, Mode::Vibratory, None).unwrap(), 180.0).unwrap()
+    };
+    let floquet = root_near(&pv, 180.0).unwrap();
+    assert!(
+        (floquet.re - lti_root.re).abs() < 1e-6,
+        "{floquet:?} vs {lti_root:?}"
+    );
+    assert!((floquet.frequency_hz - lti_root.frequency_hz).abs() < 1e-6);
+}
