@@ -14,7 +14,7 @@ use super::convergence::{self, Convergence};
 use super::frf::{self, Frf, FrfError};
 use crate::model::Axis;
 use crate::scene::{Mode, Scene, SceneError};
-use crate::sim::{self, Progress, RunMetrics, Sample, SimError};
+use crate::sim::{Progress, RunMetrics, Sample, SimError};
 use crate::sweep::{self, Finished, SweepError};
 
 use super::stability::chart::{self as stability_chart, Chart, ChartAxis, Parameter};
@@ -33,6 +33,8 @@ pub enum ReproduceError {
     Sweep(#[from] SweepError),
     #[error(transparent)]
     Stability(#[from] StabilityError),
+    #[error(transparent)]
+    Job(#[from] sweep::JobError),
     #[error("a case of the reproduction did not report back")]
     Incomplete,
     #[error("a job of the case `{case}` returned a result of another kind")]
@@ -347,8 +349,7 @@ impl Plan {
 
     fn run(&self, job: &Job) -> Result<Done, ReproduceError> {
         let metrics = |scene: &Scene, mode| -> Result<RunMetrics, ReproduceError> {
-            sim::validate(scene)?;
-            Ok(sim::run(scene, mode, usize::MAX, |_| {})?)
+            Ok(sweep::Job::metrics(scene.clone(), mode).run()?.metrics)
         };
         Ok(match *job {
             Job::Frf(axis) => Done::Frf(frf::frequency_response(
@@ -358,9 +359,17 @@ impl Plan {
                 1,
             )?),
             Job::Paper(mode) => {
-                let mut samples = Vec::new();
-                let metrics = sim::run(&self.base, mode, SAMPLE_EVERY, |s| samples.push(*s))?;
-                Done::Run(Run { metrics, samples })
+                let record = sweep::Job {
+                    keep: sweep::Keep::Samples {
+                        every: SAMPLE_EVERY,
+                    },
+                    ..sweep::Job::metrics(self.base.clone(), mode)
+                }
+                .run()?;
+                Done::Run(Run {
+                    metrics: record.metrics,
+                    samples: record.samples,
+                })
             }
             Job::GyroOff(mode) => {
                 let mut s = self.base.clone();

@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 use super::{Mode, Scene};
 
 /// One change of the process. Live controls and scene events are the same thing.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Serialised with the scene's key names (`{"exciter_frequency_hz": 140.0}`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Control {
     /// On: vibratory mode (table on its guideways, exciter running); off: conventional.
     Vibration(bool),

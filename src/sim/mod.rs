@@ -53,7 +53,7 @@ pub enum SimError {
 /// Everything the model says about one instant, in SI units. Feed coordinates are
 /// absolute here (`x1 = drive + u1`); everything else is a displacement from the
 /// nominal position.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     pub t_s: f64,
     /// Pass index, from 0.

@@ -1,15 +1,96 @@
 //! Many independent jobs on all cores: the engine under the reproduction of the
-//! paper and the refinement studies (and the parameter sweeps to come). Results come
-//! back in the jobs' order, each with its wall time; a job's error is its result, so
-//! nothing is dropped.
+//! paper, the refinement studies and the twin runs (and the parameter sweeps to
+//! come). Results come back in the jobs' order, each with its wall time; a job's
+//! error is its result, so nothing is dropped. A simulation job ([`Job`]) and its
+//! result ([`Record`]) are plain data that serialise, so that a plan of jobs can be
+//! written out, split and run elsewhere.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::sim::Progress;
+use crate::scene::{Control, Mode, Scene, SceneError};
+use crate::sim::{self, Progress, RunMetrics, Sample, SimError};
+
+/// One simulation: a base scene, changed by `overrides` before the start (the same
+/// controls as the live panel and scene events), run in `mode`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Job {
+    pub scene: Scene,
+    pub mode: Mode,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<Control>,
+    pub keep: Keep,
+}
+
+/// What a job keeps of its run besides the metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Keep {
+    Metrics,
+    /// Every `every`-th sample (and the last).
+    Samples {
+        every: usize,
+    },
+}
+
+/// What a job gives back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    pub metrics: RunMetrics,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<Sample>,
+}
+
+impl Job {
+    /// A job that keeps the metrics only.
+    pub fn metrics(scene: Scene, mode: Mode) -> Self {
+        Self {
+            scene,
+            mode,
+            overrides: Vec::new(),
+            keep: Keep::Metrics,
+        }
+    }
+
+    /// The scene and mode after the overrides.
+    pub fn resolved(&self) -> (Scene, Mode) {
+        let (mut scene, mut mode) = (self.scene.clone(), self.mode);
+        for c in &self.overrides {
+            c.apply(&mut scene, &mut mode);
+        }
+        (scene, mode)
+    }
+
+    /// Validates the resolved scene and runs it.
+    pub fn run(&self) -> Result<Record, JobError> {
+        let (scene, mode) = self.resolved();
+        sim::validate(&scene)?;
+        let mut samples = Vec::new();
+        let every = match self.keep {
+            Keep::Metrics => usize::MAX,
+            Keep::Samples { every } => every,
+        };
+        let metrics = sim::run(&scene, mode, every, |s| {
+            if self.keep != Keep::Metrics {
+                samples.push(*s);
+            }
+        })?;
+        Ok(Record { metrics, samples })
+    }
+}
+
+/// Why a job failed.
+#[derive(Debug, Error)]
+pub enum JobError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
 
 /// A job's result and how long it took.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,6 +169,31 @@ mod tests {
     use std::sync::atomic::AtomicU64;
 
     use super::*;
+
+    #[test]
+    fn a_job_survives_json_and_applies_its_overrides() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-conventional.toml");
+        let mut scene = Scene::load(&path).unwrap();
+        scene.t_end_s = 0.02;
+        let job = Job {
+            scene,
+            mode: Mode::Conventional,
+            overrides: vec![Control::Vibration(true), Control::ExciterFrequencyHz(200.0)],
+            keep: Keep::Samples { every: 10 },
+        };
+        let text = serde_json::to_string(&job).unwrap();
+        assert!(text.contains("\"exciter_frequency_hz\":200.0"), "{text}");
+        let back: Job = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, job);
+        let (scene, mode) = back.resolved();
+        assert_eq!((mode, scene.exciter.frequency_hz), (Mode::Vibratory, 200.0));
+        let record = back.run().unwrap();
+        assert_eq!(record.metrics.mode, Mode::Vibratory);
+        assert_eq!(record.samples.len(), 21);
+        let again: Record = serde_json::from_str(&serde_json::to_string(&record).unwrap()).unwrap();
+        assert_eq!(again.samples, record.samples);
+    }
 
     #[test]
     fn results_come_back_in_the_jobs_order_and_progress_counts_every_job() {
