@@ -190,7 +190,11 @@ mod tests {
         assert_eq!((mode, scene.exciter.frequency_hz), (Mode::Vibratory, 200.0));
         let record = back.run().unwrap();
         assert_eq!(record.metrics.mode, Mode::Vibratory);
-        assert_eq!(record.samples.len(), 21);
+        // The samples a direct run hands out every tenth time, and the last.
+        let mut direct = Vec::new();
+        sim::run(&scene, mode, 10, |s| direct.push(*s)).unwrap();
+        assert!(direct.len() > 10);
+        assert_eq!(record.samples, direct);
         let again: Record = serde_json::from_str(&serde_json::to_string(&record).unwrap()).unwrap();
         assert_eq!(again.samples, record.samples);
     }
