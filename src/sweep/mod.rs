@@ -184,6 +184,8 @@ mod tests {
         };
         let text = serde_json::to_string(&job).unwrap();
         assert!(text.contains("\"exciter_frequency_hz\":200.0"), "{text}");
+        // Exactly: serde_json's float_roundtrip feature parses every f64 back to the
+        // same bits, so a job read from a file runs bit-identically.
         let back: Job = serde_json::from_str(&text).unwrap();
         assert_eq!(back, job);
         let (scene, mode) = back.resolved();
