@@ -131,7 +131,7 @@ fn out_of_range_values_are_refused_and_never_reach_the_model() {
     for bad in [
         Control::ExciterFrequencyHz(5000.0),
         Control::ExciterAmplitudeUm(-1.0),
-        Control::DepthOfCutMm(0.5),
+        Control::DepthOfCutMm(5.0),
         Control::FeedMPerMin(0.0),
         Control::WheelSpeedMPerS(f64::NAN),
     ] {

@@ -274,3 +274,51 @@ fn without_a_viewer_the_run_says_so_in_one_line_and_saves_the_recording() {
     let saved = dir.join("recordings/short.rrd");
     assert!(!series(&load(&saved), "plots/f_n/vibratory").is_empty());
 }
+
+/// SIGTERM (a batch system ending the job, `kill`) ends a run like Ctrl-C: the
+/// recording is finished and verifies, and the exit status says it was interrupted.
+#[test]
+fn sigterm_to_a_saving_run_leaves_a_recording_that_verifies() {
+    let file = temp("sigterm.rrd");
+    let _ = std::fs::remove_file(&file);
+    // Long enough (30 s simulated, several seconds of wall time) not to end first.
+    let scene_file = temp("sigterm.toml");
+    std::fs::write(
+        &scene_file,
+        format!(
+            "extends = \"{}\"\nt_end_s = 30.0\n",
+            root().join("scenes/paper-compare.toml").display()
+        ),
+    )
+    .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
+        .arg("run")
+        .arg(&scene_file)
+        .arg("--save")
+        .arg(&file)
+        .stdin(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the run to be under way: its file exists and grows.
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&file).map_or(0, |m| m.len()) < 10_000 {
+        assert!(start.elapsed().as_secs() < 30, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(
+        verify(&file),
+        "rerun rrd verify failed on {}",
+        file.display()
+    );
+    assert!(!series(&load(&file), "plots/f_n/conventional").is_empty());
+}

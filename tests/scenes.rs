@@ -65,6 +65,115 @@ bad_scene! {
     syntax_error_is_rejected => "syntax.toml",
     event_after_the_end_is_rejected => "event-after-the-end.toml",
     event_out_of_range_is_rejected => "event-out-of-range.toml",
+    extends_to_a_device_is_refused_without_reading_it => "extends-device.toml",
+    an_empty_extends_is_rejected => "extends-empty.toml",
+    a_cycle_through_a_parent_folder_is_caught => "cycle-up-a.toml",
+    a_huge_wheel_diameter_is_rejected => "huge-wheel-diameter.toml",
+    a_vanishing_epsilon_is_rejected => "tiny-epsilon.toml",
+    an_exciter_too_fast_for_the_step_is_rejected => "exciter-too-fast-for-the-step.toml",
+    an_exciter_stroke_of_a_metre_is_rejected => "exciter-stroke-of-a-metre.toml",
+    a_force_ratio_of_100_is_rejected => "force-ratio-100.toml",
+    a_stiffness_near_overflow_is_blamed_on_itself => "stiffness-near-overflow.toml",
+    an_event_that_stops_the_wheel_is_rejected => "wheel-stopped-by-an-event.toml",
+    a_step_of_a_picosecond_is_rejected => "step-of-a-picosecond.toml",
+    a_feed_of_a_billion_is_rejected => "feed-of-a-billion.toml",
+    a_pass_shorter_than_the_step_is_rejected => "pass-shorter-than-the-step.toml",
+    a_run_of_too_many_steps_is_rejected => "too-many-steps.toml",
+}
+
+/// A scene in a temporary folder (removed with the returned guard).
+fn temporary(name: &str, text: &str) -> (tempdir::Dir, PathBuf) {
+    let dir = tempdir::Dir::new(name);
+    let path = dir.0.join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    (dir, path)
+}
+
+mod tempdir {
+    pub struct Dir(pub std::path::PathBuf);
+    impl Dir {
+        pub fn new(name: &str) -> Self {
+            let dir =
+                std::env::temp_dir().join(format!("vibrogrind-{name}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).unwrap();
+            Dir(dir)
+        }
+    }
+    impl Drop for Dir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn base_line() -> String {
+    format!(
+        "extends = \"{}\"\n",
+        root().join("scenes/paper-conventional.toml").display()
+    )
+}
+
+#[test]
+fn an_extends_to_a_fifo_does_not_block() {
+    let (dir, path) = temporary("fifo", "");
+    let fifo = dir.0.join("pipe.toml");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("skipped: mkfifo is not available here");
+        return;
+    }
+    std::fs::write(&path, "extends = \"pipe.toml\"\n").unwrap();
+    let err = vibrogrind::sim::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("pipe.toml: cannot read the scene: not a regular file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_scene_over_the_size_limit_is_refused() {
+    let mut text = base_line();
+    while text.len() as u64 <= vibrogrind::scene::MAX_SCENE_BYTES {
+        text.push_str("# padding padding padding padding padding padding padding\n");
+    }
+    let (_dir, path) = temporary("big", &text);
+    let err = vibrogrind::sim::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("more than the 1048576 a scene may have"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_megabyte_key_is_not_echoed() {
+    let key = "k".repeat(1_000_000);
+    let text = format!("{}[table]\n{key} = 1.0\n", base_line());
+    let (_dir, path) = temporary("long-key", &text);
+    let err = vibrogrind::sim::load(&path).unwrap_err().to_string();
+    assert!(err.len() < 1000, "{} characters: {err}", err.len());
+    assert!(
+        err.contains("(1000006 characters)") && !err.contains('\n'),
+        "{}",
+        &err[..200]
+    );
+}
+
+/// The line lookup is linear: 100 000 keys (80 kB of lines) are checked at once
+/// (they took 54 s when every key's line was searched from the top of the file).
+#[test]
+fn many_keys_are_checked_in_linear_time() {
+    let mut text = base_line();
+    text.push_str("[many]\n");
+    for i in 0..100_000 {
+        text.push_str(&format!("k{i} = 1\n"));
+    }
+    let (_dir, path) = temporary("many-keys", &text);
+    let start = std::time::Instant::now();
+    let err = vibrogrind::sim::load(&path).unwrap_err().to_string();
+    assert!(err.contains("many"), "{err}");
+    // Generous: the point is the complexity, not the figure.
+    assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
 }
 
 #[test]
@@ -72,9 +181,9 @@ fn every_bad_scene_file_has_a_test() {
     let tested = include_str!("scenes.rs");
     for entry in std::fs::read_dir(root().join("tests/bad-scenes")).unwrap() {
         let name = entry.unwrap().file_name().into_string().unwrap();
-        // cycle-b.toml is the other half of the cycle.
+        // cycle-b.toml and cycle-up-b.toml are the other halves of their cycles.
         assert!(
-            name == "cycle-b.toml" || tested.contains(&format!("\"{name}\"")),
+            name.ends_with("-b.toml") || tested.contains(&format!("\"{name}\"")),
             "{name} has no test"
         );
     }

@@ -30,13 +30,13 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool) -> Result<()> {
         steps = sim.stats().accepted_steps;
         history = sim.history_len();
     }
-    println!("scene = {}", path.display());
-    println!("mode = {}", scene.mode.name());
-    println!("steps = {steps}");
-    println!("sim_time_s = {}", scene.t_end_s);
-    println!("wall_s = {best:.6}");
-    println!("realtime_factor = {:.1}", scene.t_end_s / best);
-    println!("history_values = {history}");
+    say!("scene = {}", path.display())?;
+    say!("mode = {}", scene.mode.name())?;
+    say!("steps = {steps}")?;
+    say!("sim_time_s = {}", scene.t_end_s)?;
+    say!("wall_s = {best:.6}")?;
+    say!("realtime_factor = {:.1}", scene.t_end_s / best)?;
+    say!("history_values = {history}")?;
     Ok(())
 }
 
@@ -55,11 +55,11 @@ fn bench_stability(scene: &vibrogrind::scene::Scene) -> Result<()> {
         &axis("work_speed_m_per_min=1:20:100")?,
         None,
     )?;
-    println!("conventional_chart_points = {}", c.points.len());
-    println!(
+    say!("conventional_chart_points = {}", c.points.len())?;
+    say!(
         "conventional_chart_wall_s = {:.3}",
         start.elapsed().as_secs_f64()
-    );
+    )?;
     let start = Instant::now();
     let v = chart::chart(
         &vibratory,
@@ -67,11 +67,11 @@ fn bench_stability(scene: &vibrogrind::scene::Scene) -> Result<()> {
         &axis("exciter_amplitude_um=0:30:20")?,
         None,
     )?;
-    println!("vibratory_chart_points = {}", v.points.len());
-    println!(
+    say!("vibratory_chart_points = {}", v.points.len())?;
+    say!(
         "vibratory_chart_wall_s = {:.3}",
         start.elapsed().as_secs_f64()
-    );
+    )?;
     let start = Instant::now();
     for s in [&conventional, &vibratory] {
         let a = stability::analyse(s, &stability::Options::default())?;
@@ -80,9 +80,9 @@ fn bench_stability(scene: &vibrogrind::scene::Scene) -> Result<()> {
             .map_or(a.chatter_frequency_hz, |r| r.frequency_hz);
         twin::measure(s, s.mode, &[f], twin::SEED_M, twin::PASSES, twin::SKIP)?;
     }
-    println!(
+    say!(
         "twin_validation_both_modes_wall_s = {:.3}",
         start.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }

@@ -17,25 +17,25 @@ pub(super) fn check(path: &Path) -> Result<()> {
         .iter()
         .map(|f| format!("{f:.1}"))
         .collect();
-    println!("# {} is valid. Effective parameters:", path.display());
-    print!("{}", scene.to_toml());
-    println!();
-    println!("# Derived");
-    println!(
+    say!("# {} is valid. Effective parameters:", path.display())?;
+    say_raw!("{}", scene.to_toml())?;
+    say!()?;
+    say!("# Derived")?;
+    say!(
         "# workpiece delay tau_p = {:.6} s",
         model.workpiece_delay_s()
-    );
-    println!("# wheel delay tau_s = {:.6} s", model.wheel_delay_s());
-    println!(
+    )?;
+    say!("# wheel delay tau_s = {:.6} s", model.wheel_delay_s())?;
+    say!(
         "# wheel speed omega0 = {:.2} rad/s",
         model.omega0_rad_per_s()
-    );
-    println!("# unbalance force A1 = {:.4} N", model.unbalance_n());
-    println!(
+    )?;
+    say!("# unbalance force A1 = {:.4} N", model.unbalance_n())?;
+    say!(
         "# exciter force A2 = {:.4} N ({} mode)",
         model.exciter_n(),
         scene.mode.name()
-    );
-    println!("# undamped natural frequencies (Hz): {}", freqs.join(", "));
+    )?;
+    say!("# undamped natural frequencies (Hz): {}", freqs.join(", "))?;
     Ok(())
 }

@@ -12,24 +12,28 @@ pub(super) fn converge(path: &Path, json: bool) -> Result<()> {
     let scene = load(path)?;
     let c = convergence::study(&scene)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&c)?);
+        say!("{}", serde_json::to_string_pretty(&c)?)?;
         return Ok(());
     }
-    println!("# {} ({} run, {} steps)", path.display(), c.mode, c.method);
-    println!("level  step_s     rtol      steps   rhs_evaluations  breaking_points  wall_s");
+    say!("# {} ({} run, {} steps)", path.display(), c.mode, c.method)?;
+    say!("level  step_s     rtol      steps   rhs_evaluations  breaking_points  wall_s")?;
     for (i, l) in c.levels.iter().enumerate() {
         let rtol = l.rtol.map_or("-".to_string(), |r| format!("{r:.0e}"));
-        println!(
+        say!(
             "{i:<6} {:<10.3e} {rtol:<9} {:<7} {:<16} {:<16} {:.3}",
-            l.step_s, l.steps, l.rhs_evaluations, l.breaking_points, l.wall_s
-        );
+            l.step_s,
+            l.steps,
+            l.rhs_evaluations,
+            l.breaking_points,
+            l.wall_s
+        )?;
     }
-    println!();
-    println!(
+    say!()?;
+    say!(
         "quantity        |0-1|       |1-2|       ratio   at_s      ratio at pass starts  error of level 0"
-    );
+    )?;
     for q in &c.quantities {
-        println!(
+        say!(
             "{:<15} {:<11.3e} {:<11.3e} {:<7.1} {:<9.4} {:<21} {}",
             q.quantity,
             q.difference_1,
@@ -38,13 +42,13 @@ pub(super) fn converge(path: &Path, json: bool) -> Result<()> {
             q.at_s,
             q.pass_start_ratio_text(),
             q.error_text()
-        );
+        )?;
     }
-    println!();
+    say!()?;
     if c.converging {
-        println!("converging: the error of the scene's settings is estimated above");
+        say!("converging: the error of the scene's settings is estimated above")?;
     } else {
-        println!("NOT converging: refine the step or tolerances before trusting these figures");
+        say!("NOT converging: refine the step or tolerances before trusting these figures")?;
     }
     Ok(())
 }

@@ -42,7 +42,7 @@ pub(super) fn frequency_response(
         Some(file) => {
             std::fs::write(file, &table)
                 .with_context(|| format!("cannot write {}", file.display()))?;
-            print!("{peaks}");
+            say_raw!("{peaks}")?;
         }
         None => {
             let mut out = std::io::stdout().lock();

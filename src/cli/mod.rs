@@ -1,6 +1,23 @@
 //! The `vibrogrind` command line: parses arguments, calls the library, prints; one
 //! file per subcommand.
 
+/// `println!` that returns the write's error instead of panicking: standard output
+/// may be a closed pipe (`vibrogrind check … | head`) or a full disk.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($arg)*).map_err(crate::cli::stdout_error)
+    }};
+}
+
+/// `print!` likewise.
+macro_rules! say_raw {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout(), $($arg)*).map_err(crate::cli::stdout_error)
+    }};
+}
+
 mod bench;
 mod check;
 mod converge;
@@ -286,6 +303,20 @@ pub fn main() -> Result<ExitCode> {
             Ok(ExitCode::from(130))
         }
         None => Err(e),
+    })
+}
+
+/// A failed write to standard output, with its cause.
+pub(crate) fn stdout_error(e: std::io::Error) -> anyhow::Error {
+    anyhow::Error::new(e).context("cannot write to standard output")
+}
+
+/// Whether `e` is a closed pipe on the way out, which ends the program quietly with
+/// the conventional status of SIGPIPE (128 + 13) instead of an error.
+pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
 }
 

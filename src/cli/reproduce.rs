@@ -28,15 +28,15 @@ pub(super) fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
     #[cfg(not(feature = "viewer"))]
     eprintln!("reproduce.rrd not written: this vibrogrind was built without the `viewer` feature");
     for c in &rep.claims {
-        println!("{:<22} {} — model: {}", c.verdict.text(), c.claim, c.model);
+        say!("{:<22} {} — model: {}", c.verdict.text(), c.claim, c.model)?;
     }
     for (case, t) in &rep.timings {
-        println!("{t:>8.2} s  {case}");
+        say!("{t:>8.2} s  {case}")?;
     }
-    println!(
+    say!(
         "{:>8.2} s  in all; report in {}",
         rep.wall_s,
         out.join("report.md").display()
-    );
+    )?;
     Ok(())
 }

@@ -98,7 +98,12 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
             Err(panic) => std::panic::resume_unwind(panic),
         }
     }
-    let streamed = streamed?;
+    // A failed recording does not lose the run: the simulation went on to its end.
+    let (streamed, sink_error) = match streamed {
+        Ok(streamed) => (streamed, None),
+        Err(session::SessionError::Consumer(failed)) => (*failed.streamed, Some(failed.error)),
+        Err(e) => return Err(e.into()),
+    };
     if let Some(file) = &args.record_controls {
         let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
         let text = scene::recorded_scene(&base, &streamed.applied)
@@ -112,6 +117,8 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         );
     }
     drop(recording.stream);
+    let sink_failure =
+        sink_error.and_then(|e| sink_failure(&target, recording.file.as_deref(), &e));
     for m in &streamed.metrics {
         eprintln!(
             "{}: mean F_n {:.3} N, removed {:.3} of {:.3} um, {} steps in {:.2} s",
@@ -126,6 +133,9 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         streamed.queue_peak,
         session::QUEUE_FRAMES
     );
+    if let Some(failure) = sink_failure {
+        return Err(failure);
+    }
     let saved = recording.file.as_ref().map_or_else(String::new, |f| {
         format!("; recording saved to {}", f.display())
     });
@@ -140,6 +150,42 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
                 eprintln!("{}", saved.trim_start_matches("; "));
             }
             Ok(())
+        }
+    }
+}
+
+/// What a failed recording means. Writing the file failed (a full disk, a removed
+/// folder): an error that names the file and the cause, with the part written kept as
+/// `FILE.partial`. Only the viewer's connection failed, while the file copy is
+/// written: one warning, and the run ends as usual.
+fn sink_failure(
+    target: &Target,
+    file: Option<&std::path::Path>,
+    error: &viz::VizError,
+) -> Option<anyhow::Error> {
+    let viewer = matches!(target, Target::Spawn { .. } | Target::Connect { .. });
+    let Some(file) = file else {
+        return Some(anyhow::anyhow!("the recording failed: {error}"));
+    };
+    match viz::file_problem(file) {
+        None if viewer => {
+            eprintln!(
+                "vibrogrind: lost the viewer ({error}); the run went on and its copy is in {}",
+                file.display()
+            );
+            None
+        }
+        problem => {
+            let cause = problem.map_or_else(|| error.to_string(), |p| p.to_string());
+            let partial = file.with_extension("rrd.partial");
+            let kept = match std::fs::rename(file, &partial) {
+                Ok(()) => format!("; the part written is kept as {}", partial.display()),
+                Err(_) => String::new(),
+            };
+            Some(anyhow::anyhow!(
+                "cannot write {}: {cause}{kept}",
+                file.display()
+            ))
         }
     }
 }

@@ -92,38 +92,38 @@ pub(super) fn stability(args: &StabilityArgs<'_>) -> Result<()> {
         if let Some(c) = &chart {
             v["chart"] = serde_json::to_value(c)?;
         }
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        say!("{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
-    print_text(args.scene, &result);
+    print_text(args.scene, &result)?;
     for t in &twins {
-        println!(
+        say!(
             "twin runs seeded at {:.3} Hz: mode at {:.3} Hz, gain per pass {:.5} (the analysis' root there: {:.5} at {:.3} Hz)",
             t.frequency_hz,
             t.mode_frequency_hz,
             t.gain_per_pass,
             t.analysis_gain_per_pass,
             t.analysis_frequency_hz
-        );
+        )?;
     }
     if let Some(c) = &chart {
         let (lo, hi) = c.points.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
             (a.min(p.gain_per_pass), b.max(p.gain_per_pass))
         });
-        println!(
+        say!(
             "chart {} × {}: {} points in {:.2} s, gain per pass {lo:.4} … {hi:.4}",
             c.x.parameter.key(),
             c.y.parameter.key(),
             c.points.len(),
             c.wall_s
-        );
+        )?;
     }
     if let Some(dir) = &out {
-        println!(
+        say!(
             "saved the spectrum, Nyquist plot{} and stability.rrd in {}",
             if chart.is_some() { ", chart" } else { "" },
             dir.display()
-        );
+        )?;
     }
     Ok(())
 }
@@ -150,33 +150,34 @@ fn save_recording(
     Ok(())
 }
 
-fn print_text(path: &Path, r: &Stability) {
-    println!("# {} ({} process)", path.display(), r.mode);
-    println!(
+fn print_text(path: &Path, r: &Stability) -> Result<()> {
+    say!("# {} ({} process)", path.display(), r.mode)?;
+    say!(
         "operating point: depth a0 = {:.4} µm, F0 = {:.3} N, k_p = {:.4e} N/m, c_v = {:.4e} N·s/m",
         r.operating_depth_um,
         r.operating_force_n,
         r.process_stiffness_n_per_m,
         r.speed_coefficient_ns_per_m
-    );
-    println!(
+    )?;
+    say!(
         "delays: τ_p = {:.4} s (workpiece), τ_s = {:.5} s (wheel)",
-        r.workpiece_delay_s, r.wheel_delay_s
-    );
+        r.workpiece_delay_s,
+        r.wheel_delay_s
+    )?;
     let verdict = if r.gain_per_pass > 1.0 {
         "a waviness there grows"
     } else {
         "every waviness decays"
     };
-    println!(
+    say!(
         "gain per pass: {:.5} at {:.2} Hz ({verdict}); growth rate {:+.4} 1/s (×{:.3} per second)",
         r.gain_per_pass,
         r.chatter_frequency_hz,
         r.growth_rate_per_s,
         r.growth_rate_per_s.exp()
-    );
+    )?;
     match r.limit_stiffness_n_per_m {
-        Some(k) => println!(
+        Some(k) => say!(
             "margin k_p/k_lim = {:.4} (k_lim = {k:.4e} N/m{})",
             r.margin,
             if r.margin > 1.0 {
@@ -185,36 +186,40 @@ fn print_text(path: &Path, r: &Stability) {
                 ""
             }
         ),
-        None => println!("margin 0: no process stiffness makes the pass loop unstable"),
-    }
+        None => say!("margin 0: no process stiffness makes the pass loop unstable"),
+    }?;
     if let Some(h) = &r.harmonic {
-        println!(
+        say!(
             "vibratory: harmonic pass map with ±{} harmonics of {:.2} Hz; LTI gain at the same point {:.5}; contact {:.1} % of the period; |v_w − v0|/v0 up to {:.3}",
             h.harmonics,
             r.exciter_frequency_hz,
             h.lti_gain_per_pass,
             100.0 * h.contact_fraction,
             h.speed_ratio
-        );
-        println!(
+        )?;
+        say!(
             "forced waviness: {:.4} µm per pass over a flat surface, {:.4} µm once built up",
-            h.forced_waviness_um, h.built_up_waviness_um
-        );
+            h.forced_waviness_um,
+            h.built_up_waviness_um
+        )?;
     }
-    println!(
+    say!(
         "exciter: f·τ_p = {:.3}, pass build-up 1/|1 − P·e^(−iωτ_p)| = {:.3} at {:.2} Hz",
-        r.exciter_cycles_per_pass, r.build_up, r.exciter_frequency_hz
-    );
-    println!("rightmost roots (1/s, Hz):");
+        r.exciter_cycles_per_pass,
+        r.build_up,
+        r.exciter_frequency_hz
+    )?;
+    say!("rightmost roots (1/s, Hz):")?;
     for root in r.roots.iter().take(5) {
-        println!("  {:+.5}  {:.3} Hz", root.re, root.frequency_hz);
+        say!("  {:+.5}  {:.3} Hz", root.re, root.frequency_hz)?;
     }
     if let Some(w) = r.wheel_roots.iter().max_by(|a, b| a.re.total_cmp(&b.re)) {
-        println!(
+        say!(
             "wheel regeneration: {} roots near n/τ_s, fastest {:+.3e} 1/s at {:.3} Hz",
             r.wheel_roots.len(),
             w.re,
             w.frequency_hz
-        );
+        )?;
     }
+    Ok(())
 }

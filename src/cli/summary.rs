@@ -38,18 +38,18 @@ pub(super) fn summary(
                     serde_json::to_value(&c.beta_per_pass)?,
                 );
             }
-            println!("{}", serde_json::to_string_pretty(&object)?);
+            say!("{}", serde_json::to_string_pretty(&object)?)?;
         } else {
-            print_metrics(&c.conventional);
-            println!();
-            print_metrics(&c.vibratory);
-            println!();
-            println!(
+            print_metrics(&c.conventional)?;
+            say!()?;
+            print_metrics(&c.vibratory)?;
+            say!()?;
+            say!(
                 "dynamic relief beta = {:.6} (mean F_n vibratory / conventional)",
                 c.beta
-            );
+            )?;
             let per_pass: Vec<String> = c.beta_per_pass.iter().map(|b| format!("{b:.4}")).collect();
-            println!("beta per pass: {}", per_pass.join(", "));
+            say!("beta per pass: {}", per_pass.join(", "))?;
         }
         return Ok(());
     }
@@ -74,9 +74,9 @@ pub(super) fn summary(
         }
     };
     if json {
-        println!("{}", serde_json::to_string_pretty(&metrics)?);
+        say!("{}", serde_json::to_string_pretty(&metrics)?)?;
     } else {
-        print_metrics(&metrics);
+        print_metrics(&metrics)?;
     }
     Ok(())
 }
@@ -94,14 +94,17 @@ fn write_sample(out: &mut impl Write, s: &Sample) -> std::io::Result<()> {
     writeln!(out)
 }
 
-fn print_metrics(m: &RunMetrics) {
-    println!(
+fn print_metrics(m: &RunMetrics) -> Result<()> {
+    say!(
         "{} run: {:.3} s simulated in {} steps, {:.3} s wall",
-        m.mode, m.sim_time_s, m.steps, m.wall_s
-    );
-    println!("pass  set_um  actual_um  rms_z_rel_um  p2p_z_rel_um  mean_fn_n  mean_ft_n");
+        m.mode,
+        m.sim_time_s,
+        m.steps,
+        m.wall_s
+    )?;
+    say!("pass  set_um  actual_um  rms_z_rel_um  p2p_z_rel_um  mean_fn_n  mean_ft_n")?;
     for p in &m.passes {
-        println!(
+        say!(
             "{:>4}  {:>6.3}  {:>9.4}  {:>12.5}  {:>12.5}  {:>9.3}  {:>9.3}",
             p.pass,
             p.set_depth_um,
@@ -110,14 +113,19 @@ fn print_metrics(m: &RunMetrics) {
             p.p2p_z_rel_um,
             p.mean_fn_n,
             p.mean_ft_n
-        );
+        )?;
     }
-    println!(
+    say!(
         "mean F_n = {:.3} N, mean F_t = {:.3} N; depth set {:.3} um, removed {:.4} um; material removed {:.4} mm3",
-        m.mean_fn_n, m.mean_ft_n, m.set_depth_um, m.actual_depth_um, m.material_removed_mm3
-    );
+        m.mean_fn_n,
+        m.mean_ft_n,
+        m.set_depth_um,
+        m.actual_depth_um,
+        m.material_removed_mm3
+    )?;
     match m.g_ratio {
-        Some(g) => println!("wheel wear {:.3e} mm3, G-ratio {g:.2}", m.wheel_wear_mm3),
-        None => println!("wheel wear 0 mm3 (no G-ratio)"),
-    }
+        Some(g) => say!("wheel wear {:.3e} mm3, G-ratio {g:.2}", m.wheel_wear_mm3),
+        None => say!("wheel wear 0 mm3 (no G-ratio)"),
+    }?;
+    Ok(())
 }

@@ -79,30 +79,99 @@ pub fn workpiece_delay_s(scene: &Scene) -> f64 {
 /// where DOPRI5's amplitude and phase errors per step are below 1e-3.
 pub const MAX_STEP_TIMES_OMEGA: f64 = 1.0;
 
-/// The model's own checks of a scene whose values are each plausible: the step must
-/// resolve the wheel delay (aux values are sampled at step ends) and the machine's
-/// fastest mode.
+/// Fewer steps per pass than this cannot follow the surface of one pass.
+pub const MIN_STEPS_PER_PASS: f64 = 10.0;
+/// More steps than this in one run is a mistake, not a study (3600 s at 1e-4 s is
+/// 3.6e7).
+pub const MAX_STEPS_PER_RUN: f64 = 1e8;
+
+/// The model's own checks of a scene whose values are each plausible: the machine
+/// must have positive, finite natural frequencies; the step must resolve the wheel
+/// delay (aux values are sampled at step ends), the machine's fastest mode, the
+/// exciter and a pass; and a run must not take more than [`MAX_STEPS_PER_RUN`] steps.
 pub fn check(scene: &Scene) -> Result<(), Issue> {
+    let issue = |key: &str, message: String| Issue {
+        key: key.into(),
+        message,
+    };
     let step_s = scene.solver.step_s;
     let tau_s = wheel_delay_s(scene);
     if scene.process.in_contact && step_s > tau_s {
-        return Err(Issue {
-            key: "solver.step_s".into(),
-            message: format!("{step_s} s is longer than the wheel delay τ_s = {tau_s:.6} s"),
-        });
+        return Err(issue(
+            "solver.step_s",
+            format!("{step_s} s is longer than the wheel delay τ_s = {tau_s:.6} s"),
+        ));
     }
-    let f_max = Structure::new(scene, scene.mode)
-        .natural_frequencies_hz()
-        .into_iter()
-        .fold(0.0, f64::max);
+    let mut f_max: f64 = 0.0;
+    for mode in [Mode::Conventional, Mode::Vibratory] {
+        let structure = Structure::new(scene, mode);
+        let freqs = structure.natural_frequencies_hz();
+        if let Some((i, f)) = freqs
+            .iter()
+            .enumerate()
+            .find(|(_, f)| !(f.is_finite() && **f > 0.0))
+        {
+            let section = structure.weakest_section(i);
+            return Err(issue(
+                section,
+                format!(
+                    "the masses and stiffnesses give the machine a natural frequency of {f} Hz (mode {} of {}, {} mode); each must be positive and finite",
+                    i + 1,
+                    freqs.len(),
+                    mode.name()
+                ),
+            ));
+        }
+        f_max = freqs.into_iter().fold(f_max, f64::max);
+    }
     let h_max = MAX_STEP_TIMES_OMEGA / (2.0 * PI * f_max);
     if step_s > h_max {
-        return Err(Issue {
-            key: "solver.step_s".into(),
-            message: format!(
+        return Err(issue(
+            "solver.step_s",
+            format!(
                 "{step_s} s is too long for the fastest mode of the machine ({f_max:.0} Hz); use at most {h_max:.2e} s"
             ),
-        });
+        ));
+    }
+    // The exciter runs in vibratory mode, in compare scenes and after an event that
+    // switches the vibration on; its fastest frequency must be resolved too.
+    let vibrates = scene.mode == Mode::Vibratory
+        || scene.compare
+        || scene.events.iter().any(|e| e.vibration == Some(true));
+    if vibrates {
+        let f_exc = scene
+            .events
+            .iter()
+            .filter_map(|e| e.exciter_frequency_hz)
+            .fold(scene.exciter.frequency_hz, f64::max);
+        let h_exc = MAX_STEP_TIMES_OMEGA / (2.0 * PI * f_exc);
+        if step_s > h_exc {
+            return Err(issue(
+                "exciter.frequency_hz",
+                format!(
+                    "{f_exc} Hz is too fast for solver.step_s = {step_s} s (h·2πf must be ≤ {MAX_STEP_TIMES_OMEGA}); use a step of at most {h_exc:.2e} s"
+                ),
+            ));
+        }
+    }
+    let tau_p = workpiece_delay_s(scene);
+    if scene.process.in_contact && tau_p < MIN_STEPS_PER_PASS * step_s {
+        return Err(issue(
+            "process.feed_m_per_min",
+            format!(
+                "a pass of {tau_p:.3e} s (workpiece_length_mm / feed) is shorter than {MIN_STEPS_PER_PASS} steps of {step_s} s"
+            ),
+        ));
+    }
+    let steps = scene.t_end_s / step_s;
+    if steps > MAX_STEPS_PER_RUN {
+        return Err(issue(
+            "solver.step_s",
+            format!(
+                "{step_s} s over t_end_s = {} s makes {steps:.2e} steps, more than {MAX_STEPS_PER_RUN:.0e}",
+                scene.t_end_s
+            ),
+        ));
     }
     Ok(())
 }
@@ -237,17 +306,46 @@ impl Structure {
         }
     }
 
-    /// Undamped natural frequencies of the non-rotating structure, ascending (Hz).
-    pub fn natural_frequencies_hz(&self) -> Vec<f64> {
+    fn mass_normalised_stiffness(&self) -> Mat8 {
         let m_isqrt = self.m.map(|m| 1.0 / m.sqrt());
-        let a = Mat8::from_fn(|i, j| m_isqrt[i] * self.k[(i, j)] * m_isqrt[j]);
-        let mut f: Vec<f64> = a
+        Mat8::from_fn(|i, j| m_isqrt[i] * self.k[(i, j)] * m_isqrt[j])
+    }
+
+    /// Undamped natural frequencies of the non-rotating structure, ascending (Hz). A
+    /// negative or undefined eigenvalue gives NaN, which `check` refuses.
+    pub fn natural_frequencies_hz(&self) -> Vec<f64> {
+        let mut f: Vec<f64> = self
+            .mass_normalised_stiffness()
             .symmetric_eigenvalues()
             .iter()
-            .map(|&l| l.max(0.0).sqrt() / (2.0 * PI))
+            .map(|&l| {
+                if l >= 0.0 {
+                    l.sqrt() / (2.0 * PI)
+                } else {
+                    f64::NAN
+                }
+            })
             .collect();
         f.sort_by(f64::total_cmp);
         f
+    }
+
+    /// The scene section whose coordinate moves most in the `i`-th mode (ascending
+    /// frequency), the place to look when that mode is wrong.
+    fn weakest_section(&self, i: usize) -> &'static str {
+        use dof::*;
+        let eigen = self.mass_normalised_stiffness().symmetric_eigen();
+        let mut order: Vec<usize> = (0..NQ).collect();
+        order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
+        let column = eigen
+            .eigenvectors
+            .column(order.get(i).copied().unwrap_or(0));
+        let coordinate = column.iamax();
+        match coordinate {
+            U1 => "table",
+            U2 | Z2 | A2Y => "oscillating_table",
+            _ => "spindle",
+        }
     }
 
     /// Complex receptance `output·(K − ω²M + iω(C+G))⁻¹·input` at `f_hz` (m/N).

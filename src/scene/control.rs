@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Mode, Scene};
+use super::{Mode, Scene, limits};
 
 /// One change of the process. Live controls and scene events are the same thing.
 /// Serialised with the scene's key names (`{"exciter_frequency_hz": 140.0}`).
@@ -23,14 +23,16 @@ pub enum Control {
     WheelSpeedMPerS(f64),
 }
 
-/// What a numeric control is: its name for people, its unit, the range it may take
-/// `(lo, hi]`, and how the control panel steps it. One row per numeric control; the
-/// checks, the descriptions and the panel's keys all read this table.
+/// What a numeric control is: its name for people, its unit, the scene key whose
+/// range (`scene::limits`) it may take, and how the control panel steps it. One row
+/// per numeric control; the checks, the descriptions and the panel's keys all read
+/// this table.
 #[derive(Debug, Clone, Copy)]
 pub struct Parameter {
     pub label: &'static str,
     pub unit: &'static str,
-    pub range: (f64, f64),
+    /// The scene key it sets, whose limit it obeys.
+    pub scene_key: &'static str,
     /// Said after the value when the change waits (the feed, until the next pass).
     pub note: &'static str,
     /// The panel's keys that lower and raise it, and by how much.
@@ -42,13 +44,12 @@ pub struct Parameter {
     pub get: fn(&ControlState) -> f64,
 }
 
-/// The numeric controls. The ranges are what the exciter (50 µm) and a surface
-/// grinder's drives can do, and what the solver's step resolves.
+/// The numeric controls.
 pub const PARAMETERS: [Parameter; 5] = [
     Parameter {
         label: "vibration frequency",
         unit: "Hz",
-        range: (0.0, 2000.0),
+        scene_key: "exciter.frequency_hz",
         note: "",
         keys: ('f', 'F'),
         step: 10.0,
@@ -58,7 +59,7 @@ pub const PARAMETERS: [Parameter; 5] = [
     Parameter {
         label: "vibration amplitude",
         unit: "µm",
-        range: (-1e-12, 50.0),
+        scene_key: "exciter.displacement_amplitude_um",
         note: "",
         keys: ('a', 'A'),
         step: 1.0,
@@ -68,7 +69,7 @@ pub const PARAMETERS: [Parameter; 5] = [
     Parameter {
         label: "depth of cut",
         unit: "mm",
-        range: (-1e-12, 0.1),
+        scene_key: "process.depth_of_cut_mm",
         note: "",
         keys: ('d', 'D'),
         step: 0.001,
@@ -78,7 +79,7 @@ pub const PARAMETERS: [Parameter; 5] = [
     Parameter {
         label: "table feed",
         unit: "m/min",
-        range: (1.0, 30.0),
+        scene_key: "process.feed_m_per_min",
         note: " (from the next pass)",
         keys: ('e', 'E'),
         step: 1.0,
@@ -88,7 +89,7 @@ pub const PARAMETERS: [Parameter; 5] = [
     Parameter {
         label: "wheel speed",
         unit: "m/s",
-        range: (5.0, 60.0),
+        scene_key: "wheel.speed_m_per_s",
         note: "",
         keys: ('w', 'W'),
         step: 1.0,
@@ -98,17 +99,25 @@ pub const PARAMETERS: [Parameter; 5] = [
 ];
 
 fn within(p: &Parameter, v: f64) -> Result<(), String> {
-    let (lo, hi) = p.range;
-    if v.is_finite() && v > lo && v <= hi {
-        Ok(())
-    } else {
-        Err(format!(
-            "{} {v} {unit} is outside {} … {hi} {unit}",
+    let limit =
+        limits::limit(p.scene_key).ok_or_else(|| format!("{} has no limit", p.scene_key))?;
+    if !limit.contains(v) {
+        return Err(format!(
+            "{} {v} {} is outside {} ({})",
             p.label,
-            lo.max(0.0),
-            unit = p.unit
-        ))
+            p.unit,
+            limit.describe(),
+            limit.reason
+        ));
     }
+    // A control changes a running, grinding process: its wheel must turn.
+    if p.scene_key == "wheel.speed_m_per_s" && v <= 0.0 {
+        return Err(format!(
+            "{} must be > 0 while grinding, got {v} {}",
+            p.label, p.unit
+        ));
+    }
+    Ok(())
 }
 
 impl Control {

@@ -6,6 +6,7 @@
 //! values and our additions live. Errors name the file, the line and the key.
 
 mod control;
+pub mod limits;
 mod validate;
 
 pub use control::{Control, ControlState, Event, PARAMETERS, Parameter, recorded_scene};
@@ -275,8 +276,8 @@ impl Origins {
     pub(crate) fn key_error(&self, key: &str, message: impl Into<String>) -> SceneError {
         SceneError::Key {
             location: self.location(key),
-            key: key.to_string(),
-            message: message.into(),
+            key: shorten_to(key, MAX_KEY_CHARS),
+            message: shorten(&message.into()),
         }
     }
 }
@@ -331,19 +332,86 @@ impl Scene {
     }
 }
 
-fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].matches('\n').count() + 1
+/// The largest scene file read (1 MiB): the shipped scenes are a few kilobytes.
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+/// The longest `extends` chain followed.
+pub const MAX_EXTENDS_DEPTH: usize = 16;
+/// Keys are shortened to this many characters in errors, and messages (which may
+/// quote a key, or list the keys expected) to four times as many.
+const MAX_KEY_CHARS: usize = 100;
+
+/// `s`, cut to `max` characters with an ellipsis: a hostile file's megabyte key is
+/// not echoed back.
+fn shorten_to(s: &str, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        Some((at, _)) => format!("{}… ({} characters)", &s[..at], s.chars().count()),
+        None => s.to_string(),
+    }
+}
+
+fn shorten(s: &str) -> String {
+    shorten_to(s, 4 * MAX_KEY_CHARS)
+}
+
+/// The start offset of every line, for line numbers in linear time.
+struct Lines(Vec<usize>);
+
+impl Lines {
+    fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        Self(starts)
+    }
+    /// The 1-based line that holds `offset`.
+    fn of(&self, offset: usize) -> usize {
+        self.0.partition_point(|&start| start <= offset).max(1)
+    }
+}
+
+/// Reads a scene file: a regular file (not a FIFO or a device, which could block or
+/// never end) of at most [`MAX_SCENE_BYTES`].
+fn read_scene(file: &Path) -> Result<String, SceneError> {
+    use std::io::Read;
+    let read_error = |cause: std::io::Error| SceneError::Read {
+        file: file.to_path_buf(),
+        cause,
+    };
+    let meta = std::fs::metadata(file).map_err(read_error)?;
+    if !meta.is_file() {
+        return Err(read_error(std::io::Error::other(
+            "not a regular file (a scene is a TOML file)",
+        )));
+    }
+    if meta.len() > MAX_SCENE_BYTES {
+        return Err(read_error(std::io::Error::other(format!(
+            "{} bytes, more than the {MAX_SCENE_BYTES} a scene may have",
+            meta.len()
+        ))));
+    }
+    let mut text = String::new();
+    std::fs::File::open(file)
+        .map_err(read_error)?
+        .take(MAX_SCENE_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(read_error)?;
+    if text.len() as u64 > MAX_SCENE_BYTES {
+        return Err(read_error(std::io::Error::other(format!(
+            "more than the {MAX_SCENE_BYTES} bytes a scene may have"
+        ))));
+    }
+    Ok(text)
 }
 
 /// Records the line of every `section.key` in one file.
 fn record_origins(file: &Path, text: &str, origins: &mut Origins) -> Result<(), SceneError> {
     use toml::de::{DeTable, DeValue};
+    let lines = Lines::new(text);
     let doc = DeTable::parse(text).map_err(|e| SceneError::Syntax {
         file: file.to_path_buf(),
-        line: e.span().map_or(1, |s| line_of(text, s.start)),
-        message: e.message().trim().to_string(),
+        line: e.span().map_or(1, |s| lines.of(s.start)),
+        message: shorten(e.message().trim()),
     })?;
-    fn walk(prefix: &str, table: &DeTable<'_>, file: &Path, text: &str, origins: &mut Origins) {
+    fn walk(prefix: &str, table: &DeTable<'_>, file: &Path, lines: &Lines, origins: &mut Origins) {
         for (key, value) in table {
             let path = if prefix.is_empty() {
                 key.get_ref().to_string()
@@ -354,15 +422,15 @@ fn record_origins(file: &Path, text: &str, origins: &mut Origins) -> Result<(), 
                 path.clone(),
                 Origin {
                     file: file.to_path_buf(),
-                    line: line_of(text, key.span().start),
+                    line: lines.of(key.span().start),
                 },
             );
             if let DeValue::Table(inner) = value.get_ref() {
-                walk(&path, inner, file, text, origins);
+                walk(&path, inner, file, lines, origins);
             }
         }
     }
-    walk("", doc.get_ref(), file, text, origins);
+    walk("", doc.get_ref(), file, &lines, origins);
     Ok(())
 }
 
@@ -372,29 +440,38 @@ fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
     let mut seen: Vec<PathBuf> = Vec::new();
     let mut next = Some(path.to_path_buf());
     while let Some(file) = next.take() {
-        let text = std::fs::read_to_string(&file).map_err(|cause| SceneError::Read {
-            file: file.clone(),
-            cause,
-        })?;
+        let text = read_scene(&file)?;
         let mut origins = Origins::default();
         record_origins(&file, &text, &mut origins)?;
         let mut table: toml::Table = toml::from_str(&text).map_err(|e| SceneError::Syntax {
             file: file.clone(),
-            line: e.span().map_or(1, |s| line_of(&text, s.start)),
-            message: e.message().trim().to_string(),
+            line: e.span().map_or(1, |s| Lines::new(&text).of(s.start)),
+            message: shorten(e.message().trim()),
         })?;
-        seen.push(file.clone());
+        // Cycles are found by canonical path, so that `../dir/a.toml` and `a.toml` are
+        // the same file.
+        seen.push(std::fs::canonicalize(&file).unwrap_or_else(|_| file.clone()));
         if let Some(base) = table.remove("extends") {
             let line = origins.map.remove("extends").map_or(1, |o| o.line);
-            let Some(base) = base.as_str() else {
-                return Err(SceneError::Key {
-                    location: format!("{}:{line}: ", file.display()),
-                    key: "extends".into(),
-                    message: "must be a file name (a string)".into(),
-                });
+            let bad = |message: &str| SceneError::Key {
+                location: format!("{}:{line}: ", file.display()),
+                key: "extends".into(),
+                message: message.into(),
             };
+            let Some(base) = base.as_str() else {
+                return Err(bad("must be a file name (a string)"));
+            };
+            if base.trim().is_empty() {
+                return Err(bad("must name a file, got an empty string"));
+            }
+            if seen.len() >= MAX_EXTENDS_DEPTH {
+                return Err(bad(&format!(
+                    "the chain of `extends` is longer than {MAX_EXTENDS_DEPTH} files"
+                )));
+            }
             let base = file.parent().unwrap_or(Path::new(".")).join(base);
-            if seen.contains(&base) {
+            let canonical = std::fs::canonicalize(&base).unwrap_or_else(|_| base.clone());
+            if seen.contains(&canonical) {
                 return Err(SceneError::ExtendsCycle {
                     file,
                     line,

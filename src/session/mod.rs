@@ -16,9 +16,29 @@ pub const QUEUE_FRAMES: usize = 8192;
 pub enum SessionError<E: std::error::Error + 'static> {
     #[error(transparent)]
     Sim(#[from] SimError),
-    /// The consumer failed (the simulation was let finish).
+    /// The consumer failed; the simulation was let finish, and what it computed is
+    /// here, so that nothing is lost with the recording.
     #[error(transparent)]
-    Consumer(E),
+    Consumer(ConsumerFailed<E>),
+}
+
+/// A consumer's error, with the finished simulation's results.
+#[derive(Debug)]
+pub struct ConsumerFailed<E> {
+    pub error: E,
+    pub streamed: Box<Streamed>,
+}
+
+impl<E: std::error::Error> std::fmt::Display for ConsumerFailed<E> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&self.error, f)
+    }
+}
+
+impl<E: std::error::Error + 'static> std::error::Error for ConsumerFailed<E> {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.error.source()
+    }
 }
 
 /// Runs `scene` in a simulation thread and hands its frames to `consume` on this
@@ -40,8 +60,13 @@ pub fn run<E: std::error::Error + 'static>(
         Ok(result) => result?,
         Err(panic) => std::panic::resume_unwind(panic),
     };
-    consumed.map_err(SessionError::Consumer)?;
-    Ok(streamed)
+    match consumed {
+        Ok(()) => Ok(streamed),
+        Err(error) => Err(SessionError::Consumer(ConsumerFailed {
+            error,
+            streamed: Box::new(streamed),
+        })),
+    }
 }
 
 #[cfg(test)]
@@ -96,6 +121,14 @@ mod tests {
             let _ = rx.recv();
             Err(GaveUp)
         });
-        assert!(matches!(result, Err(SessionError::Consumer(GaveUp))));
+        match result {
+            Err(SessionError::Consumer(failed)) => {
+                assert!(matches!(failed.error, GaveUp));
+                // The simulation ran to its end all the same.
+                assert_eq!(failed.streamed.metrics.len(), 1);
+                assert!(failed.streamed.interrupted_at_s.is_none());
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -237,7 +237,7 @@ pub fn stream(
         if let Some((commands, status)) = &opts.commands {
             for command in commands.try_iter() {
                 match command {
-                    Command::Control(c) => match refuse(&c, lanes.len()) {
+                    Command::Control(c) => match refuse(&c, &lanes) {
                         Some(why) => message = Some(why),
                         None => {
                             message = None;
@@ -356,17 +356,24 @@ pub fn stream(
     })
 }
 
-/// Why a control cannot be applied to these runs, if it cannot.
-fn refuse(control: &Control, lanes: usize) -> Option<String> {
+/// Why a control cannot be applied to these runs, if it cannot: out of its range,
+/// or giving a scene the model refuses (an exciter frequency the step cannot
+/// resolve, say).
+fn refuse(control: &Control, lanes: &[Lane]) -> Option<String> {
     if let Err(why) = control.check() {
         return Some(why);
     }
-    if lanes > 1 && matches!(control, Control::Vibration(_)) {
+    if lanes.len() > 1 && matches!(control, Control::Vibration(_)) {
         return Some(
             "compare mode runs both modes already; switch the vibration in a single run".into(),
         );
     }
-    None
+    lanes.iter().find_map(|l| {
+        let (mut scene, mut mode) = (l.sim.scene().clone(), l.sim.mode());
+        control.apply(&mut scene, &mut mode);
+        scene.mode = mode;
+        super::validate(&scene).err().map(|e| e.to_string())
+    })
 }
 
 fn status_of(

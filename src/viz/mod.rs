@@ -51,6 +51,22 @@ pub enum VizError {
     Url(String),
 }
 
+/// Why `file` cannot be written, if it cannot: rerun's file writer reports only that
+/// it stopped, so a probe of the same size class in the same folder finds the cause
+/// (a full disk, a folder gone, no permission).
+pub fn file_problem(file: &Path) -> Option<std::io::Error> {
+    use std::io::Write as _;
+    let folder = file
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let probe = folder.join(format!(".vibrogrind-probe-{}", std::process::id()));
+    let result = std::fs::File::create(&probe)
+        .and_then(|mut f| f.write_all(&[0u8; 1 << 16]).and_then(|()| f.sync_all()));
+    let _ = std::fs::remove_file(&probe);
+    result.err()
+}
+
 fn log_error(e: rerun::RecordingStreamError) -> VizError {
     VizError::Log(e)
 }

@@ -1,0 +1,119 @@
+//! Output that cannot be written: a closed pipe, a full device, a full disk under a
+//! recording. Nothing panics, each failure is one line naming what and why, and
+//! what was computed is still reported.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::io::Read;
+use std::process::{Command, Stdio};
+
+use common::root;
+
+fn vibrogrind() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_vibrogrind"));
+    c.current_dir(root());
+    c
+}
+
+/// A reader that stops after a few bytes: the writer meets a broken pipe and ends
+/// quietly with the status of SIGPIPE.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    for args in [
+        vec![
+            "summary",
+            "scenes/paper-conventional.toml",
+            "--samples",
+            "/dev/stdout",
+        ],
+        vec![
+            "stability",
+            "scenes/paper-conventional.toml",
+            "--csv",
+            "/dev/stdout",
+        ],
+    ] {
+        let mut child = vibrogrind()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut head = [0u8; 64];
+        child.stdout.take().unwrap().read_exact(&mut head).unwrap();
+        // The pipe closes here, with megabytes still to come.
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_full_standard_output_is_one_line_naming_the_cause() {
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("skipped: no /dev/full here");
+        return;
+    };
+    for args in [
+        vec!["check", "scenes/paper-conventional.toml"],
+        vec!["summary", "scenes/paper-conventional.toml", "--json"],
+        vec!["bench", "scenes/paper-conventional.toml", "--repeat", "1"],
+    ] {
+        let out = vibrogrind()
+            .args(&args)
+            .stdout(full.try_clone().unwrap())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output") && err.contains("No space left"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// A recording onto a disk that fills up: the run still ends with its metrics, the
+/// error names the file and the cause, and the part written is kept as `.partial`.
+/// Needs a small tmpfs (root); skipped with a message where none can be mounted.
+#[cfg(feature = "viewer")]
+#[test]
+fn a_full_disk_under_a_recording_names_the_file_and_keeps_the_part() {
+    let dir = std::env::temp_dir().join(format!("vibrogrind-full-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+        .arg(&dir)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root)");
+        let _ = std::fs::remove_dir(&dir);
+        return;
+    }
+    let file = dir.join("run.rrd");
+    let out = vibrogrind()
+        .args(["run", "scenes/paper-compare.toml", "--save"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let _ = Command::new("umount").arg(&dir).status();
+    let _ = std::fs::remove_dir(&dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.contains(&format!("cannot write {}", file.display()))
+            && last.contains("No space left on device")
+            && last.contains("run.rrd.partial"),
+        "{err}"
+    );
+    // The metrics of the run were still reported.
+    assert!(err.contains("conventional: mean F_n"), "{err}");
+}
