@@ -102,7 +102,20 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
     let (streamed, sink_error) = match streamed {
         Ok(streamed) => (streamed, None),
         Err(session::SessionError::Consumer(failed)) => (*failed.streamed, Some(failed.error)),
-        Err(e) => return Err(e.into()),
+        Err(e) => {
+            // The recording up to the failure is finished when the stream closes.
+            drop(recording.stream);
+            let e = anyhow::Error::new(e);
+            return Err(match &recording.file {
+                Some(f) => {
+                    anyhow::anyhow!(
+                        "{e:#}; the recording up to there is saved in {}",
+                        f.display()
+                    )
+                }
+                None => e,
+            });
+        }
     };
     if let Some(file) = &args.record_controls {
         let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());

@@ -726,6 +726,16 @@ impl Model {
         self.in_contact && self.workpiece_regeneration
     }
 
+    /// Runs `f` (an extra evaluation, such as a plausibility check's sample) and puts
+    /// the contact solve's warm start back as it was, so that the run's own solves
+    /// and their last bits do not depend on whether it was looked at.
+    pub fn preserving_warm_start<T>(&self, f: impl FnOnce() -> T) -> T {
+        let warm = self.warm.get();
+        let out = f();
+        self.warm.set(warm);
+        out
+    }
+
     /// A new set depth for the current pass (a depth change, or the first pass).
     pub fn change_set_depth(&mut self, depth_m: f64) {
         self.set_depth_m = depth_m;

@@ -48,6 +48,47 @@ pub enum SimError {
         #[source]
         source: SolverError,
     },
+    /// The run left what the scene makes plausible; it is stopped, not reported.
+    #[error(
+        "{mode} run stopped at t = {t_s:.6} s: {what}; state norm {state_norm:.3e}, largest coordinate {largest}; look first at `{suspect}`"
+    )]
+    Diverged {
+        mode: &'static str,
+        t_s: f64,
+        what: String,
+        state_norm: f64,
+        largest: String,
+        suspect: &'static str,
+    },
+}
+
+/// The coordinates' names, for messages: `q` then `q̇`.
+const STATE_NAMES: [&str; NY] = [
+    "u1", "u2", "z2", "α2y", "x4", "z4", "α4z", "α4x", "u̇1", "u̇2", "ż2", "α̇2y", "ẋ4", "ż4", "α̇4z",
+    "α̇4x",
+];
+
+/// Steps between the plausibility checks of a run (a sample costs one evaluation).
+const GUARD_EVERY: u64 = 64;
+
+/// What a run of a scene may reach: a force or a depth a hundred times what the
+/// scene's own set depth gives is a run that has gone wrong, not a result.
+#[derive(Debug, Clone, Copy)]
+struct Guard {
+    force_n: f64,
+    depth_m: f64,
+}
+
+impl Guard {
+    fn new(scene: &Scene, model: &Model) -> Self {
+        let depth = (scene.process.depth_of_cut_mm * 1e-3).max(1e-6);
+        let feed = scene.process.feed_m_per_min / 60.0;
+        let force = model.law().force(feed, depth).max(1.0);
+        Self {
+            force_n: 1e3 * force,
+            depth_m: 100.0 * depth,
+        }
+    }
 }
 
 /// Everything the model says about one instant, in SI units. Feed coordinates are
@@ -157,6 +198,7 @@ pub struct Simulation {
     scheduled: Vec<(f64, Control)>,
     /// Every change applied, with the time it took effect.
     applied: Vec<Event>,
+    guard: Guard,
 }
 
 /// Loads a scene file and checks it as the simulation needs it: the scene's own checks
@@ -212,7 +254,9 @@ impl Simulation {
         // Stable sort: events at the same time keep the file's order; pop from the end.
         scheduled.sort_by(|a, b| a.0.total_cmp(&b.0));
         scheduled.reverse();
+        let guard = Guard::new(scene, solver.system());
         Ok(Self {
+            guard,
             solver,
             scene: scene.clone(),
             mode,
@@ -259,10 +303,76 @@ impl Simulation {
     }
 
     fn error(&self, source: crate::solver::SolverError) -> SimError {
-        SimError::Solver {
-            mode: self.mode.name(),
-            source,
+        match source {
+            SolverError::NonFinite { t } => {
+                self.diverged(t, "the state is no longer finite".into())
+            }
+            source => SimError::Solver {
+                mode: self.mode.name(),
+                source,
+            },
         }
+    }
+
+    /// The run stopped at `t`, with the last state it had and where to look.
+    fn diverged(&self, t: f64, what: String) -> SimError {
+        let y = self.solver.y();
+        let norm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let (i, v) = y
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .map_or((0, 0.0), |(i, &v)| (i, v));
+        let p = &self.scene.process;
+        let f_max = self
+            .model()
+            .structure()
+            .natural_frequencies_hz()
+            .into_iter()
+            .fold(0.0, f64::max);
+        // The likeliest culprit: a tangential force larger than the normal one, a
+        // step near the limit of the fastest mode, else the cut itself.
+        let suspect = if p.force_ratio > 1.0 {
+            "process.force_ratio"
+        } else if self.scene.solver.step_s * 2.0 * std::f64::consts::PI * f_max > 0.5 {
+            "solver.step_s"
+        } else {
+            "process.depth_of_cut_mm"
+        };
+        SimError::Diverged {
+            mode: self.mode.name(),
+            t_s: t,
+            what,
+            state_norm: norm,
+            largest: format!("{} = {v:.3e}", STATE_NAMES[i]),
+            suspect,
+        }
+    }
+
+    /// Stops a run whose force or depth has left the plausible, or whose state is
+    /// not finite.
+    fn check_plausible(&self) -> Result<(), SimError> {
+        let s = self.model().preserving_warm_start(|| self.sample());
+        let t = s.t_s;
+        if !s.f_n_n.is_finite() || s.f_n_n > self.guard.force_n {
+            return Err(self.diverged(
+                t,
+                format!(
+                    "F_n = {:.3e} N, beyond the {:.3e} N a thousand times the set depth's force would give",
+                    s.f_n_n, self.guard.force_n
+                ),
+            ));
+        }
+        if !s.depth_m.is_finite() || s.depth_m > self.guard.depth_m {
+            return Err(self.diverged(
+                t,
+                format!(
+                    "the depth of cut {:.3e} m is beyond a hundred times the set depth",
+                    s.depth_m
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Whether the run has no action of its own pending at this instant (a pass start
@@ -337,6 +447,9 @@ impl Simulation {
         };
         self.solver.step(target).map_err(|e| self.error(e))?;
         self.at_pass_start = self.solver.t() == next_pass && target < t_end;
+        if self.solver.stats().accepted_steps.is_multiple_of(GUARD_EVERY) || self.done() {
+            self.check_plausible()?;
+        }
         Ok(())
     }
 
