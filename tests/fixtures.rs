@@ -80,7 +80,8 @@ fn every_shipped_scene_gives_the_metrics_of_its_fixture() {
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .expect("scenes/")
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n.ends_with(".toml"))
+        // Hidden files are not shipped scenes (the fuzz test's mutants, while it runs).
+        .filter(|n| n.ends_with(".toml") && !n.starts_with('.'))
         .collect();
     names.sort();
     assert!(names.len() >= 8, "{names:?}");

@@ -322,3 +322,53 @@ fn sigterm_to_a_saving_run_leaves_a_recording_that_verifies() {
     );
     assert!(!series(&load(&file), "plots/f_n/conventional").is_empty());
 }
+
+/// A "viewer" that accepts the connection and never answers: the run does not wait
+/// for it. It ends with exit 0, one warning about the viewer, its metrics, and a file
+/// copy that verifies.
+#[test]
+fn a_stalled_viewer_never_holds_up_the_run_or_its_copy() {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        let mut held = Vec::new();
+        for stream in listener.incoming().flatten() {
+            held.push(stream);
+        }
+    });
+    let dir = temp("stalled");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("short.toml"),
+        format!(
+            "extends = \"{}\"\nt_end_s = 0.3\n",
+            root().join("scenes/paper-compare.toml").display()
+        ),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
+        .args([
+            "run",
+            "short.toml",
+            "--speed",
+            "max",
+            "--no-controls",
+            "--connect",
+        ])
+        .arg(format!("rerun+http://127.0.0.1:{port}/proxy"))
+        .current_dir(&dir)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(err.matches("viewer").count(), 1, "{err}");
+    assert!(err.contains("conventional: mean F_n"), "{err}");
+    let copy = dir.join("recordings/short.rrd");
+    assert!(
+        verify(&copy),
+        "rerun rrd verify failed on {}",
+        copy.display()
+    );
+    assert!(!series(&load(&copy), "plots/f_n/vibratory").is_empty());
+}

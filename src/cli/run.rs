@@ -129,7 +129,13 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
             file.display()
         );
     }
+    let viewer_dropped = recording.viewer_dropped();
     drop(recording.stream);
+    if viewer_dropped > 0 {
+        eprintln!(
+            "vibrogrind: the viewer fell behind or went away; {viewer_dropped} messages did not reach it (the file copy has them all)"
+        );
+    }
     let sink_failure =
         sink_error.and_then(|e| sink_failure(&target, recording.file.as_deref(), &e));
     for m in &streamed.metrics {
@@ -180,10 +186,15 @@ fn sink_failure(
     let Some(file) = file else {
         return Some(anyhow::anyhow!("the recording failed: {error}"));
     };
+    let why: Vec<String> =
+        std::iter::successors(Some(error as &dyn std::error::Error), |e| e.source())
+            .map(ToString::to_string)
+            .collect();
     match viz::file_problem(file) {
         None if viewer => {
             eprintln!(
-                "vibrogrind: lost the viewer ({error}); the run went on and its copy is in {}",
+                "vibrogrind: lost the viewer ({}); the run went on and its copy is in {}",
+                why.join(": "),
                 file.display()
             );
             None

@@ -447,7 +447,13 @@ impl Simulation {
         };
         self.solver.step(target).map_err(|e| self.error(e))?;
         self.at_pass_start = self.solver.t() == next_pass && target < t_end;
-        if self.solver.stats().accepted_steps.is_multiple_of(GUARD_EVERY) || self.done() {
+        if self
+            .solver
+            .stats()
+            .accepted_steps
+            .is_multiple_of(GUARD_EVERY)
+            || self.done()
+        {
             self.check_plausible()?;
         }
         Ok(())

@@ -2,6 +2,7 @@
 //! (a spawned or running viewer, a file, or standard output), and its logger turns
 //! the simulation's plain [`Frame`]s into the 3D machine, the plots and the text.
 
+mod detached;
 mod layout;
 mod machine;
 mod plots;
@@ -92,6 +93,18 @@ pub struct Recording {
     pub file: Option<PathBuf>,
     /// Set when the viewer could not be reached and the recording only goes to file.
     pub fallback: Option<String>,
+    /// Messages the viewer did not get because it fell behind or went away (live
+    /// runs only; the file copy has them all).
+    pub viewer_dropped: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
+}
+
+impl Recording {
+    /// How many messages the viewer missed.
+    pub fn viewer_dropped(&self) -> u64 {
+        self.viewer_dropped
+            .as_ref()
+            .map_or(0, |d| d.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 /// Opens the recording for `modes`, with the default layout. A viewer that cannot be
@@ -105,6 +118,7 @@ pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
             stream: builder().save(path)?,
             file: Some(path.to_path_buf()),
             fallback,
+            viewer_dropped: None,
         })
     };
     let live = |url: &str, copy: &Path| -> Result<Recording, VizError> {
@@ -115,10 +129,21 @@ pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
             path: copy.to_path_buf(),
             cause,
         })?;
+        // The viewer gets its own thread and queue: a stalled or dead viewer must
+        // never hold up the run or its file copy.
+        let viewer = detached::Detached::new(rerun::sink::GrpcSink::new(uri));
+        let viewer_dropped = Some(viewer.dropped());
+        // rerun's tuple of sinks admits only its own kinds; a MultiSink takes any.
+        let stream = builder().buffered()?;
+        stream.set_sink(Box::new(rerun::sink::MultiSink::new(vec![
+            Box::new(viewer),
+            Box::new(file),
+        ])));
         Ok(Recording {
-            stream: builder().set_sinks((rerun::sink::GrpcSink::new(uri), file))?,
+            stream,
             file: Some(copy.to_path_buf()),
             fallback: None,
+            viewer_dropped,
         })
     };
     match target {
@@ -127,6 +152,7 @@ pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
             stream: builder().stdout()?,
             file: None,
             fallback: None,
+            viewer_dropped: None,
         }),
         Target::Spawn { copy } => {
             let opts = rerun::SpawnOptions::default();
