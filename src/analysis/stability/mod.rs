@@ -545,30 +545,14 @@ fn newton(d: impl Fn(C64) -> C64, s0: C64) -> (C64, f64) {
     (s, d(s).norm())
 }
 
-/// The workpiece-loop roots next to the chatter frequency: for each branch k the
-/// root of `e^{sτ_p} = P(s)` near `s = (ln P(iω_k) + i·2πk)/τ_p`, polished by Newton
-/// on D(s). Sorted by growth rate, fastest first.
+/// The workpiece-loop roots next to the chatter frequency: the root nearest each of
+/// the branch frequencies k/τ_p around it ([`root_near`]), fastest first.
 fn roots(process: &Process, chatter_hz: f64) -> Vec<Root> {
     let tau = process.workpiece_delay_s;
     let k0 = (chatter_hz * tau).round() as i64;
     let mut out: Vec<Root> = (k0 - 4..=k0 + 4)
         .filter(|&k| k > 0)
-        .filter_map(|k| {
-            let mut s = C64::new(0.0, 2.0 * PI * k as f64 / tau);
-            // Fixed point s = (Log P(s) + 2πik)/τ_p: P varies slowly over 1/τ_p, so a
-            // few iterations land next to the root.
-            for _ in 0..5 {
-                let p = process.pass_transfer(s);
-                s = C64::new(p.norm().ln(), p.arg() + 2.0 * PI * k as f64) / tau;
-            }
-            let (s, residual) = newton(|s| process.characteristic(s), s);
-            (residual < 1e-6 && s.is_finite()).then_some(Root {
-                re: s.re,
-                im: s.im,
-                frequency_hz: s.im / (2.0 * PI),
-                residual,
-            })
-        })
+        .filter_map(|k| root_near(process, k as f64 / tau).ok())
         .collect();
     out.sort_by(|a, b| b.re.total_cmp(&a.re));
     out.dedup_by(|a, b| (a.im - b.im).abs() < 1e-6 * b.im.abs().max(1.0));
