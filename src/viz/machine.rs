@@ -31,6 +31,13 @@ const GYRO_SCALE: f64 = 10.0;
 const MAX_ARROW_M: f64 = 0.12;
 /// Points per pass in the drawn surface profile.
 const SURFACE_POINTS_PER_PASS: f64 = 300.0;
+/// The growing profile of the current pass is logged each time it has gained this
+/// many points (and whole at the pass's end): logging all of it at every frame made
+/// each pass cost the square of its length, and a long recording's memory grow.
+const SURFACE_LOG_POINTS: usize = 25;
+/// Passes whose profiles are shown at once; older ones give way (their entities are
+/// reused), so that a long run does not make an entity per pass.
+const SURFACE_PASSES_SHOWN: u32 = 16;
 
 /// One machine of the recording (one mode).
 pub struct Machine {
@@ -53,6 +60,10 @@ pub struct Machine {
     set_depth_m: f64,
     surface: Vec<[f32; 3]>,
     next_surface_s: f64,
+    /// Points of the current profile already logged.
+    surface_logged: usize,
+    /// A finished pass's profile, to be logged whole with the next frame.
+    finished_surface: Option<(u32, Vec<[f32; 3]>)>,
 }
 
 fn v3(x: f64, y: f64, z: f64) -> [f32; 3] {
@@ -85,6 +96,8 @@ impl Machine {
             set_depth_m: 0.0,
             surface: Vec::new(),
             next_surface_s: 0.0,
+            surface_logged: 0,
+            finished_surface: None,
         }
     }
 
@@ -238,11 +251,15 @@ impl Machine {
     /// Adds the sample to the surface profile being ground.
     pub fn record_surface(&mut self, s: &Sample) {
         if self.surface_pass != Some(s.pass) {
-            if self.surface_pass.is_some() {
+            if let Some(pass) = self.surface_pass {
                 self.cut_before_pass_m += self.set_depth_m;
+                if self.surface.len() > 1 {
+                    self.finished_surface = Some((pass, std::mem::take(&mut self.surface)));
+                }
             }
             self.surface_pass = Some(s.pass);
             self.surface.clear();
+            self.surface_logged = 0;
             self.next_surface_s = 0.0;
         }
         // The set depth in force now: a live change of the depth moves the level.
@@ -264,7 +281,11 @@ impl Machine {
     }
 
     /// Logs the moving parts at the sample's time.
-    pub fn log_frame(&self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
+    pub fn log_frame(
+        &mut self,
+        rec: &RecordingStream,
+        s: &Sample,
+    ) -> Result<(), RecordingStreamError> {
         let e = self.exaggeration;
         let q = &s.q;
         rec.set_duration_secs("sim_time", s.t_s);
@@ -295,15 +316,32 @@ impl Machine {
             self.path("spindle/wheel/rotor"),
             &Transform3D::from_rotation(Quat::from_rotation_y(s.wheel_angle_rad as f32)),
         )?;
-        if self.surface.len() > 1 {
-            rec.log(
-                self.path(&format!("table/osc/surface/pass_{}", s.pass)),
-                &LineStrips3D::new([self.surface.clone()])
-                    .with_radii([0.0012])
-                    .with_colors([shade(self.mode, 0.6 + 0.1 * (s.pass % 5) as f32)]),
-            )?;
+        if let Some((pass, profile)) = self.finished_surface.take() {
+            self.log_surface(rec, pass, profile)?;
+        }
+        if self.surface.len() > 1 && self.surface.len() >= self.surface_logged + SURFACE_LOG_POINTS
+        {
+            self.surface_logged = self.surface.len();
+            self.log_surface(rec, s.pass, self.surface.clone())?;
         }
         self.log_forces(rec, s)
+    }
+
+    fn log_surface(
+        &self,
+        rec: &RecordingStream,
+        pass: u32,
+        profile: Vec<[f32; 3]>,
+    ) -> Result<(), RecordingStreamError> {
+        rec.log(
+            self.path(&format!(
+                "table/osc/surface/pass_{}",
+                pass % SURFACE_PASSES_SHOWN
+            )),
+            &LineStrips3D::new([profile])
+                .with_radii([0.0012])
+                .with_colors([shade(self.mode, 0.6 + 0.1 * (pass % 5) as f32)]),
+        )
     }
 
     fn log_forces(&self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
