@@ -287,7 +287,7 @@ pub fn log_session(
                     lane.next_geometry_s = sample.t_s + 1.0 / opts.geometry_fps;
                     lane.machine.log_frame(rec, &sample).map_err(log_error)?;
                 }
-                if lane.series.len() >= plots::BATCH {
+                if lane.series.due() {
                     lane.series.flush(rec).map_err(log_error)?;
                 }
             }

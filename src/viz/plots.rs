@@ -5,8 +5,13 @@ use rerun::{RecordingStream, Scalars, TimeColumn};
 use crate::scene::Mode;
 use crate::sim::{LiveStats, Sample};
 
-/// Samples gathered before a batch goes out.
-pub const BATCH: usize = 1000;
+/// Samples gathered before a batch goes out, at most: every batch is a chunk of the
+/// recording, and each chunk costs memory until the file's footer is written, so a
+/// run at full speed sends few, large ones.
+pub const BATCH: usize = 8000;
+/// A batch goes out after this much wall time at the latest, so that a live viewer's
+/// plots follow the run closely.
+pub const BATCH_WALL: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// One plotted quantity: entity name, legend with unit, and its value in a sample.
 pub struct Quantity {
@@ -76,6 +81,8 @@ pub struct Series {
     mean: Vec<f64>,
     beta_times: Vec<f64>,
     beta: Vec<f64>,
+    /// When the last batch went out.
+    flushed: std::time::Instant,
 }
 
 impl Series {
@@ -90,11 +97,13 @@ impl Series {
             mean: Vec::with_capacity(BATCH),
             beta_times: Vec::new(),
             beta: Vec::new(),
+            flushed: std::time::Instant::now(),
         }
     }
 
-    pub fn len(&self) -> usize {
-        self.times.len()
+    /// Whether a batch is due: [`BATCH`] samples, or [`BATCH_WALL`] since the last.
+    pub fn due(&self) -> bool {
+        self.times.len() >= BATCH || self.flushed.elapsed() >= BATCH_WALL
     }
 
     /// Buffers a sample and the stream's live figures at it.
@@ -111,6 +120,7 @@ impl Series {
     }
 
     pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {
+        self.flushed = std::time::Instant::now();
         if !self.times.is_empty() {
             let time = || TimeColumn::new_duration_secs("sim_time", self.times.iter().copied());
             for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
