@@ -117,3 +117,35 @@ fn a_full_disk_under_a_recording_names_the_file_and_keeps_the_part() {
     // The metrics of the run were still reported.
     assert!(err.contains("conventional: mean F_n"), "{err}");
 }
+
+/// `bench --json` names its figures as `summary --json` does, where they exist.
+#[test]
+fn bench_json_uses_the_summary_key_names() {
+    let out = vibrogrind()
+        .args([
+            "bench",
+            "scenes/paper-conventional.toml",
+            "--json",
+            "--repeat",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let bench: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = vibrogrind()
+        .args(["summary", "scenes/paper-conventional.toml", "--json"])
+        .output()
+        .unwrap();
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["steps", "rhs_evaluations"] {
+        assert!(bench[key].as_u64().is_some_and(|n| n > 0), "{key}: {bench}");
+        assert_eq!(bench[key], summary[key], "{key}");
+    }
+    for key in ["wall_s", "realtime_factor", "ns_per_rhs_evaluation"] {
+        assert!(
+            bench[key].as_f64().is_some_and(|v| v > 0.0),
+            "{key}: {bench}"
+        );
+    }
+}

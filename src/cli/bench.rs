@@ -12,13 +12,30 @@ use vibrogrind::sim::Simulation;
 
 use super::load;
 
-pub(super) fn bench(path: &Path, repeat: u32, stability: bool) -> Result<()> {
+/// What `bench` measures, with the key names `summary --json` uses where they exist.
+#[derive(serde::Serialize)]
+struct Bench {
+    scene: String,
+    mode: vibrogrind::scene::Mode,
+    sim_time_s: f64,
+    steps: u64,
+    rhs_evaluations: u64,
+    /// The median wall time of the timed runs, and the fastest.
+    wall_s: f64,
+    wall_s_min: f64,
+    repeats: u32,
+    realtime_factor: f64,
+    ns_per_rhs_evaluation: f64,
+    history_values: usize,
+}
+
+pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Result<()> {
     let scene = load(path)?;
     if stability {
         return bench_stability(&scene);
     }
-    let mut best = f64::INFINITY;
-    let mut steps = 0;
+    let mut walls = Vec::new();
+    let mut stats = None;
     let mut history = 0;
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
@@ -26,17 +43,44 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool) -> Result<()> {
         while !sim.done() {
             sim.advance()?;
         }
-        best = best.min(start.elapsed().as_secs_f64());
-        steps = sim.stats().accepted_steps;
+        walls.push(start.elapsed().as_secs_f64());
+        stats = Some(sim.stats());
         history = sim.history_len();
     }
-    say!("scene = {}", path.display())?;
-    say!("mode = {}", scene.mode.name())?;
-    say!("steps = {steps}")?;
-    say!("sim_time_s = {}", scene.t_end_s)?;
-    say!("wall_s = {best:.6}")?;
-    say!("realtime_factor = {:.1}", scene.t_end_s / best)?;
-    say!("history_values = {history}")?;
+    walls.sort_by(f64::total_cmp);
+    let median = walls[walls.len() / 2];
+    let stats = stats.unwrap_or_default();
+    let b = Bench {
+        scene: path.display().to_string(),
+        mode: scene.mode,
+        sim_time_s: scene.t_end_s,
+        steps: stats.accepted_steps,
+        rhs_evaluations: stats.rhs_evaluations,
+        wall_s: median,
+        wall_s_min: walls[0],
+        repeats: repeat.max(1),
+        realtime_factor: scene.t_end_s / median,
+        ns_per_rhs_evaluation: 1e9 * median / stats.rhs_evaluations.max(1) as f64,
+        history_values: history,
+    };
+    if json {
+        say!("{}", serde_json::to_string_pretty(&b)?)?;
+        return Ok(());
+    }
+    say!("scene = {}", b.scene)?;
+    say!("mode = {}", b.mode.name())?;
+    say!("steps = {}", b.steps)?;
+    say!("rhs_evaluations = {}", b.rhs_evaluations)?;
+    say!("sim_time_s = {}", b.sim_time_s)?;
+    say!(
+        "wall_s = {:.6} (median of {}; fastest {:.6})",
+        b.wall_s,
+        b.repeats,
+        b.wall_s_min
+    )?;
+    say!("realtime_factor = {:.1}", b.realtime_factor)?;
+    say!("ns_per_rhs_evaluation = {:.0}", b.ns_per_rhs_evaluation)?;
+    say!("history_values = {}", b.history_values)?;
     Ok(())
 }
 

@@ -183,9 +183,12 @@ enum Command {
     /// Time the simulation alone, without output.
     Bench {
         scene: PathBuf,
-        /// Number of timed runs; the fastest is reported.
+        /// Number of timed runs; the median is reported (and the fastest).
         #[arg(long, default_value_t = 5)]
         repeat: u32,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
         /// Time the stability analysis instead: a 100 × 100 conventional chart, a
         /// 20 × 20 vibratory chart and the twin-run validation of the scene.
         #[arg(long)]
@@ -293,7 +296,8 @@ pub fn main() -> Result<ExitCode> {
             scene,
             repeat,
             stability,
-        } => bench::bench(&scene, repeat, stability),
+            json,
+        } => bench::bench(&scene, repeat, stability, json),
         Command::Reproduce { out, quick, scenes } => reproduce::reproduce(&out, quick, &scenes),
     }
     .map(|()| ExitCode::SUCCESS)
