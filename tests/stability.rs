@@ -17,9 +17,7 @@ use vibrogrind::sim;
 use common::scene;
 
 fn vibratory(name: &str) -> Scene {
-    let mut s = scene(name);
-    s.mode = Mode::Vibratory;
-    s
+    scene(name).with_mode(Mode::Vibratory)
 }
 
 /// Seeded at the rightmost root, the twin runs measure its multiplier e^{s·τ_p}

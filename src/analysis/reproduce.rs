@@ -395,16 +395,8 @@ impl Plan {
 /// The processes of the report analysed, each checked by twin runs at its rightmost
 /// root, and the two charts.
 fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
-    let vib = |s: &Scene| {
-        let mut s = s.clone();
-        s.mode = Mode::Vibratory;
-        s
-    };
-    let conv = |s: &Scene| {
-        let mut s = s.clone();
-        s.mode = Mode::Conventional;
-        s
-    };
+    let vib = |s: &Scene| s.with_mode(Mode::Vibratory);
+    let conv = |s: &Scene| s.with_mode(Mode::Conventional);
     let processes = [
         ("paper, conventional", conv(&plan.base)),
         ("paper, vibratory 140 Hz", vib(&plan.base)),
@@ -415,9 +407,7 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
     let mut cases = Vec::new();
     for (name, scene) in processes {
         let analysis = stability::analyse(&scene, &stability::Options::default())?;
-        let f = analysis
-            .rightmost_root
-            .map_or(analysis.chatter_frequency_hz, |r| r.frequency_hz);
+        let f = analysis.rightmost_frequency_hz();
         let passes = if plan.quick { 14 } else { twin::PASSES };
         let skip = if plan.quick { 4 } else { twin::SKIP };
         let mut runs = twin::measure(&scene, scene.mode, &[f], twin::SEED_M, passes, skip)?;

@@ -88,10 +88,8 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Re
 /// vibratory chart and the twin-run validation, on the scene (both modes).
 fn bench_stability(scene: &vibrogrind::scene::Scene) -> Result<()> {
     let axis = |s: &str| -> Result<ChartAxis> { s.parse().map_err(anyhow::Error::msg) };
-    let mut conventional = scene.clone();
-    conventional.mode = Mode::Conventional;
-    let mut vibratory = scene.clone();
-    vibratory.mode = Mode::Vibratory;
+    let conventional = scene.with_mode(Mode::Conventional);
+    let vibratory = scene.with_mode(Mode::Vibratory);
     let start = Instant::now();
     let c = chart::chart(
         &conventional,
@@ -119,9 +117,7 @@ fn bench_stability(scene: &vibrogrind::scene::Scene) -> Result<()> {
     let start = Instant::now();
     for s in [&conventional, &vibratory] {
         let a = stability::analyse(s, &stability::Options::default())?;
-        let f = a
-            .rightmost_root
-            .map_or(a.chatter_frequency_hz, |r| r.frequency_hz);
+        let f = a.rightmost_frequency_hz();
         twin::measure(s, s.mode, &[f], twin::SEED_M, twin::PASSES, twin::SKIP)?;
     }
     say!(

@@ -17,15 +17,14 @@ pub mod twin;
 
 use std::f64::consts::PI;
 
-use nalgebra::{Complex, SVector};
+use nalgebra::Complex;
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::model::{self, Model, NQ, Structure, Vec8};
+use crate::model::{self, Model, Structure, Vec8};
 use crate::scene::{Mode, Scene};
 
 type C64 = Complex<f64>;
-type CVec8 = SVector<C64, NQ>;
 
 #[derive(Debug, Error, PartialEq)]
 pub enum StabilityError {
@@ -191,13 +190,14 @@ impl Process {
             .collect()
     }
 
-    fn response(&self, s: C64, input: &Vec8) -> CVec8 {
-        self.structure.response(s, input)
-    }
-
     /// H_n and H_x at `s`.
     pub fn receptances(&self, s: C64) -> Receptances {
-        let x = self.response(s, &self.force);
+        self.at_contact(s, &self.force)
+    }
+
+    /// The normal and feed-direction approach at the contact per unit of `input`.
+    fn at_contact(&self, s: C64, input: &Vec8) -> Receptances {
+        let x = self.structure.response(s, input);
         let dot = |out: &Vec8| -> C64 { out.iter().zip(x.iter()).map(|(&o, &xi)| xi * o).sum() };
         Receptances {
             normal: dot(&self.normal),
@@ -217,12 +217,7 @@ impl Process {
     /// The exciter's share of the normal and feed-direction approach per newton of
     /// F_w2 at `s`.
     fn exciter_receptances(&self, s: C64) -> Receptances {
-        let x = self.response(s, &self.exciter);
-        let dot = |out: &Vec8| -> C64 { out.iter().zip(x.iter()).map(|(&o, &xi)| xi * o).sum() };
-        Receptances {
-            normal: dot(&self.normal),
-            feed: dot(&self.feed),
-        }
+        self.at_contact(s, &self.exciter)
     }
 
     /// k̂(s) = k_p / (1 + c_v·s·H_x): the force per unit depth change, with the
@@ -340,6 +335,15 @@ pub struct Stability {
     pub harmonic: Option<harmonic::HarmonicSummary>,
     /// |P(iω)| over the grid (the LTI process at the operating point).
     pub spectrum: Vec<GainPoint>,
+}
+
+impl Stability {
+    /// Where a growing chatter shows: the rightmost root's frequency, or the gain's
+    /// peak if no root was found (the frequency twin runs are seeded at).
+    pub fn rightmost_frequency_hz(&self) -> f64 {
+        self.rightmost_root
+            .map_or(self.chatter_frequency_hz, |r| r.frequency_hz)
+    }
 }
 
 /// Options of one analysis.
