@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Records the shipped scenes headless and takes screenshots of the real Rerun viewer
-# (the pinned 0.36.3) under Xvfb, into screenshots/. Needs root for apt-get the first
+# (the pinned 0.36.3) under Xvfb, into screenshots/ (honours CARGO_TARGET_DIR). Needs root for apt-get the first
 # time. The viewer exits with status 102 after a screenshot ("Failed to take store
 # hub"), so success is judged by the PNG.
 set -euo pipefail
@@ -15,6 +15,7 @@ if ! command -v xvfb-run >/dev/null || ! command -v xdotool >/dev/null; then
   apt-get install -y -qq xvfb mesa-vulkan-drivers libvulkan1 libgl1-mesa-dri libegl1 xauth xdotool
 fi
 cargo build --release
+bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/vibrogrind")
 
 # A viewer already running on port 9876 would take the file and exit at once.
 if (exec 3<>/dev/tcp/127.0.0.1/9876) 2>/dev/null; then
@@ -36,12 +37,12 @@ shoot() { # shoot RECORDING PNG
 }
 
 for scene in paper-compare paper-conventional paper-vibratory lesson-switch-on-vibration; do
-  ./target/release/vibrogrind run "scenes/$scene.toml" --headless
+  "$bin" run "scenes/$scene.toml" --headless
   shoot "recordings/$scene.rrd" "screenshots/$scene.png"
 done
 
 # The stability chart: the gain per pass over work speed × exciter amplitude.
-./target/release/vibrogrind stability scenes/paper-vibratory.toml \
+"$bin" stability scenes/paper-vibratory.toml \
   --chart work_speed_m_per_min=1:19:19 --chart exciter_amplitude_um=0:30:16 \
   --out recordings/stability >/dev/null
 shoot recordings/stability/stability.rrd screenshots/stability-chart.png

@@ -27,6 +27,8 @@ mod reproduce;
 mod run;
 mod stability;
 mod summary;
+#[cfg(feature = "viewer")]
+mod view;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -134,6 +136,8 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Open a saved recording (.rrd) in the native viewer, or serve it to browsers.
+    View(ViewArgs),
     /// Run the paper's cases and write a report with plots, CSV files and one .rrd.
     Reproduce {
         /// Folder for report.md, the figures, the CSV files and reproduce.rrd.
@@ -230,6 +234,32 @@ struct RunArgs {
     /// Write the changes made during the run as a scene that replays it exactly.
     #[arg(long, value_name = "FILE.toml")]
     record_controls: Option<PathBuf>,
+    #[command(flatten)]
+    web: WebArgs,
+}
+
+/// Serving the viewer to browsers: with `--web`, or when no native viewer starts.
+#[derive(clap::Args)]
+struct WebArgs {
+    /// Serve the viewer to browsers from this process instead of a native viewer: open
+    /// the URL it prints, from any number of browsers. After the run it goes on
+    /// serving until Ctrl-C.
+    #[arg(long, conflicts_with_all = ["connect", "save", "stdout", "headless", "spawn"])]
+    web: bool,
+    /// The web page's port; the stream uses the next one.
+    #[arg(long, default_value_t = 9090)]
+    port: u16,
+    /// The address to serve on. Anything but loopback lets anyone on that network watch.
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: std::net::IpAddr,
+}
+
+#[derive(clap::Args)]
+struct ViewArgs {
+    /// The recording.
+    file: PathBuf,
+    #[command(flatten)]
+    web: WebArgs,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -299,6 +329,7 @@ pub fn main() -> Result<ExitCode> {
             json,
         } => bench::bench(&scene, repeat, stability, json),
         Command::Reproduce { out, quick, scenes } => reproduce::reproduce(&out, quick, &scenes),
+        Command::View(args) => view_recording(&args),
     }
     .map(|()| ExitCode::SUCCESS)
     .or_else(|e| match e.downcast_ref::<Interrupted>() {
@@ -338,6 +369,59 @@ fn run_scene(args: &RunArgs) -> Result<()> {
 fn run_scene(_: &RunArgs) -> Result<()> {
     anyhow::bail!(
         "this vibrogrind was built without the `viewer` feature, which `run` needs; build it with the default features (cargo build --release)"
+    )
+}
+
+/// The web options of the command line, warning when others can watch.
+#[cfg(feature = "web")]
+fn web_options(args: &WebArgs) -> vibrogrind::viz::web::WebOptions {
+    let opts = vibrogrind::viz::web::WebOptions {
+        bind: args.bind,
+        port: args.port,
+    };
+    if !opts.is_loopback() {
+        eprintln!(
+            "vibrogrind: warning: serving on {}: anyone who can reach this machine on that network can watch",
+            opts.bind
+        );
+    }
+    opts
+}
+
+/// Keeps the web viewer's servers up until Ctrl-C (or SIGTERM), so that a finished
+/// run or a file can still be watched and scrubbed.
+#[cfg(feature = "web")]
+fn serve_until_interrupted(_server: &vibrogrind::viz::web::WebServer) {
+    let stop = interrupt_flag();
+    while !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
+/// A flag that Ctrl-C, SIGTERM and SIGHUP set. Installed once per process; a second
+/// call gives the same flag.
+#[cfg(feature = "viewer")]
+fn interrupt_flag() -> std::sync::Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<std::sync::Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = std::sync::Arc::new(AtomicBool::new(false));
+        let set = std::sync::Arc::clone(&flag);
+        // Without a handler (one is already installed) Ctrl-C keeps its default meaning.
+        let _ = ctrlc::set_handler(move || set.store(true, Ordering::Relaxed));
+        flag
+    })
+    .clone()
+}
+
+#[cfg(feature = "viewer")]
+fn view_recording(args: &ViewArgs) -> Result<()> {
+    view::view(args)
+}
+
+#[cfg(not(feature = "viewer"))]
+fn view_recording(_: &ViewArgs) -> Result<()> {
+    anyhow::bail!(
+        "this vibrogrind was built without the `viewer` feature, which `view` needs; build it with the default features (cargo build --release)"
     )
 }
 

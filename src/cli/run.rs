@@ -1,8 +1,6 @@
 //! `vibrogrind run`: a scene in the viewer or into an .rrd file, with the control panel.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
 
@@ -41,29 +39,47 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
             url: url.clone(),
             copy,
         },
-        (None, None, false, false) => Target::Spawn { copy },
+        #[cfg(feature = "web")]
+        (None, None, false, false) if args.web.web => Target::Web {
+            web: super::web_options(&args.web),
+            copy,
+        },
+        (None, None, false, false) => Target::Spawn {
+            copy,
+            #[cfg(feature = "web")]
+            web: super::web_options(&args.web),
+        },
     };
-    let live = matches!(target, Target::Spawn { .. } | Target::Connect { .. });
+    #[cfg(not(feature = "web"))]
+    if args.web.web {
+        anyhow::bail!(
+            "this vibrogrind was built without the `web` feature, which `--web` needs; build it with the default features"
+        );
+    }
     let recording = viz::open(&target, &modes)?;
-    if let (Some(reason), Some(file)) = (&recording.fallback, &recording.file) {
-        eprintln!(
+    // A viewer is watching: the native one, or browsers.
+    let watched = match target {
+        Target::Save(_) | Target::Stdout => false,
+        _ => recording.fallback.is_none() || served(&recording).is_some(),
+    };
+    match (served(&recording), &recording.fallback, &recording.file) {
+        (Some(url), None, Some(file)) => eprintln!(
+            "vibrogrind: watch at {url} (any number of browsers; after the run it goes on serving until Ctrl-C); copy in {}",
+            file.display()
+        ),
+        (Some(url), Some(reason), Some(file)) => eprintln!(
+            "vibrogrind: {reason}; watch in a browser at {url} (served until Ctrl-C after the run), or `pip install rerun-sdk==0.36.3` for the native viewer; copy in {}",
+            file.display()
+        ),
+        (None, Some(reason), Some(file)) => eprintln!(
             "vibrogrind: {reason}; {}; saving the run to {} instead",
             viz::VIEWER_HINT,
             file.display()
-        );
+        ),
+        _ => {}
     }
-    let pace = if live && recording.fallback.is_none() {
-        args.speed
-    } else {
-        Pace::Max
-    };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // A second handler cannot be installed (tests run several in one process);
-        // Ctrl-C then keeps its default meaning.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let pace = if watched { args.speed } else { Pace::Max };
+    let stop = super::interrupt_flag();
     use std::io::IsTerminal;
     let panel =
         !args.no_controls && std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
@@ -74,7 +90,7 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         modes,
         pace,
         stop,
-        progress: (!panel && (!live || recording.fallback.is_some())).then(|| bar.progress()),
+        progress: (!panel && !watched).then(|| bar.progress()),
         commands: panel.then_some((command_rx, status_tx)),
     };
     let viz_opts = VizOptions {
@@ -130,6 +146,7 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         );
     }
     let viewer_dropped = recording.viewer_dropped();
+    // The file's footer is written here; the web viewer's servers stay up.
     drop(recording.stream);
     if viewer_dropped > 0 {
         eprintln!(
@@ -159,17 +176,33 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         format!("; recording saved to {}", f.display())
     });
     match streamed.interrupted_at_s {
-        Some(t) if streamed.quit => {
-            eprintln!("quit at t = {t:.4} s{saved}");
-            Ok(())
-        }
-        Some(t) => Err(Interrupted(format!("interrupted at t = {t:.4} s{saved}")).into()),
-        None => {
-            if !saved.is_empty() {
-                eprintln!("{}", saved.trim_start_matches("; "));
-            }
-            Ok(())
-        }
+        Some(t) if streamed.quit => eprintln!("quit at t = {t:.4} s{saved}"),
+        // Ctrl-C or a signal stops the serving too.
+        Some(t) => return Err(Interrupted(format!("interrupted at t = {t:.4} s{saved}")).into()),
+        None if !saved.is_empty() => eprintln!("{}", saved.trim_start_matches("; ")),
+        None => {}
+    }
+    #[cfg(feature = "web")]
+    if let Some(server) = &recording.web {
+        eprintln!(
+            "vibrogrind: the run has ended; still serving {} for scrubbing until Ctrl-C",
+            server.url()
+        );
+        super::serve_until_interrupted(server);
+    }
+    Ok(())
+}
+
+/// The URL of the web viewer, if the recording is served to browsers.
+fn served(recording: &viz::Recording) -> Option<String> {
+    #[cfg(feature = "web")]
+    {
+        recording.web.as_ref().map(|w| w.url().to_string())
+    }
+    #[cfg(not(feature = "web"))]
+    {
+        let _ = recording;
+        None
     }
 }
 
@@ -182,7 +215,7 @@ fn sink_failure(
     file: Option<&std::path::Path>,
     error: &viz::VizError,
 ) -> Option<anyhow::Error> {
-    let viewer = matches!(target, Target::Spawn { .. } | Target::Connect { .. });
+    let viewer = !matches!(target, Target::Save(_) | Target::Stdout);
     let Some(file) = file else {
         return Some(anyhow::anyhow!("the recording failed: {error}"));
     };

@@ -4,13 +4,18 @@ use std::collections::BTreeMap;
 
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, Tabs, TextDocumentView,
-    TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+    Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
-use rerun::{RecordingStream, RecordingStreamError, SeriesLines, TextDocument, TextLog};
+use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
+use rerun::log::LogMsg;
+use rerun::{
+    EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamError, SeriesLines,
+    StoreKind, TextDocument, TextLog,
+};
 
-use super::VizOptions;
 use super::plots::{self, BETA, MEAN_FN, QUANTITIES};
+use super::{APP_ID, VizOptions};
 use crate::scene::{ControlState, Mode, Scene};
 use crate::sim::RunMetrics;
 
@@ -26,8 +31,65 @@ fn series_view(title: &str, names: &[&str]) -> TimeSeriesView {
     TimeSeriesView::new(title).with_contents(names.iter().map(|n| format!("/plots/{n}/**")))
 }
 
-/// 3D view large on the left with the text under it; plots grouped on the right.
-pub fn blueprint(modes: &[Mode]) -> Blueprint {
+/// The 3D view's first camera (in the frame of `/machine`, metres): the machines seen
+/// from the operator's side (−y, where the wheels face), a little from the right and
+/// above the contact height; both side by side, or the one of a single mode closer.
+fn eye(modes: &[Mode]) -> ([f32; 3], [f32; 3]) {
+    match modes {
+        [mode] => {
+            let x = super::machine::lane_x(*mode);
+            ([x + 0.15, -0.95, 0.6], [x, 0.0, 0.25])
+        }
+        _ => ([0.25, -1.55, 0.8], [0.0, 0.0, 0.25]),
+    }
+}
+
+/// Sends the default layout with the 3D view's camera as the recording's active
+/// blueprint. rerun's builder has no setter for the camera (`EyeControls3D`), so the
+/// blueprint's messages are taken from a memory stream, and the camera is logged
+/// into the same blueprint store under the view's path, where the viewer looks for
+/// view properties.
+pub fn send_blueprint(rec: &RecordingStream, modes: &[Mode]) -> Result<(), RecordingStreamError> {
+    let (blueprint, machine_view) = blueprint(modes);
+    let (memory, storage) = RecordingStreamBuilder::new(APP_ID).memory()?;
+    blueprint.send(&memory, BlueprintActivation::default())?;
+    let mut msgs: Vec<LogMsg> = storage
+        .take()
+        .into_iter()
+        .filter(|m| m.store_id().kind() == StoreKind::Blueprint)
+        .collect();
+    let Some(LogMsg::BlueprintActivationCommand(activation)) = msgs.pop() else {
+        // Not the shape rerun 0.36.3 gives: send it as it is, without the camera.
+        return blueprint.send(rec, BlueprintActivation::default());
+    };
+    if let Some(view) = machine_view {
+        let (camera, camera_storage) = RecordingStreamBuilder::new(APP_ID)
+            .recording_id(activation.blueprint_id.recording_id().clone())
+            .blueprint()
+            .memory()?;
+        camera.set_time_sequence("blueprint", 0);
+        let (position, target) = eye(modes);
+        camera.log(
+            format!("{view}/EyeControls3D"),
+            &EyeControls3D::new()
+                .with_position(position)
+                .with_look_target(target)
+                .with_eye_up([0.0, 0.0, 1.0]),
+        )?;
+        msgs.extend(
+            camera_storage
+                .take()
+                .into_iter()
+                .filter(|m| !matches!(m, LogMsg::SetStoreInfo(_))),
+        );
+    }
+    rec.send_blueprint(msgs, activation);
+    Ok(())
+}
+
+/// 3D view large on the left with the text under it; plots grouped on the right. Also
+/// gives the blueprint path of the 3D view.
+fn blueprint(modes: &[Mode]) -> (Blueprint, Option<EntityPath>) {
     let mut forces = vec![
         series_view("F_n (N)", &["f_n"]).into(),
         series_view("F_t (N)", &["f_t"]).into(),
@@ -36,8 +98,16 @@ pub fn blueprint(modes: &[Mode]) -> Blueprint {
     if modes.len() > 1 {
         forces.push(series_view("running β = mean F_n vib / conv", &[BETA]).into());
     }
+    let (machine, machine_view) =
+        match ContainerLike::from(Spatial3DView::new("machine").with_origin("/machine")) {
+            ContainerLike::View(view) => {
+                let path = view.blueprint_path();
+                (ContainerLike::from(view), Some(path))
+            }
+            other => (other, None),
+        };
     let left = Vertical::new([
-        Spatial3DView::new("machine").with_origin("/machine").into(),
+        machine,
         Horizontal::new([
             TextDocumentView::new("scene and results")
                 .with_origin("/info")
@@ -64,14 +134,16 @@ pub fn blueprint(modes: &[Mode]) -> Blueprint {
         ])
         .into(),
     ]);
-    Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
-        .with_time_panel(
-            TimePanel::new()
-                .with_timeline("sim_time")
-                .with_state(PanelState::Collapsed),
-        )
-        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    let blueprint =
+        Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
+            .with_time_panel(
+                TimePanel::new()
+                    .with_timeline("sim_time")
+                    .with_state(PanelState::Collapsed),
+            )
+            .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed));
+    (blueprint, machine_view)
 }
 
 /// Names and colours of every series, logged once.

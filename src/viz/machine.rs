@@ -66,6 +66,14 @@ pub struct Machine {
     finished_surface: Option<(u32, Vec<[f32; 3]>)>,
 }
 
+/// Where a mode's machine stands along x: the two side by side.
+pub fn lane_x(mode: Mode) -> f32 {
+    match mode {
+        Mode::Conventional => -0.45,
+        Mode::Vibratory => 0.45,
+    }
+}
+
 fn v3(x: f64, y: f64, z: f64) -> [f32; 3] {
     [x as f32, y as f32, z as f32]
 }
@@ -80,10 +88,7 @@ impl Machine {
         Self {
             root: format!("machine/{}", mode.name()),
             mode,
-            lane_x: match mode {
-                Mode::Conventional => -0.45,
-                Mode::Vibratory => 0.45,
-            },
+            lane_x: lane_x(mode),
             exaggeration: exaggerate,
             l3_m: s.l3_m,
             l4_m: s.l4_m,

@@ -7,9 +7,13 @@ mod layout;
 mod machine;
 mod plots;
 mod reproduction;
+mod saved;
 mod stability;
+#[cfg(feature = "web")]
+pub mod web;
 
 pub use reproduction::save_reproduction;
+pub use saved::{Saved, ShowError};
 pub use stability::save_stability;
 
 use std::collections::BTreeMap;
@@ -50,6 +54,11 @@ pub enum VizError {
     Flush(#[source] rerun::sink::SinkFlushError),
     #[error("the viewer URL `{0}` is not valid")]
     Url(String),
+    #[cfg(feature = "web")]
+    #[error(transparent)]
+    Web(#[from] web::WebError),
+    #[error("{path} {problem}", path = .path.display())]
+    NotARecording { path: PathBuf, problem: String },
 }
 
 /// Why `file` cannot be written, if it cannot: rerun's file writer reports only that
@@ -75,10 +84,18 @@ fn log_error(e: rerun::RecordingStreamError) -> VizError {
 /// Where the recording goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Target {
-    /// Spawn a viewer (or use one already listening) and keep a copy in the file.
-    Spawn { copy: PathBuf },
+    /// Spawn a viewer (or use one already listening) and keep a copy in the file. If
+    /// none can be spawned, serve the web viewer on `web` instead.
+    Spawn {
+        copy: PathBuf,
+        #[cfg(feature = "web")]
+        web: web::WebOptions,
+    },
     /// Stream to a running viewer at this URL and keep a copy in the file.
     Connect { url: String, copy: PathBuf },
+    /// Serve the web viewer and the stream from this process, and keep a copy in the file.
+    #[cfg(feature = "web")]
+    Web { web: web::WebOptions, copy: PathBuf },
     /// Only write the file.
     Save(PathBuf),
     /// Write the recording to standard output.
@@ -91,8 +108,12 @@ pub struct Recording {
     pub stream: RecordingStream,
     /// The .rrd file being written, if any.
     pub file: Option<PathBuf>,
-    /// Set when the viewer could not be reached and the recording only goes to file.
+    /// Set when the viewer could not be reached: why, and what was done instead.
     pub fallback: Option<String>,
+    /// The web viewer's servers, when the recording is served to browsers. They
+    /// outlive the stream, so that a finished run can still be watched.
+    #[cfg(feature = "web")]
+    pub web: Option<web::WebServer>,
     /// Messages the viewer did not get because it fell behind or went away (live
     /// runs only; the file copy has them all).
     pub viewer_dropped: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
@@ -107,61 +128,79 @@ impl Recording {
     }
 }
 
-/// Opens the recording for `modes`, with the default layout. A viewer that cannot be
-/// spawned or reached is not an error: the recording then goes to its file only, and
-/// `fallback` says why.
+impl Recording {
+    fn new(stream: RecordingStream, file: Option<PathBuf>) -> Self {
+        Self {
+            stream,
+            file,
+            fallback: None,
+            viewer_dropped: None,
+            #[cfg(feature = "web")]
+            web: None,
+        }
+    }
+}
+
+/// Opens the recording for `modes`, with the default layout. A native viewer that
+/// cannot be spawned is not an error: the recording is then served to browsers (with
+/// the `web` feature) or goes to its file only, and `fallback` says why. A viewer URL
+/// that does not answer falls back to the file.
 pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
-    let builder = || RecordingStreamBuilder::new(APP_ID).with_blueprint(layout::blueprint(modes));
     let save = |path: &Path, fallback: Option<String>| -> Result<Recording, VizError> {
         create_parent(path)?;
+        let stream = RecordingStreamBuilder::new(APP_ID).save(path)?;
+        layout::send_blueprint(&stream, modes)?;
         Ok(Recording {
-            stream: builder().save(path)?,
-            file: Some(path.to_path_buf()),
             fallback,
-            viewer_dropped: None,
+            ..Recording::new(stream, Some(path.to_path_buf()))
         })
     };
     let live = |url: &str, copy: &Path| -> Result<Recording, VizError> {
-        create_parent(copy)?;
         let uri = rerun::external::re_uri::ProxyUri::from_str(url)
             .map_err(|_| VizError::Url(url.to_string()))?;
-        let file = rerun::sink::FileSink::new(copy).map_err(|cause| VizError::File {
-            path: copy.to_path_buf(),
-            cause,
-        })?;
         // The viewer gets its own thread and queue: a stalled or dead viewer must
         // never hold up the run or its file copy.
         let viewer = detached::Detached::new(rerun::sink::GrpcSink::new(uri));
         let viewer_dropped = Some(viewer.dropped());
-        // rerun's tuple of sinks admits only its own kinds; a MultiSink takes any.
-        let stream = builder().buffered()?;
-        stream.set_sink(Box::new(rerun::sink::MultiSink::new(vec![
-            Box::new(viewer),
-            Box::new(file),
-        ])));
         Ok(Recording {
-            stream,
-            file: Some(copy.to_path_buf()),
-            fallback: None,
             viewer_dropped,
+            ..Recording::new(with_copy(Box::new(viewer), copy, modes)?, Some(copy.into()))
         })
     };
     match target {
         Target::Save(path) => save(path, None),
-        Target::Stdout => Ok(Recording {
-            stream: builder().stdout()?,
-            file: None,
-            fallback: None,
-            viewer_dropped: None,
-        }),
-        Target::Spawn { copy } => {
+        Target::Stdout => {
+            let stream = RecordingStreamBuilder::new(APP_ID).stdout()?;
+            layout::send_blueprint(&stream, modes)?;
+            Ok(Recording::new(stream, None))
+        }
+        #[cfg(feature = "web")]
+        Target::Web { web, copy } => served(web::WebServer::start(web)?, copy, modes, None),
+        Target::Spawn {
+            copy,
+            #[cfg(feature = "web")]
+            web,
+        } => {
             let opts = rerun::SpawnOptions::default();
             match rerun::spawn(&opts) {
                 Ok(info) => live(&format!("rerun+http://127.0.0.1:{}/proxy", info.port), copy),
-                Err(e) => save(
-                    copy,
-                    Some(format!("no Rerun viewer could be started ({e})")),
-                ),
+                Err(e) => {
+                    let why = format!(
+                        "no native Rerun viewer could be started ({})",
+                        spawn_problem(&e)
+                    );
+                    #[cfg(feature = "web")]
+                    let opened = match web::WebServer::start(web) {
+                        Ok(server) => served(server, copy, modes, Some(why)),
+                        Err(web_error) => save(
+                            copy,
+                            Some(format!("{why}, nor the web viewer ({web_error})")),
+                        ),
+                    };
+                    #[cfg(not(feature = "web"))]
+                    let opened = save(copy, Some(why));
+                    opened
+                }
             }
         }
         Target::Connect { url, copy } => {
@@ -171,6 +210,58 @@ pub fn open(target: &Target, modes: &[Mode]) -> Result<Recording, VizError> {
                 save(copy, Some(format!("no Rerun viewer answers at {url}")))
             }
         }
+    }
+}
+
+/// A recording stream into `viewer` and a file copy at `copy`, as independent sinks.
+fn with_copy(
+    viewer: Box<dyn rerun::sink::LogSink>,
+    copy: &Path,
+    modes: &[Mode],
+) -> Result<RecordingStream, VizError> {
+    create_parent(copy)?;
+    let file = rerun::sink::FileSink::new(copy).map_err(|cause| VizError::File {
+        path: copy.to_path_buf(),
+        cause,
+    })?;
+    // rerun's tuple of sinks admits only its own kinds; a MultiSink takes any.
+    let stream = RecordingStreamBuilder::new(APP_ID).buffered()?;
+    layout::send_blueprint(&stream, modes)?;
+    stream.set_sink(Box::new(rerun::sink::MultiSink::new(vec![
+        viewer,
+        Box::new(file),
+    ])));
+    Ok(stream)
+}
+
+#[cfg(feature = "web")]
+fn served(
+    server: web::WebServer,
+    copy: &Path,
+    modes: &[Mode],
+    fallback: Option<String>,
+) -> Result<Recording, VizError> {
+    let stream = with_copy(server.sink(), copy, modes)?;
+    Ok(Recording {
+        fallback,
+        web: Some(server),
+        ..Recording::new(stream, Some(copy.into()))
+    })
+}
+
+/// rerun's spawn error, in one line (its own message lists the whole PATH and three
+/// ways to install).
+fn spawn_problem(e: &rerun::SpawnError) -> String {
+    match e {
+        rerun::SpawnError::ExecutableNotFoundInPath {
+            executable_name, ..
+        } => format!("`{executable_name}` is not on PATH"),
+        other => other
+            .to_string()
+            .lines()
+            .next()
+            .unwrap_or_default()
+            .to_string(),
     }
 }
 

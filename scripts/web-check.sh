@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The web viewer in a real browser: starts `vibrogrind run --web` on a free port with
+# a short compare scene, opens the page in headless Chromium (Debian's, driven by
+# Playwright's Python package), waits until the viewer shows the recording, saves
+# screenshots/web-viewer.png and checks that the page shows the two machines and
+# their plots (their colours), not the welcome screen.
+# Installs chromium (apt) and playwright + pillow (into .venv) where missing.
+# Usage: scripts/web-check.sh   (honours CARGO_TARGET_DIR)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ ! -x /usr/bin/chromium ]; then
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+fi
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -c 'import playwright, PIL' 2>/dev/null ||
+  .venv/bin/pip install --quiet playwright pillow
+
+cargo build --release --quiet
+bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/vibrogrind")
+
+work=$(mktemp -d)
+trap 'kill -INT "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
+cat >"$work/short.toml" <<EOF
+extends = "$PWD/scenes/paper-compare.toml"
+t_end_s = 0.3
+EOF
+port=$(python3 -c 'import socket
+for p in range(19090, 19990, 2):
+    try:
+        for q in (p, p + 1):
+            s = socket.socket(); s.bind(("127.0.0.1", q)); s.close()
+        print(p); break
+    except OSError:
+        pass')
+(cd "$work" && exec "$bin" run short.toml --web --port "$port" --speed max --no-controls \
+  </dev/null 2>"$work/log") &
+pid=$!
+url=""
+for _ in $(seq 1 300); do
+  url=$(grep -o 'http://127.0.0.1:[0-9]*/?url=[^ ]*' "$work/log" | head -1 || true)
+  [ -n "$url" ] && grep -q "still serving" "$work/log" && break
+  kill -0 "$pid" 2>/dev/null || break
+  sleep 0.2
+done
+[ -n "$url" ] || { cat "$work/log"; echo "web-check: no URL printed"; exit 1; }
+echo "web-check: opening $url"
+mkdir -p screenshots
+.venv/bin/python scripts/web_check.py "$url" screenshots/web-viewer.png
+kill -INT "$pid"
+wait "$pid"
+echo "web-check: passed; screenshots/web-viewer.png"
