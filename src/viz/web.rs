@@ -26,6 +26,9 @@ pub const DEFAULT_PORT: u16 = 9090;
 /// a very long run, while browsers already watching miss nothing.
 pub const HISTORY_BYTES: u64 = 1 << 30;
 
+/// How long the stream's server may take to start listening.
+const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
+
 /// Where the web viewer is served.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WebOptions {
@@ -116,6 +119,28 @@ impl WebServer {
             },
         )
         .map_err(|e| WebError::Viewer(e.to_string()))?;
+        // The gRPC server binds on its own thread: the URL is printed only once it
+        // answers, so that a browser (or a test) opening it at once is not refused.
+        let probe = if opts.bind.is_unspecified() {
+            IpAddr::V4(Ipv4Addr::LOCALHOST)
+        } else {
+            opts.bind
+        };
+        let deadline = std::time::Instant::now() + STARTUP_TIMEOUT;
+        while std::net::TcpStream::connect_timeout(
+            &(probe, stream_port).into(),
+            Duration::from_millis(100),
+        )
+        .is_err()
+        {
+            if std::time::Instant::now() > deadline {
+                return Err(WebError::Viewer(format!(
+                    "the stream's server did not start on port {stream_port} within {} s",
+                    STARTUP_TIMEOUT.as_secs()
+                )));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let host = host(opts.bind);
         let stream_url = format!("rerun+http://{host}:{stream_port}/proxy");
         let url = format!("http://{host}:{}/?url={}", opts.port, encode(&stream_url));
