@@ -15,6 +15,8 @@ use super::frf::{self, Frf, FrfError};
 use crate::model::Axis;
 use crate::scene::{Mode, Scene, SceneError};
 use crate::sim::{Progress, RunMetrics, Sample, SimError};
+use crate::sweep::plan::{Axis as SweepAxis, Plan as SweepPlan, Quantity};
+use crate::sweep::study::{self, RESULT_COLUMNS};
 use crate::sweep::{self, Finished, SweepError};
 
 use super::stability::chart::{self as stability_chart, Chart, ChartAxis, Parameter};
@@ -37,6 +39,8 @@ pub enum ReproduceError {
     Job(#[from] sweep::JobError),
     #[error("a case of the reproduction did not report back")]
     Incomplete,
+    #[error("the β map: {0}")]
+    Map(String),
     #[error("a job of the case `{case}` returned a result of another kind")]
     Mismatch { case: &'static str },
 }
@@ -189,10 +193,6 @@ enum Job {
         depth: usize,
     },
     WheelLife(Mode),
-    Map {
-        amp: usize,
-        freq: usize,
-    },
     MapReference,
     WhatIf(Mode),
     HalfPeriod,
@@ -212,7 +212,7 @@ impl Job {
             Job::GyroOff(_) => "gyroscopic term off",
             Job::Depth { .. } => "depth-of-cut sweep (Figs. 12-15)",
             Job::WheelLife(_) => "wheel life (Fig. 16)",
-            Job::Map { .. } | Job::MapReference => "beta map",
+            Job::MapReference => "beta map",
             Job::WhatIf(_) => "what-if: low bearing damping",
             Job::HalfPeriod => "what-if: exciter at 143.3 Hz",
         }
@@ -232,8 +232,24 @@ struct Plan {
     depths_um: Vec<f64>,
     sweep_freqs_hz: Vec<f64>,
     life_passes: u32,
-    map_freqs_hz: Vec<f64>,
+    /// The β map: `sweeps/beta-map.toml` (amplitude × frequency), run by the sweep
+    /// engine, so that the report's figure and the shipped plan agree.
+    map: SweepPlan,
     map_amps_um: Vec<f64>,
+    map_freqs_hz: Vec<f64>,
+}
+
+/// The β map's axes, as the plan names them.
+const MAP_AMPLITUDE: &str = "exciter.displacement_amplitude_um";
+const MAP_FREQUENCY: &str = "exciter.frequency_hz";
+
+/// The shipped β map plan: `sweeps/beta-map.toml` beside the scenes folder.
+pub fn beta_map_plan(scenes: &Path) -> std::path::PathBuf {
+    scenes
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("sweeps")
+        .join("beta-map.toml")
 }
 
 /// Experimental settings of section 6: 35 m/s wheel, 15 µm vibration.
@@ -250,6 +266,32 @@ impl Plan {
         let idle = Scene::load(&scenes.join("idle-spindle.toml"))?;
         let what_if = Scene::load(&scenes.join(WHAT_IF_SCENE))?;
         let half_period = Scene::load(&scenes.join(HALF_PERIOD_SCENE))?;
+        let map = if quick {
+            SweepPlan::grid(
+                base.with_mode(Mode::Vibratory),
+                vec![
+                    (MAP_AMPLITUDE.into(), vec![0.0, 15.0]),
+                    (MAP_FREQUENCY.into(), vec![100.0, 300.0]),
+                ],
+                vec![Quantity::Metrics, Quantity::Beta],
+            )?
+        } else {
+            SweepPlan::load(&beta_map_plan(scenes))?
+        };
+        let (map_amps_um, map_freqs_hz) = match map.axes.as_slice() {
+            [(a, SweepAxis::Values(amps)), (f, SweepAxis::Values(freqs))]
+                if a == MAP_AMPLITUDE
+                    && f == MAP_FREQUENCY
+                    && map.compute.contains(&Quantity::Beta) =>
+            {
+                (amps.clone(), freqs.clone())
+            }
+            _ => {
+                return Err(ReproduceError::Map(format!(
+                    "the plan must have the axes {MAP_AMPLITUDE} and {MAP_FREQUENCY} as lists or ranges, in that order, and compute beta"
+                )));
+            }
+        };
         Ok(if quick {
             Self {
                 quick,
@@ -261,8 +303,9 @@ impl Plan {
                 depths_um: vec![5.0, 20.0, 40.0],
                 sweep_freqs_hz: vec![140.0, 300.0],
                 life_passes: 6,
-                map_freqs_hz: vec![100.0, 300.0],
-                map_amps_um: vec![0.0, 15.0],
+                map,
+                map_amps_um,
+                map_freqs_hz,
             }
         } else {
             Self {
@@ -275,8 +318,9 @@ impl Plan {
                 depths_um: vec![5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0],
                 sweep_freqs_hz: vec![100.0, 140.0, 200.0, 250.0, 300.0],
                 life_passes: 100,
-                map_freqs_hz: (1..=8).map(|k| 50.0 * f64::from(k)).collect(),
-                map_amps_um: (0..=6).map(|k| 5.0 * f64::from(k)).collect(),
+                map,
+                map_amps_um,
+                map_freqs_hz,
             }
         })
     }
@@ -306,11 +350,6 @@ impl Plan {
             }
         }
         jobs.push(Job::MapReference);
-        for amp in 0..self.map_amps_um.len() {
-            for freq in 0..self.map_freqs_hz.len() {
-                jobs.push(Job::Map { amp, freq });
-            }
-        }
         jobs
     }
 
@@ -335,14 +374,6 @@ impl Plan {
         s.t_end_s = f64::from(self.life_passes) * crate::model::workpiece_delay_s(&s);
         s.exciter.frequency_hz = LIFE_FREQUENCY_HZ;
         s.exciter.displacement_amplitude_um = Some(EXPERIMENT_AMPLITUDE_UM);
-        s.exciter.force_amplitude_n = None;
-        s
-    }
-
-    fn map_scene(&self, amp_um: f64, freq_hz: f64) -> Scene {
-        let mut s = self.base.clone();
-        s.exciter.frequency_hz = freq_hz;
-        s.exciter.displacement_amplitude_um = Some(amp_um);
         s.exciter.force_amplitude_n = None;
         s
     }
@@ -381,10 +412,6 @@ impl Plan {
                 mode,
             )?),
             Job::WheelLife(mode) => Done::Metrics(metrics(&self.life_scene(), mode)?),
-            Job::Map { amp, freq } => Done::Metrics(metrics(
-                &self.map_scene(self.map_amps_um[amp], self.map_freqs_hz[freq]),
-                Mode::Vibratory,
-            )?),
             Job::MapReference => Done::Metrics(metrics(&self.base, Mode::Conventional)?),
             Job::WhatIf(mode) => Done::Metrics(metrics(&self.what_if, mode)?),
             Job::HalfPeriod => Done::Metrics(metrics(&self.half_period, Mode::Vibratory)?),
@@ -445,16 +472,6 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
     })
 }
 
-/// RMS of the relative z motion in the last complete pass.
-fn final_rms(m: &RunMetrics) -> f64 {
-    let full = m.passes.iter().map(|p| p.duration_s).fold(0.0, f64::max);
-    m.passes
-        .iter()
-        .rev()
-        .find(|p| p.duration_s >= 0.99 * full)
-        .map_or(f64::NAN, |p| p.rms_z_rel_um)
-}
-
 /// Runs every case with the scenes in `scenes` (the shipped `scenes/` folder).
 pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, ReproduceError> {
     let start = Instant::now();
@@ -463,11 +480,16 @@ pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, Reproduc
     let results = sweep::on_threads(opts.threads, || {
         sweep::run_jobs(&jobs, opts.progress.as_ref(), |job| plan.run(job))
     })?;
-    let mut vibratory = plan.base.clone();
-    vibratory.mode = Mode::Vibratory;
-    let corner = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
-    let mut map_corner = plan.map_scene(corner(&plan.map_amps_um), corner(&plan.map_freqs_hz));
-    map_corner.mode = Mode::Vibratory;
+    let map_points = plan.map.points();
+    let map_rows = sweep::on_threads(opts.threads, || {
+        study::evaluate_points(&plan.map, &map_points, None)
+    })?;
+    let vibratory = plan.base.with_mode(Mode::Vibratory);
+    // The largest amplitude at the highest frequency: the grid's last point.
+    let map_corner = match map_points.last() {
+        Some(p) => plan.map.scene(p)?,
+        None => return Err(ReproduceError::Map("the plan has no points".into())),
+    };
     let accuracy = vec![
         ("conventional", convergence::study(&plan.base)?),
         ("vibratory", convergence::study(&vibratory)?),
@@ -478,6 +500,7 @@ pub fn reproduce(scenes: &Path, opts: &Options) -> Result<Reproduction, Reproduc
         &plan,
         &jobs,
         results,
+        &map_rows,
         stability,
         start.elapsed().as_secs_f64(),
     )?;
@@ -490,6 +513,7 @@ fn assemble(
     plan: &Plan,
     jobs: &[Job],
     results: Vec<Finished<Result<Done, ReproduceError>>>,
+    map_rows: &[study::Row],
     stability: StabilityStudy,
     wall_s: f64,
 ) -> Result<Reproduction, ReproduceError> {
@@ -505,8 +529,6 @@ fn assemble(
     let nf = plan.sweep_freqs_hz.len();
     let mut sweep_conv: Vec<Option<RunMetrics>> = vec![None; nd];
     let mut sweep_vib: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nd]; nf];
-    let (na, nm) = (plan.map_amps_um.len(), plan.map_freqs_hz.len());
-    let mut map: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nm]; na];
     for (job, finished) in jobs.iter().zip(results) {
         match timings.iter_mut().find(|(c, _)| c == job.case()) {
             Some((_, t)) => *t += finished.wall_s,
@@ -532,7 +554,6 @@ fn assemble(
             (Job::Depth { freq, depth, .. }, Done::Metrics(m)) => {
                 sweep_vib[*freq][*depth] = Some(m);
             }
-            (Job::Map { amp, freq }, Done::Metrics(m)) => map[*amp][*freq] = Some(m),
             (Job::MapReference, Done::Metrics(m)) => reference = Some(m),
             (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => what_if.0 = Some(m),
             (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => what_if.1 = Some(m),
@@ -547,20 +568,29 @@ fn assemble(
             .ok_or_else(missing)
     };
     let reference = reference.ok_or_else(missing)?;
-    let conv_ref = reference.mean_fn_n;
-    let map: Vec<Vec<RunMetrics>> = map.into_iter().map(all).collect::<Result<_, _>>()?;
+    if let Some(failed) = map_rows.iter().find_map(|r| r.error.as_ref()) {
+        return Err(ReproduceError::Map(failed.clone()));
+    }
+    if let Some((_, t)) = timings.iter_mut().find(|(c, _)| c == "beta map") {
+        *t += map_rows.iter().map(|r| r.wall_s).sum::<f64>();
+    }
+    let column = |name: &str| -> Vec<Vec<f64>> {
+        let k = RESULT_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+        map_rows
+            .chunks(plan.map_freqs_hz.len().max(1))
+            .map(|row| {
+                row.iter()
+                    .map(|r| r.results[k].unwrap_or(f64::NAN))
+                    .collect()
+            })
+            .collect()
+    };
     let beta_map = BetaMap {
         frequencies_hz: plan.map_freqs_hz.clone(),
         amplitudes_um: plan.map_amps_um.clone(),
-        beta: map
-            .iter()
-            .map(|row| row.iter().map(|m| m.mean_fn_n / conv_ref).collect())
-            .collect(),
-        final_rms_z_um: map
-            .iter()
-            .map(|row| row.iter().map(final_rms).collect())
-            .collect(),
-        conventional_final_rms_z_um: final_rms(&reference),
+        beta: column("beta"),
+        final_rms_z_um: column("final_pass_rms_z_um"),
+        conventional_final_rms_z_um: reference.final_rms_z_um(),
     };
     let mut rep = Reproduction {
         quick: plan.quick,
@@ -600,7 +630,7 @@ fn assemble(
 
 /// RMS of the last complete pass over that of the first spark-out pass.
 fn growth(m: &RunMetrics) -> f64 {
-    final_rms(m) / m.passes.get(1).map_or(f64::NAN, |p| p.rms_z_rel_um)
+    m.final_rms_z_um() / m.passes.get(1).map_or(f64::NAN, |p| p.rms_z_rel_um)
 }
 
 /// Relative change `(b − a) / a`.
@@ -806,12 +836,12 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
     });
     let gyro = [
         change(
-            final_rms(&r.conventional.metrics),
-            final_rms(&r.gyro_off_conventional),
+            r.conventional.metrics.final_rms_z_um(),
+            r.gyro_off_conventional.final_rms_z_um(),
         ),
         change(
-            final_rms(&r.vibratory.metrics),
-            final_rms(&r.gyro_off_vibratory),
+            r.vibratory.metrics.final_rms_z_um(),
+            r.gyro_off_vibratory.final_rms_z_um(),
         ),
     ];
     let worst = gyro.iter().map(|g| g.abs()).fold(0.0, f64::max);
@@ -832,7 +862,7 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             base.gyroscopic_ns_per_m,
             base.damping_ns_per_m[0].min(base.damping_ns_per_m[1]),
             base.damping_ns_per_m[0].max(base.damping_ns_per_m[1]),
-            final_rms(&r.conventional.metrics),
+            r.conventional.metrics.final_rms_z_um(),
             100.0 * GYRO_NEGLIGIBLE
         ),
     });

@@ -27,6 +27,7 @@ mod reproduce;
 mod run;
 mod stability;
 mod summary;
+mod sweep;
 #[cfg(feature = "viewer")]
 mod view;
 
@@ -138,6 +139,9 @@ enum Command {
     },
     /// Open a saved recording (.rrd) in the native viewer, or serve it to browsers.
     View(ViewArgs),
+    /// Parameter studies: run a sweep plan (or a shard of it) into Parquet, merge the
+    /// shards, map a result, or make a Slurm array job of it.
+    Sweep(SweepArgs),
     /// Run the paper's cases and write a report with plots, CSV files and one .rrd.
     Reproduce {
         /// Folder for report.md, the figures, the CSV files and reproduce.rrd.
@@ -255,6 +259,65 @@ struct WebArgs {
 }
 
 #[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    action: Option<SweepAction>,
+    /// The plan file.
+    plan: Option<PathBuf>,
+    /// Folder of the results (part files in DIR/parts; points already there are
+    /// skipped, so a killed shard re-run does only what is missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Run shard I of N (0 <= I < N: the points whose index is I modulo N). Default:
+    /// from SLURM_ARRAY_TASK_ID/COUNT or JOB_COMPLETION_INDEX with
+    /// VIBROGRIND_SHARD_COUNT, else the whole plan.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+}
+
+#[derive(Subcommand)]
+enum SweepAction {
+    /// Combine the shards' results into DIR/merged.parquet, checking that every point
+    /// is there exactly once.
+    Merge {
+        dir: PathBuf,
+        /// Also write the table as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+    /// Map a result column over two axes (SVG).
+    Plot {
+        dir: PathBuf,
+        #[arg(long)]
+        x: String,
+        #[arg(long)]
+        y: String,
+        #[arg(long)]
+        value: String,
+        /// The SVG file (default DIR/VALUE-X-Y.svg).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Write a Slurm array job (one task per shard) and a merge job into DIR, and
+    /// print the sbatch command.
+    Slurm {
+        plan: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        tasks: usize,
+        #[arg(long)]
+        partition: Option<String>,
+        /// The time limit per task (sbatch --time).
+        #[arg(long)]
+        time: Option<String>,
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: usize,
+    },
+}
+
+#[derive(clap::Args)]
 struct ViewArgs {
     /// The recording.
     file: PathBuf,
@@ -330,6 +393,7 @@ pub fn main() -> Result<ExitCode> {
         } => bench::bench(&scene, repeat, stability, json),
         Command::Reproduce { out, quick, scenes } => reproduce::reproduce(&out, quick, &scenes),
         Command::View(args) => view_recording(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
     }
     .map(|()| ExitCode::SUCCESS)
     .or_else(|e| match e.downcast_ref::<Interrupted>() {

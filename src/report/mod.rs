@@ -581,7 +581,7 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
     let bm = &r.beta_map;
     put!(
         md,
-        "\n## β and final vibration over frequency × amplitude\n\nPaper process settings (1 s, one pass at 5 µm, spark-out). The conventional run's final RMS is {:.4} µm.\n\n![β map](beta-map.svg)\n\n![RMS map](rms-map.svg)\n",
+        "\n## β and final vibration over frequency × amplitude\n\nPaper process settings (1 s, one pass at 5 µm, spark-out), the points of the sweep plan `sweeps/beta-map.toml` run by the sweep engine (`vibrogrind sweep sweeps/beta-map.toml --out DIR` gives the same table). The conventional run's final RMS is {:.4} µm.\n\n![β map](beta-map.svg)\n\n![RMS map](rms-map.svg)\n",
         bm.conventional_final_rms_z_um
     );
 

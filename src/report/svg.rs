@@ -255,14 +255,40 @@ pub struct HeatMap<'a> {
 }
 
 impl HeatMap<'_> {
-    pub fn to_svg(&self) -> String {
-        let finite = self
-            .values
+    /// The smallest and largest finite value.
+    pub fn range(&self) -> (f64, f64) {
+        self.values
             .iter()
             .flatten()
             .copied()
-            .filter(|v| v.is_finite());
-        let (lo, hi) = finite.fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+            .filter(|v| v.is_finite())
+            .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)))
+    }
+
+    /// A cell's colour for the value `v` in the map's `range`, and whether text on
+    /// it should be white.
+    pub fn cell_rgb(&self, v: f64, (lo, hi): (f64, f64)) -> ([u8; 3], bool) {
+        let span = if hi > lo { hi - lo } else { 1.0 };
+        let u = if v.is_finite() { (v - lo) / span } else { 0.0 };
+        match self.diverging_at {
+            Some(mid) => {
+                let rgb = diverging(v, lo, hi, mid);
+                (rgb, f64::from(rgb[0].min(rgb[1]).min(rgb[2])) < 110.0)
+            }
+            // Dark blue (low) to yellow (high).
+            None => (
+                [
+                    (40.0 + 215.0 * u) as u8,
+                    (40.0 + 190.0 * u) as u8,
+                    (120.0 - 90.0 * u) as u8,
+                ],
+                u <= 0.6,
+            ),
+        }
+    }
+
+    pub fn to_svg(&self) -> String {
+        let (lo, hi) = self.range();
         let span = if hi > lo { hi - lo } else { 1.0 };
         let (nx, ny) = (self.xs.len().max(1), self.ys.len().max(1));
         let cw = (W - LEFT - RIGHT - 90.0) / nx as f64;
@@ -272,21 +298,7 @@ impl HeatMap<'_> {
         let labelled = nx * ny <= 120;
         for (r, row) in self.values.iter().enumerate() {
             for (c, v) in row.iter().enumerate() {
-                let u = if v.is_finite() { (v - lo) / span } else { 0.0 };
-                let (red, green, blue, dark) = match self.diverging_at {
-                    Some(mid) => {
-                        let [r, g, b] = diverging(*v, lo, hi, mid);
-                        let far = (f64::from(r.min(g).min(b))) < 110.0;
-                        (r, g, b, far)
-                    }
-                    // Dark blue (low) to yellow (high).
-                    None => (
-                        (40.0 + 215.0 * u) as u8,
-                        (40.0 + 190.0 * u) as u8,
-                        (120.0 - 90.0 * u) as u8,
-                        u <= 0.6,
-                    ),
-                };
+                let ([red, green, blue], dark) = self.cell_rgb(*v, (lo, hi));
                 let (x, y) = (LEFT + c as f64 * cw, H - BOTTOM - (r + 1) as f64 * ch);
                 put!(
                     s,
@@ -384,17 +396,7 @@ impl HeatMap<'_> {
         let steps = 40u32;
         for k in 0..steps {
             let v = lo + span * (f64::from(k) + 0.5) / f64::from(steps);
-            let [r, g, b] = match self.diverging_at {
-                Some(mid) => diverging(v, lo, hi, mid),
-                None => {
-                    let u = (v - lo) / span;
-                    [
-                        (40.0 + 215.0 * u) as u8,
-                        (40.0 + 190.0 * u) as u8,
-                        (120.0 - 90.0 * u) as u8,
-                    ]
-                }
-            };
+            let ([r, g, b], _) = self.cell_rgb(v, (lo, hi));
             put!(
                 s,
                 "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.2}\" fill=\"rgb({r},{g},{b})\"/>",

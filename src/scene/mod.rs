@@ -273,6 +273,14 @@ impl Origins {
         }
     }
 
+    /// Where `file` was read, for errors about keys that it does not set.
+    pub(crate) fn of_file(file: &Path) -> Self {
+        Self {
+            top: Some(file.to_path_buf()),
+            ..Self::default()
+        }
+    }
+
     pub(crate) fn key_error(&self, key: &str, message: impl Into<String>) -> SceneError {
         SceneError::Key {
             location: self.location(key),
@@ -323,6 +331,43 @@ impl Scene {
         toml::to_string(self).unwrap_or_else(|e| format!("# cannot print the scene: {e}\n"))
     }
 
+    /// The scene with the number at `path` (`exciter.frequency_hz`, as keys are
+    /// written in scene files) set to `value`, validated. An integer key takes an
+    /// integral value only. The path must name a number the scene has.
+    pub fn with_value(&self, path: &str, value: f64) -> Result<Scene, SceneError> {
+        let origins = Origins::default();
+        let mut table = toml::Table::try_from(self)
+            .map_err(|e| origins.key_error(path, format!("cannot set it: {e}")))?;
+        let mut parts = path.split('.').peekable();
+        let mut at = &mut table;
+        while let Some(part) = parts.next() {
+            let unknown = || origins.key_error(path, "is not a parameter of the scene");
+            if parts.peek().is_none() {
+                let slot = at.get_mut(part).ok_or_else(unknown)?;
+                *slot = match slot {
+                    toml::Value::Float(_) => toml::Value::Float(value),
+                    toml::Value::Integer(_) if value.fract() == 0.0 && value.abs() < 9e15 => {
+                        toml::Value::Integer(value as i64)
+                    }
+                    toml::Value::Integer(_) => {
+                        return Err(
+                            origins.key_error(path, format!("takes whole numbers, got {value}"))
+                        );
+                    }
+                    _ => return Err(origins.key_error(path, "is not a number")),
+                };
+                break;
+            }
+            at = match at.get_mut(part) {
+                Some(toml::Value::Table(inner)) => inner,
+                _ => return Err(unknown()),
+            };
+        }
+        let scene = deserialize(table, &origins)?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
     /// The same scene in the other mode.
     pub fn with_mode(&self, mode: Mode) -> Scene {
         Scene {
@@ -370,7 +415,7 @@ impl Lines {
 
 /// Reads a scene file: a regular file (not a FIFO or a device, which could block or
 /// never end) of at most [`MAX_SCENE_BYTES`].
-fn read_scene(file: &Path) -> Result<String, SceneError> {
+pub(crate) fn read_scene(file: &Path) -> Result<String, SceneError> {
     use std::io::Read;
     let read_error = |cause: std::io::Error| SceneError::Read {
         file: file.to_path_buf(),
@@ -403,7 +448,11 @@ fn read_scene(file: &Path) -> Result<String, SceneError> {
 }
 
 /// Records the line of every `section.key` in one file.
-fn record_origins(file: &Path, text: &str, origins: &mut Origins) -> Result<(), SceneError> {
+pub(crate) fn record_origins(
+    file: &Path,
+    text: &str,
+    origins: &mut Origins,
+) -> Result<(), SceneError> {
     use toml::de::{DeTable, DeValue};
     let lines = Lines::new(text);
     let doc = DeTable::parse(text).map_err(|e| SceneError::Syntax {
@@ -425,8 +474,17 @@ fn record_origins(file: &Path, text: &str, origins: &mut Origins) -> Result<(), 
                     line: lines.of(key.span().start),
                 },
             );
-            if let DeValue::Table(inner) = value.get_ref() {
-                walk(&path, inner, file, lines, origins);
+            match value.get_ref() {
+                DeValue::Table(inner) => walk(&path, inner, file, lines, origins),
+                // `[[events]]` and `[[axes]]`: `events[0].t_s`, as serde names them.
+                DeValue::Array(items) => {
+                    for (i, item) in items.iter().enumerate() {
+                        if let DeValue::Table(inner) = item.get_ref() {
+                            walk(&format!("{path}[{i}]"), inner, file, lines, origins);
+                        }
+                    }
+                }
+                _ => {}
             }
         }
     }

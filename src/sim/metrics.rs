@@ -57,6 +57,16 @@ pub struct RunMetrics {
 }
 
 impl RunMetrics {
+    /// RMS of the relative z motion in the last complete pass (NaN without one).
+    pub fn final_rms_z_um(&self) -> f64 {
+        let full = self.passes.iter().map(|p| p.duration_s).fold(0.0, f64::max);
+        self.passes
+            .iter()
+            .rev()
+            .find(|p| p.duration_s >= 0.99 * full)
+            .map_or(f64::NAN, |p| p.rms_z_rel_um)
+    }
+
     /// β of this (vibratory) run against a conventional one ([`dynamic_relief`]);
     /// NaN when the conventional run has no force.
     pub fn beta_against(&self, conventional: &RunMetrics) -> f64 {

@@ -1,9 +1,13 @@
 //! Many independent jobs on all cores: the engine under the reproduction of the
-//! paper, the refinement studies and the twin runs (and the parameter sweeps to
-//! come). Results come back in the jobs' order, each with its wall time; a job's
+//! paper, the refinement studies, the twin runs and the parameter studies of
+//! [`plan`] files, run in shards by [`study`] and on Slurm by [`slurm`]. Results come back in the jobs' order, each with its wall time; a job's
 //! error is its result, so nothing is dropped. A simulation job ([`Job`]) and its
 //! result ([`Record`]) are plain data that serialise, so that a plan of jobs can be
 //! written out, split and run elsewhere.
+
+pub mod plan;
+pub mod slurm;
+pub mod study;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};

@@ -5,6 +5,7 @@
 mod detached;
 mod layout;
 mod machine;
+mod map;
 mod plots;
 mod reproduction;
 mod saved;
@@ -12,6 +13,7 @@ mod stability;
 #[cfg(feature = "web")]
 pub mod web;
 
+pub use map::save_map;
 pub use reproduction::save_reproduction;
 pub use saved::{Saved, ShowError};
 pub use stability::save_stability;
