@@ -368,3 +368,66 @@ fn a_root_near_a_frequency_is_one_of_the_roots() {
     );
     assert!((floquet.frequency_hz - lti_root.frequency_hz).abs() < 1e-6);
 }
+
+/// The contact-length filter (docs/model.md §9.1): averaging the surface of the pass
+/// before over the arc of contact weakens the regeneration at the chatter wavelength.
+/// The analysis gives the what-if process (low bearing damping) a gain per pass below
+/// 1 with it, and the simulator agrees: over 20 passes of steady infeed the per-pass
+/// RMS grows without the filter and decays with it. The paper's scenes have it off.
+#[test]
+fn the_contact_filter_weakens_regeneration_in_the_analysis_and_the_simulator() {
+    use vibrogrind::scene::ContactFilter;
+    assert_eq!(
+        scene("paper-conventional.toml").contact.filter,
+        ContactFilter::None
+    );
+    let mut plain = scene("what-if-low-bearing-damping.toml").with_mode(Mode::Conventional);
+    plain.compare = false;
+    plain.process.grinding_passes = 20;
+    plain.t_end_s = 20.0 * vibrogrind::model::workpiece_delay_s(&plain);
+    let mut filtered = plain.clone();
+    filtered.contact.filter = ContactFilter::Uniform;
+
+    let gain = |sc: &Scene| {
+        stability::analyse(sc, &Options::default())
+            .unwrap()
+            .gain_per_pass
+    };
+    let (g_plain, g_filtered) = (gain(&plain), gain(&filtered));
+    assert!(
+        g_plain > 1.5 && g_filtered < 0.9,
+        "gain ×{g_plain} without, ×{g_filtered} with"
+    );
+
+    // The filter's transfer F(iω) = (e^{iωT} − 1)/(iωT): 1 at zero frequency, and
+    // |F| = |sinc(ωT/2)| on the axis.
+    let p = Process::new(&filtered, Mode::Conventional, None).unwrap();
+    assert!((p.contact_filter(Complex::new(0.0, 0.0)) - 1.0).norm() < 1e-12);
+    let at = |f_hz: f64| p.contact_filter(Complex::new(0.0, 2.0 * std::f64::consts::PI * f_hz));
+    let off = Process::new(&plain, Mode::Conventional, None).unwrap();
+    assert!((off.contact_filter(Complex::new(0.0, 1000.0)) - 1.0).norm() < 1e-12);
+    assert!(
+        at(187.7).norm() < 0.5,
+        "|F| = {} at the chatter frequency",
+        at(187.7).norm()
+    );
+
+    // The simulator: the RMS of z_rel over the last ten passes.
+    let growth = |sc: &Scene| {
+        let m = vibrogrind::sweep::Job::metrics(sc.clone(), Mode::Conventional)
+            .run()
+            .unwrap()
+            .metrics;
+        let rms: Vec<f64> = m.passes.iter().map(|p| p.rms_z_rel_um).collect();
+        rms[19] / rms[9]
+    };
+    let (r_plain, r_filtered) = (growth(&plain), growth(&filtered));
+    assert!(
+        r_plain > 3.0,
+        "without the filter the RMS grows ×{r_plain} over ten passes"
+    );
+    assert!(
+        r_filtered < 0.7,
+        "with it the RMS changes ×{r_filtered} over ten passes"
+    );
+}

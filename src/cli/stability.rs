@@ -203,6 +203,11 @@ fn print_text(path: &Path, r: &Stability) -> Result<()> {
             h.built_up_waviness_um
         )?;
     }
+    if let Some(l_c) = r.contact_length_mm {
+        say!(
+            "contact filter: the surface met is averaged over l_c = {l_c:.3} mm ahead of the contact point (§9.1)"
+        )?;
+    }
     say!(
         "exciter: f·τ_p = {:.3}, pass build-up 1/|1 − P·e^(−iωτ_p)| = {:.3} at {:.2} Hz",
         r.exciter_cycles_per_pass,

@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Complex, SMatrix, SVector};
 
-use crate::scene::{Issue, Mode, Scene};
+use crate::scene::{ContactFilter, Issue, Mode, Scene};
 use crate::solver::{Delay, DelaySystem, Past, Reads};
 
 /// Aux jumps up to this size (m) are not followed as breaking points
@@ -528,6 +528,43 @@ pub struct Waviness {
     pub frequency_hz: f64,
 }
 
+/// The time the feed takes to carry the workpiece over the geometric contact length
+/// l_c = √(a·d_s) of a free depth `a` (zero out of contact).
+pub fn contact_window_s(free_depth_m: f64, diameter_m: f64, feed_m_per_s: f64) -> f64 {
+    if free_depth_m > 0.0 && feed_m_per_s > 0.0 {
+        (free_depth_m * diameter_m).sqrt() / feed_m_per_s
+    } else {
+        0.0
+    }
+}
+
+/// The mean of `f` over `[0, window_s]` by 4-point Gauss–Legendre quadrature (exact
+/// for cubics, as the history's interpolation is within a step); `at_zero` when the
+/// window is empty.
+fn filtered(window_s: f64, at_zero: f64, f: impl Fn(f64) -> f64) -> f64 {
+    // Nodes and weights on [0, 1] (Abramowitz & Stegun 25.4.30, mapped).
+    const NODES: [f64; 4] = [
+        0.069_431_844_202_973_71,
+        0.330_009_478_207_571_87,
+        0.669_990_521_792_428_1,
+        0.930_568_155_797_026_3,
+    ];
+    const WEIGHTS: [f64; 4] = [
+        0.173_927_422_568_726_93,
+        0.326_072_577_431_273_07,
+        0.326_072_577_431_273_07,
+        0.173_927_422_568_726_93,
+    ];
+    if window_s <= 0.0 {
+        return at_zero;
+    }
+    NODES
+        .iter()
+        .zip(WEIGHTS)
+        .map(|(x, w)| w * f(x * window_s))
+        .sum()
+}
+
 /// The wheel's engagement with the surface before the contact solve.
 #[derive(Debug, Clone, Copy)]
 struct Engagement {
@@ -561,6 +598,8 @@ pub struct Model {
     workpiece_delay_s: f64,
     /// τ_s (eq. 15).
     wheel_delay_s: f64,
+    /// d_s, for the contact length of the filter; `None` without the filter.
+    contact_filter_diameter_m: Option<f64>,
     /// Set depth of the current pass; the simulation changes it between passes.
     set_depth_m: f64,
     force_ratio: f64,
@@ -633,6 +672,8 @@ impl Model {
             },
             workpiece_delay_s: workpiece_delay_s(scene),
             wheel_delay_s: wheel_delay_s(scene),
+            contact_filter_diameter_m: (scene.contact.filter == ContactFilter::Uniform)
+                .then_some(scene.wheel.diameter_mm * 1e-3),
             set_depth_m: scene.process.depth_of_cut_mm * 1e-3,
             force_ratio: scene.process.force_ratio,
             unbalance_n: w.mass_kg * w.eccentricity_um * 1e-6 * omega0 * omega0,
@@ -809,6 +850,20 @@ impl Model {
             0.0
         };
         let reach = self.set_depth_m + previous_surface;
+        let reach = match self.contact_filter_diameter_m {
+            Some(d_s) if self.in_contact && self.workpiece_regeneration => {
+                // The geometric contact length of the rigid wheel's interference,
+                // l_c = √(a·d_s), the mean of the surface met over it (§9.1).
+                let free = reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q));
+                let window_s = contact_window_s(free, d_s, self.passes.feed_m_per_s);
+                let start = self.passes.previous_time(t, self.workpiece_length_m);
+                self.set_depth_m
+                    + filtered(window_s, previous_surface, |x| {
+                        past.aux(start + x, aux::SURFACE)
+                    })
+            }
+            _ => reach,
+        };
         Engagement {
             v_w_m_per_s: v_w,
             reach_m: reach,

@@ -132,6 +132,31 @@ pub struct Contact {
     pub hertz_exponent: f64,
     /// Force at which the Hertz law's tangent stiffness equals k3.
     pub hertz_reference_force_n: f64,
+    /// How the wheel meets the surface left one pass back: at the contact point only
+    /// (`none`, the paper), or averaged over the geometric contact length
+    /// l_c = √(a·d_s) (`uniform`; docs/model.md §9.1).
+    #[serde(default)]
+    pub filter: ContactFilter,
+}
+
+/// The contact-length filter of the regenerative surface (docs/model.md §9.1).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactFilter {
+    /// The surface at the contact point, as the paper's eq. (14).
+    #[default]
+    None,
+    /// The mean of the surface over the arc of contact ahead of the contact point.
+    Uniform,
+}
+
+impl ContactFilter {
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactFilter::None => "none",
+            ContactFilter::Uniform => "uniform",
+        }
+    }
 }
 
 /// The grinding process (eqs. 13–15) and its passes.

@@ -16,7 +16,9 @@ use std::f64::consts::PI;
 use nalgebra::{DMatrix, DVector, linalg::Schur};
 use serde::Serialize;
 
-use super::{C64, GRID_STEP_HZ, Process, Receptances, Root, StabilityError, golden_max};
+use super::{
+    C64, GRID_FROM_HZ, GRID_STEP_HZ, Process, Receptances, Root, StabilityError, golden_max,
+};
 
 /// Samples of the orbit per exciter period (at least; more for low frequencies).
 const ORBIT_SAMPLES: usize = 128;
@@ -280,11 +282,13 @@ impl<'a> PassMap<'a> {
         let we = 2.0 * PI * self.process.exciter_frequency_hz;
         let mut phi = Vec::with_capacity(size);
         let mut speed = Vec::with_capacity(size);
+        let mut delay = Vec::with_capacity(size);
         for i in 0..size {
             let s = base + C64::new(0.0, (i as f64 - self.n as f64) * we);
             let r = self.process.receptances(s);
             phi.push(self.process.compliance(s, r));
             speed.push(s * r.feed);
+            delay.push(self.delay[i] * self.process.contact_filter(s));
         }
         let eye = DMatrix::<C64>::identity(size, size);
         let cs = DMatrix::from_fn(size, size, |r, c| self.c_v[(r, c)] * speed[c]);
@@ -292,9 +296,7 @@ impl<'a> PassMap<'a> {
         let g_phi = DMatrix::from_fn(size, size, |r, c| self.contact[(r, c)] * phi[c]);
         let a = (&eye + g_phi * k_hat).lu().solve(&self.contact)?;
         let m = eye - a;
-        Some(DMatrix::from_fn(size, size, |r, c| {
-            m[(r, c)] * self.delay[c]
-        }))
+        Some(DMatrix::from_fn(size, size, |r, c| m[(r, c)] * delay[c]))
     }
 
     /// The spectral radius at ω and the frequency of the dominant eigenvector's
@@ -429,6 +431,13 @@ pub fn analyse_with(
     let (mut best_w, mut best) = (0.0, f64::NEG_INFINITY);
     for k in 0..steps {
         let w = 2.0 * PI * fe * k as f64 / steps as f64;
+        // A base within GRID_FROM_HZ of 0 or f_e puts a harmonic at zero frequency,
+        // the pole of the wear term (a uniform offset of the surface, which the
+        // passes keep at gain 1): excluded, as from the LTI grid.
+        let base_hz = w / (2.0 * PI);
+        if base_hz < GRID_FROM_HZ || fe - base_hz < GRID_FROM_HZ {
+            continue;
+        }
         let (rho, _) = map.radius(w);
         if rho > best {
             (best_w, best) = (w, rho);

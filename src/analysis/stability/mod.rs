@@ -99,6 +99,9 @@ pub struct Process {
     law: model::GrindingLaw,
     /// Highest frequency of the spectrum.
     to_hz: f64,
+    /// The contact-length filter's window l_c/v0 at the operating point (zero
+    /// without the filter; docs/model.md §9.1).
+    contact_window_s: f64,
 }
 
 impl Process {
@@ -140,7 +143,16 @@ impl Process {
             .natural_frequencies_hz()
             .last()
             .map_or(1000.0, |&f| (1.5 * f).max(500.0));
+        // The free depth at the operating point, a0 + δ(F0) + λF0 (the solve's
+        // equation), sets the geometric contact length as in the simulation.
+        let contact_window_s = if scene.contact.filter == crate::scene::ContactFilter::Uniform {
+            let free = depth_m + law.contact_deflection_m(f0) + wear * f0;
+            crate::model::contact_window_s(free, scene.wheel.diameter_mm * 1e-3, v0)
+        } else {
+            0.0
+        };
         Ok(Self {
+            contact_window_s,
             force: (s.wheel_z - s.work_z) + (s.wheel_x - s.work_x) * mu,
             normal: s.wheel_z - s.work_z,
             feed: s.wheel_x - s.work_x,
@@ -240,22 +252,34 @@ impl Process {
         r.normal + self.contact_compliance_m_per_n + wear
     }
 
-    /// The pass transfer `P(s) = k̂Φ / (1 + k̂Φ)`: the surface left by a pass per
-    /// unit of the surface it met (eq. 8.4 of docs/model.md).
+    /// The pass transfer `P(s) = F(s)·k̂Φ / (1 + k̂Φ)`: the surface left by a pass per
+    /// unit of the surface it met (eq. 8.4 of docs/model.md), with the contact
+    /// filter F (1 without it; §9.1).
     pub fn pass_transfer_with(&self, s: C64, r: Receptances, scale: f64) -> C64 {
         let kf = self.dynamic_stiffness(s, r, scale) * self.compliance(s, r);
-        kf / (1.0 + kf)
+        self.contact_filter(s) * kf / (1.0 + kf)
+    }
+
+    /// F(s) = (e^{sT} − 1)/(sT), the transfer of the mean over the window T = l_c/v0
+    /// ahead of the contact point (docs/model.md §9.1); 1 without the filter.
+    pub fn contact_filter(&self, s: C64) -> C64 {
+        let st = s * self.contact_window_s;
+        if st.norm() < 1e-6 {
+            1.0 + st / 2.0
+        } else {
+            (st.exp() - 1.0) / st
+        }
     }
 
     pub fn pass_transfer(&self, s: C64) -> C64 {
         self.pass_transfer_with(s, self.receptances(s), 1.0)
     }
 
-    /// The characteristic function `D(s) = 1 + k̂Φ·(1 − e^{−sτ_p})`.
+    /// The characteristic function `D(s) = 1 + k̂Φ·(1 − F(s)·e^{−sτ_p})`.
     pub fn characteristic(&self, s: C64) -> C64 {
         let r = self.receptances(s);
         let kf = self.dynamic_stiffness(s, r, 1.0) * self.compliance(s, r);
-        1.0 + kf * (1.0 - (-s * self.workpiece_delay_s).exp())
+        1.0 + kf * (1.0 - self.contact_filter(s) * (-s * self.workpiece_delay_s).exp())
     }
 
     /// `D(s)` multiplied by `1 − e^{−sτ_s}`, which removes the poles of the wear term
@@ -264,7 +288,7 @@ impl Process {
         let r = self.receptances(s);
         let k = self.dynamic_stiffness(s, r, 1.0);
         let ew = 1.0 - (-s * self.wheel_delay_s).exp();
-        let ep = 1.0 - (-s * self.workpiece_delay_s).exp();
+        let ep = 1.0 - self.contact_filter(s) * (-s * self.workpiece_delay_s).exp();
         ew * (1.0 + k * (r.normal + self.contact_compliance_m_per_n) * ep)
             + k * self.wear_m_per_n * ep
     }
@@ -327,6 +351,10 @@ pub struct Stability {
     pub exciter_frequency_hz: f64,
     /// f·τ_p: an integer puts each pass's forced waviness in phase with the last.
     pub exciter_cycles_per_pass: f64,
+    /// The contact-length filter's l_c at the operating point (docs/model.md §9.1),
+    /// when the scene has it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_length_mm: Option<f64>,
     /// 1 / |1 − P(iω_e)·e^{−iω_eτ_p}|: how much the passes amplify a waviness forced
     /// at the exciter frequency, once it has built up.
     pub build_up: f64,
@@ -406,6 +434,8 @@ pub fn analyse(scene: &Scene, opts: &Options) -> Result<Stability, StabilityErro
         wheel_roots,
         exciter_frequency_hz: process.exciter_frequency_hz,
         exciter_cycles_per_pass: process.exciter_frequency_hz * tau_p,
+        contact_length_mm: (process.contact_window_s > 0.0)
+            .then_some(process.contact_window_s * p.workpiece_speed_m_per_s * 1e3),
         build_up: build_up(&process),
         harmonic,
         spectrum,
