@@ -254,3 +254,64 @@ fn the_wheel_angle_is_continuous_and_follows_a_change_of_speed() {
         }
     }
 }
+
+/// The exciter's reaction (docs/model.md §9.2): with it F_w2 is an internal force of
+/// the two tables, so it does not change their momentum m1·u̇1 + m2·u̇2; without it
+/// (the paper's eq. 1) the exciter pushes against nothing, −1 N per newton. In a run
+/// the grinder table then moves with the exciter, while the oscillating table's
+/// stroke against it stays the requested 9 µm (A2 is calibrated with the reaction).
+#[test]
+fn the_exciter_reaction_conserves_the_tables_momentum() {
+    let base = scene("paper-vibratory.toml");
+    assert!(!base.exciter.reaction_on_table);
+    let mut table_um = Vec::new();
+    for (reaction, momentum_rate) in [(false, -1.0), (true, 0.0)] {
+        let mut sc = base.clone();
+        sc.exciter.reaction_on_table = reaction;
+        let model = Model::new(&sc, Mode::Vibratory);
+        let l = model.exciter_load();
+        assert_eq!(
+            l[dof::U1] + l[dof::U2],
+            momentum_rate,
+            "reaction {reaction}"
+        );
+        sc.process.in_contact = false;
+        let s = samples(&sc, Mode::Vibratory);
+        let late = |f: &dyn Fn(&vibrogrind::sim::Sample) -> f64| {
+            let v: Vec<f64> = s.iter().filter(|s| s.t_s > 0.8).map(f).collect();
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+            0.5 * (hi - lo) * 1e6
+        };
+        let stroke = late(&|s| s.q[dof::U2] - s.q[dof::U1]);
+        assert!(
+            (stroke - 9.0).abs() < 0.05,
+            "reaction {reaction}: stroke {stroke} µm"
+        );
+        // The grinder table's own motion about its feed (a straight line in time).
+        let pts: Vec<(f64, f64)> = s
+            .iter()
+            .filter(|s| s.t_s > 0.8)
+            .map(|s| (s.t_s, s.q[dof::U1]))
+            .collect();
+        let n = pts.len() as f64;
+        let (mt, mu) = (
+            pts.iter().map(|p| p.0).sum::<f64>() / n,
+            pts.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let slope = pts.iter().map(|p| (p.0 - mt) * (p.1 - mu)).sum::<f64>()
+            / pts.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+        let (lo, hi) = pts
+            .iter()
+            .map(|p| p.1 - mu - slope * (p.0 - mt))
+            .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
+        table_um.push(0.5 * (hi - lo) * 1e6);
+    }
+    assert!(
+        table_um[1] > 1.5 * table_um[0],
+        "the grinder table's amplitude: {} µm without the reaction, {} µm with it",
+        table_um[0],
+        table_um[1]
+    );
+}

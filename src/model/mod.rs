@@ -584,6 +584,9 @@ pub struct Model {
     stiffness_damping: SMatrix<f64, NQ, NY>,
     /// Constant generalised forces (the guideway friction at the feed speed).
     load: Vec8,
+    /// The generalised force of a unit exciter force F_w2 (with its reaction on the
+    /// grinder table when the scene asks for it).
+    exciter_load: Vec8,
     equilibrium: Vec8,
     law: GrindingLaw,
     in_contact: bool,
@@ -628,6 +631,13 @@ impl Model {
         let mut load = Vec8::zeros();
         load[dof::U1] = -scene.table.friction_ns_per_m * feed;
         let equilibrium = structure.static_deflection(&load);
+        // F_w2 pushes the oscillating table along its line of action (eq. 2) and,
+        // with the reaction, the grinder table it is mounted on the other way (§9.2).
+        let exciter_load = if scene.exciter.reaction_on_table {
+            unit(&[(dof::U1, 1.0)]) - structure.exciter_x
+        } else {
+            -structure.exciter_x
+        };
         let exciter_n = match mode {
             Mode::Conventional => 0.0,
             Mode::Vibratory => match (
@@ -638,7 +648,7 @@ impl Model {
                 (None, Some(x_um)) => {
                     let h = structure.receptance(
                         scene.exciter.frequency_hz,
-                        &structure.exciter_x,
+                        &exciter_load,
                         &structure.table_relative,
                     );
                     x_um * 1e-6 / h.norm()
@@ -657,6 +667,7 @@ impl Model {
                 entry / structure.m[i]
             }),
             load,
+            exciter_load,
             equilibrium,
             law: GrindingLaw::new(scene),
             in_contact: scene.process.in_contact,
@@ -734,6 +745,11 @@ impl Model {
     pub fn wheel_delay_s(&self) -> f64 {
         self.wheel_delay_s
     }
+    /// The generalised force of a unit exciter force F_w2.
+    pub fn exciter_load(&self) -> &Vec8 {
+        &self.exciter_load
+    }
+
     /// The set depth of the current pass.
     pub fn set_depth_m(&self) -> f64 {
         self.set_depth_m
@@ -930,7 +946,7 @@ impl Model {
             + (s.wheel_z - s.work_z) * f.contact.f_n_n
             + s.wheel_x * (f.f_w1x_n + test_x)
             + s.wheel_z * (f.f_w1z_n + test_z)
-            - s.exciter_x * f.f_w2_n
+            + self.exciter_load * f.f_w2_n
     }
 
     /// `dydt = [q̇, M⁻¹(Q − (C+G)q̇ − Kq)]` for the forces `f`.

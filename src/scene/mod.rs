@@ -197,6 +197,11 @@ pub struct Exciter {
     /// which A2 is computed with the idle machine's receptance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub displacement_amplitude_um: Option<f64>,
+    /// The exciter, mounted on the grinder table, pushes it back with −F_w2
+    /// (momentum conserved); the paper's eq. (1) has no such term (false;
+    /// docs/model.md §9.2).
+    #[serde(default)]
+    pub reaction_on_table: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -265,9 +265,9 @@ fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
          | feed v0 | {v0} m/min |\n\
          | set depth a_n | {an} mm in {gp} pass(es), then spark-out |\n\
          | pass (τ_p) | {tp:.4} s; wheel revolution τ_s = {ts:.4} s |\n\
-         | exciter (vibratory) | {amp} at {f} Hz |\n\
+         | exciter (vibratory) | {amp} at {f} Hz{reaction} |\n\
          | eq. 13 | K·C = {kc} N/mm², ε = {eps}, μ = {mu} |\n\
-         | contact k3 | {k3:.3e} N/m ({law:?}) |\n\
+         | contact k3 | {k3:.3e} N/m ({law:?}); filter over the contact length: {filter} |\n\
          | solver | {method:?}, step {h} s, to {t_end} s |\n",
         ex = opts.exaggerate,
         d = scene.wheel.diameter_mm,
@@ -285,6 +285,12 @@ fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
         eps = p.epsilon,
         mu = p.force_ratio,
         k3 = scene.contact.k3_n_per_m,
+        filter = scene.contact.filter.name(),
+        reaction = if e.reaction_on_table {
+            ", its reaction on the grinder table"
+        } else {
+            ""
+        },
         law = scene.contact.law,
         method = scene.solver.method,
         h = scene.solver.step_s,

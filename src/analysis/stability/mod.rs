@@ -156,7 +156,7 @@ impl Process {
             force: (s.wheel_z - s.work_z) + (s.wheel_x - s.work_x) * mu,
             normal: s.wheel_z - s.work_z,
             feed: s.wheel_x - s.work_x,
-            exciter: -s.exciter_x,
+            exciter: *model.exciter_load(),
             exciter_n: model.exciter_n(),
             exciter_frequency_hz: scene.exciter.frequency_hz,
             workpiece_delay_s: tau_p,
