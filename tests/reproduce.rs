@@ -33,6 +33,19 @@ fn quick_reproduction_writes_the_report_its_figures_and_data() {
     );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| claim | paper | model | verdict |"));
+    // The model options' table: the contact filter brings the gain per pass below 1.
+    let filter_row = report
+        .lines()
+        .find(|l| l.starts_with("| `contact.filter = \"uniform\"` | paper, conventional"))
+        .expect("the model options' table");
+    let gains: Vec<f64> = filter_row
+        .split('|')
+        .nth(3)
+        .unwrap()
+        .split('→')
+        .map(|g| g.trim().parse().unwrap())
+        .collect();
+    assert!(gains[0] > 1.0 && gains[1] < 1.0, "{filter_row}");
     for claim in [
         "resonance of the idle spindle in x",
         "dynamic relief β",

@@ -178,6 +178,20 @@ pub struct StabilityStudy {
     pub exciter_chart: Chart,
     /// Gain per pass over work speed × exciter amplitude at 140 Hz.
     pub work_speed_chart: Chart,
+    /// What each model option of docs/model.md §9 changes at the paper's settings.
+    pub options: Vec<OptionEffect>,
+}
+
+/// One model option, off (the paper) and on, at the paper's settings.
+#[derive(Debug, Clone, Serialize)]
+pub struct OptionEffect {
+    /// The scene key and its value when on.
+    pub option: &'static str,
+    pub process: &'static str,
+    /// Gain per pass of the stability analysis, off and on.
+    pub gain_per_pass: [f64; 2],
+    /// RMS of z_rel in the last complete pass of the 1 s run, off and on (µm).
+    pub final_rms_z_um: [f64; 2],
 }
 
 /// The what-if scene at f·τ_p = 21.5.
@@ -465,8 +479,46 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
         &axis(Parameter::ExciterAmplitudeUm, 0.0, 30.0, na),
         None,
     )?;
+    let mut options = Vec::new();
+    type Switch = fn(&mut Scene);
+    let switches: [(&'static str, Switch); 2] = [
+        ("contact.filter = \"uniform\"", |s| {
+            s.contact.filter = crate::scene::ContactFilter::Uniform;
+        }),
+        ("exciter.reaction_on_table = true", |s| {
+            s.exciter.reaction_on_table = true;
+        }),
+    ];
+    for (option, switch) in switches {
+        for (process, scene) in [
+            ("paper, conventional", conv(&plan.base)),
+            ("paper, vibratory 140 Hz", vib(&plan.base)),
+        ] {
+            if option.starts_with("exciter") && scene.mode == Mode::Conventional {
+                continue;
+            }
+            let mut on = scene.clone();
+            switch(&mut on);
+            let mut gain = [0.0; 2];
+            let mut rms = [0.0; 2];
+            for (k, sc) in [&scene, &on].into_iter().enumerate() {
+                gain[k] = stability::analyse(sc, &stability::Options::default())?.gain_per_pass;
+                rms[k] = sweep::Job::metrics(sc.clone(), sc.mode)
+                    .run()?
+                    .metrics
+                    .final_rms_z_um();
+            }
+            options.push(OptionEffect {
+                option,
+                process,
+                gain_per_pass: gain,
+                final_rms_z_um: rms,
+            });
+        }
+    }
     Ok(StabilityStudy {
         cases,
+        options,
         exciter_chart,
         work_speed_chart,
     })

@@ -276,6 +276,26 @@ fn write_chart_files(c: &Chart, out: &Path, stem: &str) -> std::io::Result<()> {
 
 /// The report's stability section: a table of the processes with their twin runs,
 /// the gain spectra, the Nyquist plot and the two charts (files written into `out`).
+/// The table of what each model option changes (docs/model.md §9).
+fn options_table(st: &StabilityStudy) -> String {
+    let mut md = String::from(
+        "\n### Model options (docs/model.md §9)\n\nEach option off (the paper's model) and on, at the paper's settings: the gain per pass of the analysis and the RMS of z_rel in the last complete pass of the 1 s run. The RMS of one grinding pass and its spark-out is not a stability measure: with the contact filter it carries the transient its window forces at each pass end (§9.1), while the gain per pass says that no waviness grows.\n\n| option | process | gain per pass off → on | final-pass RMS off → on (µm) |\n|---|---|---|---|\n",
+    );
+    for o in &st.options {
+        put!(
+            md,
+            "| `{}` | {} | {:.5} → {:.5} | {:.4} → {:.4} |",
+            o.option,
+            o.process,
+            o.gain_per_pass[0],
+            o.gain_per_pass[1],
+            o.final_rms_z_um[0],
+            o.final_rms_z_um[1]
+        );
+    }
+    md
+}
+
 pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<String> {
     let mut md = String::new();
     put!(md, "## Stability: the gain per pass\n");
@@ -395,5 +415,6 @@ pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<
             c.wall_s
         );
     }
+    md.push_str(&options_table(st));
     Ok(md)
 }
