@@ -47,7 +47,18 @@ fn undamped_spindle_with_gyroscopic_forces_conserves_energy() {
         *c = 0.0;
     }
     sc.validate().unwrap();
-    let model = Model::new(&sc, Mode::Conventional);
+    for form in [
+        vibrogrind::scene::GyroscopicForm::Paper,
+        vibrogrind::scene::GyroscopicForm::RigidRotor,
+    ] {
+        sc.spindle.gyroscopic_form = form;
+        assert!(energy_drift(&sc) < 1e-9, "{form:?}: relative energy drift");
+    }
+}
+
+/// The largest relative drift of T + V over 1 s of the undamped, spinning spindle.
+fn energy_drift(sc: &vibrogrind::scene::Scene) -> f64 {
+    let model = Model::new(sc, Mode::Conventional);
     let structure = model.structure().clone();
     assert!(structure.g.norm() > 0.0);
     let mut solver = Dopri5::new(model, 0.0, StepControl::Fixed { h_s: 5e-6 }).unwrap();
@@ -74,7 +85,7 @@ fn undamped_spindle_with_gyroscopic_forces_conserves_energy() {
         solver.step(1.0).unwrap();
         drift = drift.max((energy(solver.y()) - e0).abs() / e0);
     }
-    assert!(drift < 1e-9, "relative energy drift {drift:e}");
+    drift
 }
 
 /// A constant 100 N at the contact point, pushing the idle wheel up: the run settles
@@ -313,5 +324,92 @@ fn the_exciter_reaction_conserves_the_tables_momentum() {
         "the grinder table's amplitude: {} µm without the reaction, {} µm with it",
         table_um[0],
         table_um[1]
+    );
+}
+
+/// The rigid-rotor gyroscopic form (docs/model.md §9.3): G acts on the tilt rates
+/// alone and is skew, so the undamped idle spindle keeps its energy; and it splits the
+/// two tilt modes with speed as a rigid rotor on its bearings does,
+/// (k_x − I_x·ω²)(k_z − I_z·ω²) = (J·Ω·ω)² (Genta, Dynamics of Rotating Systems,
+/// Springer 2005, ch. 4): the forward whirl rises with the speed Ω, the backward one
+/// falls. The paper's form also couples the translations.
+#[test]
+fn the_rigid_rotor_form_splits_the_tilt_modes_as_a_rigid_rotor() {
+    use vibrogrind::scene::GyroscopicForm;
+    let mut sc = scene("paper-conventional.toml");
+    assert_eq!(sc.spindle.gyroscopic_form, GyroscopicForm::Paper);
+    sc.spindle.gyroscopic_form = GyroscopicForm::RigidRotor;
+    sc.process.in_contact = false;
+    let tilt_frequencies = |sc: &vibrogrind::scene::Scene| -> (Vec<f64>, [f64; 2]) {
+        let model = Model::new(sc, Mode::Conventional);
+        let s = model.structure();
+        // Only the tilt block of G is non-zero.
+        for i in 0..NQ {
+            for j in 0..NQ {
+                let tilt = [dof::A4X, dof::A4Z];
+                if !(tilt.contains(&i) && tilt.contains(&j)) {
+                    assert_eq!(s.g[(i, j)], 0.0, "G[{i}][{j}]");
+                }
+            }
+        }
+        // The undamped state matrix [0 I; −M⁻¹K −M⁻¹G] and its frequencies.
+        let a = nalgebra::SMatrix::<f64, 16, 16>::from_fn(|i, j| match (i < NQ, j < NQ) {
+            (true, true) => 0.0,
+            (true, false) => f64::from(u8::from(j - NQ == i)),
+            (false, true) => -s.k[(i - NQ, j)] / s.m[i - NQ],
+            (false, false) => -s.g[(i - NQ, j - NQ)] / s.m[i - NQ],
+        });
+        let mut f: Vec<f64> = a
+            .complex_eigenvalues()
+            .iter()
+            .filter(|l| l.im > 0.0)
+            .map(|l| l.im / (2.0 * std::f64::consts::PI))
+            .collect();
+        f.sort_by(f64::total_cmp);
+        // The textbook pair from the tilt block alone.
+        let (x, z) = (dof::A4X, dof::A4Z);
+        let (ix, iz, kx, kz, g) = (s.m[x], s.m[z], s.k[(x, x)], s.k[(z, z)], s.g[(x, z)]);
+        let (qa, qb, qc) = (ix * iz, -(kx * iz + kz * ix + g * g), kx * kz);
+        let disc = (qb * qb - 4.0 * qa * qc).sqrt();
+        let w2 = [(-qb - disc) / (2.0 * qa), (-qb + disc) / (2.0 * qa)];
+        (f, w2.map(|w| w.sqrt() / (2.0 * std::f64::consts::PI)))
+    };
+    let mut undamped = sc.clone();
+    let (sp, t, o) = (
+        &mut undamped.spindle,
+        &mut undamped.table,
+        &mut undamped.oscillating_table,
+    );
+    for c in [
+        &mut sp.c4x_ns_per_m,
+        &mut sp.c5x_ns_per_m,
+        &mut sp.c4z_ns_per_m,
+        &mut sp.c5z_ns_per_m,
+        &mut t.c1_ns_per_m,
+        &mut o.c2_blocked_ns_per_m,
+        &mut o.c6_ns_per_m,
+    ] {
+        *c = 0.0;
+    }
+    let mut split = Vec::new();
+    for speed in [30.0, 60.0] {
+        let mut s = undamped.clone();
+        s.wheel.speed_m_per_s = speed;
+        let (all, [backward, forward]) = tilt_frequencies(&s);
+        for f in [backward, forward] {
+            let nearest = all
+                .iter()
+                .map(|a| (a - f).abs())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < 1e-6 * f,
+                "{speed} m/s: no mode at {f} Hz in {all:?}"
+            );
+        }
+        split.push((backward, forward));
+    }
+    assert!(
+        split[1].1 > split[0].1 && split[1].0 < split[0].0,
+        "{split:?}"
     );
 }

@@ -481,12 +481,15 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
     )?;
     let mut options = Vec::new();
     type Switch = fn(&mut Scene);
-    let switches: [(&'static str, Switch); 2] = [
+    let switches: [(&'static str, Switch); 3] = [
         ("contact.filter = \"uniform\"", |s| {
             s.contact.filter = crate::scene::ContactFilter::Uniform;
         }),
         ("exciter.reaction_on_table = true", |s| {
             s.exciter.reaction_on_table = true;
+        }),
+        ("spindle.gyroscopic_form = \"rigid_rotor\"", |s| {
+            s.spindle.gyroscopic_form = crate::scene::GyroscopicForm::RigidRotor;
         }),
     ];
     for (option, switch) in switches {

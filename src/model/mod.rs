@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Complex, SMatrix, SVector};
 
-use crate::scene::{ContactFilter, Issue, Mode, Scene};
+use crate::scene::{ContactFilter, GyroscopicForm, Issue, Mode, Scene};
 use crate::solver::{Delay, DelaySystem, Past, Reads};
 
 /// Aux jumps up to this size (m) are not followed as breaking points
@@ -184,6 +184,10 @@ pub struct Structure {
     pub c: Mat8,
     /// Gyroscopic matrix, skew-symmetric (zero for a non-rotating wheel).
     pub g: Mat8,
+    /// The gyroscopic forces shown at the wheel, `F_gx = c·(v·q̇)` for `gyro_x = (c, v)`
+    /// and likewise `F_gz` (for the rigid rotor its moments over l4).
+    pub gyro_x: (f64, Vec8),
+    pub gyro_z: (f64, Vec8),
     /// Displacement of the wheel periphery at the contact along x, `x4 + l4·α4z`;
     /// also the generalised-force vector of a force there.
     pub wheel_x: Vec8,
@@ -290,13 +294,32 @@ impl Structure {
         } else {
             0.0
         };
-        let g = (wheel_z * wheel_x.transpose() - wheel_x * wheel_z.transpose()) * g_coeff;
+        let paper = (wheel_z * wheel_x.transpose() - wheel_x * wheel_z.transpose()) * g_coeff;
+        // The paper's G couples the wheel-centre translations too (g and g·l4 terms);
+        // a rigid rotor's gyroscopic moments J·ω0 couple the tilt rates alone: the
+        // tilt block of the same matrix, g·l4² = J·ω0 (§9.3).
+        let (g, gyro_x, gyro_z) = match s.gyroscopic_form {
+            GyroscopicForm::Paper => (paper, (g_coeff, wheel_z), (-g_coeff, wheel_x)),
+            GyroscopicForm::RigidRotor => (
+                Mat8::from_fn(|i, j| {
+                    if [A4X, A4Z].contains(&i) && [A4X, A4Z].contains(&j) {
+                        paper[(i, j)]
+                    } else {
+                        0.0
+                    }
+                }),
+                (g_coeff * l4, unit(&[(A4X, 1.0)])),
+                (-g_coeff * l4, unit(&[(A4Z, 1.0)])),
+            ),
+        };
 
         Self {
             m,
             k,
             c,
             g,
+            gyro_x,
+            gyro_z,
             wheel_x,
             wheel_z,
             work_x: unit(&[(U2, 1.0), (A2Y, -l2)]),
@@ -913,7 +936,6 @@ impl Model {
                     (2.0 * PI * f.frequency_hz * t).sin()
                 }
         });
-        let g_coeff = s.g[(dof::Z4, dof::X4)];
         Forces {
             contact,
             f_t_n: self.force_ratio * contact.f_n_n,
@@ -923,8 +945,8 @@ impl Model {
             f_w1x_n: self.unbalance_n * unbalance_sin,
             f_w1z_n: self.unbalance_n * unbalance_cos,
             f_w2_n: self.exciter_n * self.exciter_phase.at(t).sin(),
-            f_gx_n: g_coeff * s.wheel_z.dot(&v),
-            f_gz_n: -g_coeff * s.wheel_x.dot(&v),
+            f_gx_n: s.gyro_x.0 * s.gyro_x.1.dot(&v),
+            f_gz_n: s.gyro_z.0 * s.gyro_z.1.dot(&v),
             test_n,
             surface_m,
             wheel_wear_m,

@@ -93,6 +93,11 @@ pub struct Spindle {
     pub l5_m: f64,
     /// Whether the gyroscopic forces (eqs. 19–22) act.
     pub gyroscopic: bool,
+    /// Their form: the paper's forces at the wheel from the wheel-centre velocities
+    /// (`paper`), or the moments of a rigid rotor on the tilt rates only
+    /// (`rigid_rotor`; docs/model.md §9.3).
+    #[serde(default)]
+    pub gyroscopic_form: GyroscopicForm,
 }
 
 /// The grinding wheel.
@@ -137,6 +142,17 @@ pub struct Contact {
     /// l_c = √(a·d_s) (`uniform`; docs/model.md §9.1).
     #[serde(default)]
     pub filter: ContactFilter,
+}
+
+/// The form of the gyroscopic term (docs/model.md §9.3).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GyroscopicForm {
+    /// Eqs. (21, 22): F_gx = g·ż_w, F_gz = −g·ẋ_w at the wheel, g = J·ω0/l4².
+    #[default]
+    Paper,
+    /// M = J·ω0 on the tilt rates alone, as for a rigid rotor.
+    RigidRotor,
 }
 
 /// The contact-length filter of the regenerative surface (docs/model.md §9.1).
