@@ -204,26 +204,31 @@ fn lan_address() -> Option<IpAddr> {
     (!ip.is_loopback()).then_some(ip)
 }
 
-#[test]
-fn run_web_serves_the_viewer_and_streams_the_whole_run_to_every_browser() {
-    let dir = temp("run");
+/// `run` of a short scene in folder `name` at full speed without the panel, on a
+/// free port, with `extra` arguments and `path` as PATH: the folder, the port and
+/// the running process.
+fn run_served(name: &str, extra: &[&str], path: Option<&str>) -> (PathBuf, u16, Served) {
+    let dir = temp(name);
     let scene = short_scene(&dir);
     let port = free_ports();
     let p = port.to_string();
-    let mut served = Served::start(
-        &[
-            "run",
-            scene.to_str().unwrap(),
-            "--web",
-            "--port",
-            &p,
-            "--speed",
-            "max",
-            "--no-controls",
-        ],
-        &dir,
-        None,
-    );
+    let mut args = vec![
+        "run",
+        scene.to_str().unwrap(),
+        "--port",
+        &p,
+        "--speed",
+        "max",
+        "--no-controls",
+    ];
+    args.extend_from_slice(extra);
+    let served = Served::start(&args, &dir, path);
+    (dir, port, served)
+}
+
+#[test]
+fn run_web_serves_the_viewer_and_streams_the_whole_run_to_every_browser() {
+    let (dir, port, mut served) = run_served("run", &["--web"], None);
     let url = format!(
         "http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127%2E0%2E0%2E1%3A{}%2Fproxy",
         port + 1
@@ -304,24 +309,8 @@ fn a_port_in_use_is_one_line_naming_the_option() {
 
 #[test]
 fn without_a_native_viewer_the_run_is_served_to_browsers_in_one_line() {
-    let dir = temp("fallback");
-    let scene = short_scene(&dir);
-    let port = free_ports();
-    let p = port.to_string();
     // A PATH without `rerun`.
-    let mut served = Served::start(
-        &[
-            "run",
-            scene.to_str().unwrap(),
-            "--port",
-            &p,
-            "--speed",
-            "max",
-            "--no-controls",
-        ],
-        &dir,
-        Some("/usr/bin:/bin"),
-    );
+    let (_, port, mut served) = run_served("fallback", &[], Some("/usr/bin:/bin"));
     let line = served.wait_for("no native Rerun viewer");
     assert!(line.contains("`rerun` is not on PATH"), "{line}");
     assert!(
