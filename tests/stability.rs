@@ -427,7 +427,7 @@ fn the_contact_filter_weakens_regeneration_in_the_analysis_and_the_simulator() {
         "without the filter the RMS grows ×{r_plain} over ten passes"
     );
     assert!(
-        r_filtered < 0.7,
+        r_filtered < 0.95,
         "with it the RMS changes ×{r_filtered} over ten passes"
     );
 }

@@ -894,8 +894,12 @@ impl Model {
                 // The geometric contact length of the rigid wheel's interference,
                 // l_c = √(a·d_s), the mean of the surface met over it (§9.1).
                 let free = reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q));
-                let window_s = contact_window_s(free, d_s, self.passes.feed_m_per_s);
                 let start = self.passes.previous_time(t, self.workpiece_length_m);
+                // The arc beyond the workpiece's end meets no surface: the window stops
+                // where the previous pass ended (the current pass's start), instead of
+                // reaching into the surface this pass has just cut.
+                let window_s = contact_window_s(free, d_s, self.passes.feed_m_per_s)
+                    .min((self.passes.start_s - start).max(0.0));
                 self.set_depth_m
                     + filtered(window_s, previous_surface, |x| {
                         past.aux(start + x, aux::SURFACE)

@@ -279,7 +279,7 @@ fn write_chart_files(c: &Chart, out: &Path, stem: &str) -> std::io::Result<()> {
 /// The table of what each model option changes (docs/model.md §9).
 fn options_table(st: &StabilityStudy) -> String {
     let mut md = String::from(
-        "\n### Model options (docs/model.md §9)\n\nEach option off (the paper's model) and on, at the paper's settings: the gain per pass of the analysis and the RMS of z_rel in the last complete pass of the 1 s run. The RMS of one grinding pass and its spark-out is not a stability measure: with the contact filter it carries the transient its window forces at each pass end (§9.1), while the gain per pass says that no waviness grows.\n\n| option | process | gain per pass off → on | final-pass RMS off → on (µm) |\n|---|---|---|---|\n",
+        "\n### Model options (docs/model.md §9)\n\nEach option off (the paper's model) and on, at the paper's settings: the gain per pass of the analysis and the RMS of z_rel in the last complete pass of the 1 s run. The RMS of one grinding pass and its spark-out is not a stability measure; the gain per pass is.\n\n| option | process | gain per pass off → on | final-pass RMS off → on (µm) |\n|---|---|---|---|\n",
     );
     for o in &st.options {
         put!(
