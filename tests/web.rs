@@ -326,12 +326,10 @@ fn without_a_native_viewer_the_run_is_served_to_browsers_in_one_line() {
     assert_eq!(err.matches("pip install").count(), 1, "{err}");
 }
 
-#[test]
-fn view_serves_a_saved_recording_with_everything_in_it() {
-    let dir = temp("view");
-    let file = dir.join("saved.rrd");
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = short_scene(&dir);
+/// A short compare run saved as `name` in `dir`.
+fn saved_recording(dir: &Path, name: &str) -> PathBuf {
+    let file = dir.join(name);
+    let scene = short_scene(dir);
     let out = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
         .args([
             "run",
@@ -346,6 +344,13 @@ fn view_serves_a_saved_recording_with_everything_in_it() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    file
+}
+
+#[test]
+fn view_serves_a_saved_recording_with_everything_in_it() {
+    let dir = temp("view");
+    let file = saved_recording(&dir, "saved.rrd");
     let port = free_ports();
     let mut served = Served::start(
         &[
@@ -372,19 +377,7 @@ fn view_serves_a_saved_recording_with_everything_in_it() {
 #[test]
 fn view_refuses_what_is_not_a_whole_recording_in_one_line() {
     let dir = temp("view-bad");
-    std::fs::create_dir_all(&dir).unwrap();
-    let good = dir.join("good.rrd");
-    let scene = short_scene(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
-        .args([
-            "run",
-            scene.to_str().unwrap(),
-            "--save",
-            good.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let good = saved_recording(&dir, "good.rrd");
     let bytes = std::fs::read(&good).unwrap();
     let text = dir.join("scene.rrd");
     std::fs::write(&text, "extends = \"paper-compare.toml\"\n").unwrap();
