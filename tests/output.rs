@@ -149,3 +149,24 @@ fn bench_json_uses_the_summary_key_names() {
         );
     }
 }
+
+/// `summary --json` says which model options (docs/model.md §9) the run used, with
+/// or without `--compare`.
+#[test]
+fn summary_json_names_the_model_options() {
+    for extra in [None, Some("--compare")] {
+        let mut args = vec!["summary", "scenes/what-if-contact-filter.toml", "--json"];
+        args.extend(extra);
+        let out = vibrogrind().args(&args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let o = &v["model_options"];
+        assert_eq!(o["contact_filter"], "uniform", "{args:?}: {v}");
+        assert_eq!(o["exciter_reaction_on_table"], false);
+        assert_eq!(o["gyroscopic_form"], "paper");
+    }
+}

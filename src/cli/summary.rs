@@ -37,6 +37,10 @@ pub(super) fn summary(
                     "beta_per_pass".into(),
                     serde_json::to_value(&c.beta_per_pass)?,
                 );
+                map.insert(
+                    "model_options".into(),
+                    serde_json::to_value(scene.model_options())?,
+                );
             }
             say!("{}", serde_json::to_string_pretty(&object)?)?;
         } else {
@@ -74,7 +78,14 @@ pub(super) fn summary(
         }
     };
     if json {
-        say!("{}", serde_json::to_string_pretty(&metrics)?)?;
+        let mut object = serde_json::to_value(&metrics)?;
+        if let Some(map) = object.as_object_mut() {
+            map.insert(
+                "model_options".into(),
+                serde_json::to_value(scene.model_options())?,
+            );
+        }
+        say!("{}", serde_json::to_string_pretty(&object)?)?;
     } else {
         print_metrics(&metrics)?;
     }

@@ -144,6 +144,14 @@ pub struct Contact {
     pub filter: ContactFilter,
 }
 
+/// The model options of docs/model.md §9, as `summary --json` reports them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct ModelOptions {
+    pub contact_filter: ContactFilter,
+    pub exciter_reaction_on_table: bool,
+    pub gyroscopic_form: GyroscopicForm,
+}
+
 /// The form of the gyroscopic term (docs/model.md §9.3).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -412,6 +420,15 @@ impl Scene {
         let scene = deserialize(table, &origins)?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// Which of the model options (docs/model.md §9) the scene sets.
+    pub fn model_options(&self) -> ModelOptions {
+        ModelOptions {
+            contact_filter: self.contact.filter,
+            exciter_reaction_on_table: self.exciter.reaction_on_table,
+            gyroscopic_form: self.spindle.gyroscopic_form,
+        }
     }
 
     /// The same scene in the other mode.
