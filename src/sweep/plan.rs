@@ -206,13 +206,7 @@ impl Plan {
             (Some(n), Some(Sampling::Random)) => Design::Random { n, seed },
             (Some(n), _) => Design::LatinHypercube { n, seed },
         };
-        let count = match design {
-            Design::Grid => axes.iter().try_fold(1usize, |acc, (_, a)| match a {
-                Axis::Values(v) => acc.checked_mul(v.len()),
-                _ => None,
-            }),
-            Design::LatinHypercube { n, .. } | Design::Random { n, .. } => Some(n),
-        };
+        let count = point_count(&axes, design);
         if count.is_none_or(|c| c > MAX_POINTS) {
             return Err(origins.key_error(
                 if samples.is_some() { "samples" } else { "axes" },
@@ -335,17 +329,8 @@ impl Plan {
 
     /// The number of points, without expanding them.
     pub fn points_len(&self) -> usize {
-        match self.design {
-            Design::Grid => self
-                .axes
-                .iter()
-                .map(|(_, a)| match a {
-                    Axis::Values(v) => v.len(),
-                    _ => 1,
-                })
-                .product(),
-            Design::LatinHypercube { n, .. } | Design::Random { n, .. } => n,
-        }
+        // A loaded plan's count is checked against MAX_POINTS.
+        point_count(&self.axes, self.design).unwrap_or(0)
     }
 
     /// The plan as a file that stands alone: the base scene (with the plan's fixed
@@ -416,6 +401,18 @@ impl Plan {
     /// The axes' parameter paths, the names of their columns.
     pub fn paths(&self) -> Vec<&str> {
         self.axes.iter().map(|(p, _)| p.as_str()).collect()
+    }
+}
+
+/// The number of points of a design over `axes`; `None` if a grid's product
+/// overflows or one of its axes is a distribution (which a grid cannot take).
+fn point_count(axes: &[(String, Axis)], design: Design) -> Option<usize> {
+    match design {
+        Design::Grid => axes.iter().try_fold(1usize, |acc, (_, a)| match a {
+            Axis::Values(v) => acc.checked_mul(v.len()),
+            _ => None,
+        }),
+        Design::LatinHypercube { n, .. } | Design::Random { n, .. } => Some(n),
     }
 }
 

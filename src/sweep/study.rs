@@ -505,49 +505,23 @@ impl Table {
                 .iter()
                 .map(ToString::to_string)
                 .collect();
-            let col = |name: &str| {
-                batch
-                    .column_by_name(name)
-                    .ok_or_else(|| bad(format!("no column `{name}`")))
-            };
-            let f64s = |name: &str| -> Result<Float64Array, StudyError> {
-                col(name)?
-                    .as_any()
-                    .downcast_ref::<Float64Array>()
-                    .cloned()
-                    .ok_or_else(|| bad(format!("`{name}` is not Float64")))
-            };
-            let strings = |name: &str| -> Result<StringArray, StudyError> {
-                col(name)?
-                    .as_any()
-                    .downcast_ref::<StringArray>()
-                    .cloned()
-                    .ok_or_else(|| bad(format!("`{name}` is not a string column")))
-            };
-            let u64s = |name: &str| -> Result<UInt64Array, StudyError> {
-                col(name)?
-                    .as_any()
-                    .downcast_ref::<UInt64Array>()
-                    .cloned()
-                    .ok_or_else(|| bad(format!("`{name}` is not UInt64")))
-            };
-            let point = u64s("point")?;
-            let values: Vec<Float64Array> =
-                axes.iter().map(|a| f64s(a)).collect::<Result<_, _>>()?;
+            let point: UInt64Array = column(&batch, "point").map_err(&bad)?;
+            let values: Vec<Float64Array> = axes
+                .iter()
+                .map(|a| column(&batch, a))
+                .collect::<Result<_, _>>()
+                .map_err(&bad)?;
             let results: Vec<Float64Array> = RESULT_COLUMNS
                 .iter()
-                .map(|c| f64s(c))
-                .collect::<Result<_, _>>()?;
-            let lists = col("pass_rms_z_um")?
-                .as_any()
-                .downcast_ref::<ListArray>()
-                .cloned()
-                .ok_or_else(|| bad("`pass_rms_z_um` is not a list".into()))?;
-            let (wall, error, plan, total) = (
-                f64s("wall_s")?,
-                strings("error")?,
-                strings("plan")?,
-                u64s("plan_points")?,
+                .map(|c| column(&batch, c))
+                .collect::<Result<_, _>>()
+                .map_err(&bad)?;
+            let lists: ListArray = column(&batch, "pass_rms_z_um").map_err(&bad)?;
+            let (wall, error, plan, total): (Float64Array, StringArray, StringArray, UInt64Array) = (
+                column(&batch, "wall_s").map_err(&bad)?,
+                column(&batch, "error").map_err(&bad)?,
+                column(&batch, "plan").map_err(&bad)?,
+                column(&batch, "plan_points").map_err(&bad)?,
             );
             let t = table.get_or_insert_with(|| Table {
                 axes: axes.clone(),
@@ -640,6 +614,17 @@ impl Table {
         }
         out
     }
+}
+
+/// The column `name` of `batch` as the array type `T`, or what is wrong with it.
+fn column<T: Array + Clone + 'static>(batch: &RecordBatch, name: &str) -> Result<T, String> {
+    batch
+        .column_by_name(name)
+        .ok_or_else(|| format!("no column `{name}`"))?
+        .as_any()
+        .downcast_ref::<T>()
+        .cloned()
+        .ok_or_else(|| format!("`{name}` is not a column of {}", std::any::type_name::<T>()))
 }
 
 /// Every part file in `out`, in name order.
