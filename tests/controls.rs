@@ -208,9 +208,11 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
     s.t_end_s = 1.0;
     let file = std::env::temp_dir().join("vibrogrind-tests/lesson.rrd");
     std::fs::create_dir_all(file.parent().unwrap()).unwrap();
-    let rec = rerun::RecordingStreamBuilder::new(vibrogrind::viz::APP_ID)
-        .save(&file)
-        .unwrap();
+    let rec = vibrogrind::viz::open(
+        &vibrogrind::viz::Target::Save(file.clone()),
+        &[Mode::Conventional],
+    )
+    .unwrap();
     let opts = StreamOptions {
         modes: vec![Mode::Conventional],
         pace: Pace::Max,

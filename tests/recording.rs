@@ -15,7 +15,7 @@ use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rerun::{ChunkStore, ChunkStoreConfig, RecordingStreamBuilder, Scalars};
+use rerun::{ChunkStore, ChunkStoreConfig, Scalars};
 use vibrogrind::scene::{Mode, Scene};
 use vibrogrind::sim::{self, Pace, StreamOptions, Streamed};
 use vibrogrind::viz::{self, VizOptions};
@@ -44,7 +44,7 @@ fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions
 
 /// Records `scene` headless into `file`.
 fn record(scene: &Scene, opts: &StreamOptions, file: &Path) -> Streamed {
-    let rec = RecordingStreamBuilder::new(viz::APP_ID).save(file).unwrap();
+    let rec = viz::open(&viz::Target::Save(file.to_path_buf()), &opts.modes).unwrap();
     let streamed = vibrogrind::session::run(scene, opts, |frames| {
         viz::log_session(&rec, frames, &VizOptions::default())
     })

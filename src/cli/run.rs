@@ -102,7 +102,7 @@ pub(super) fn run(args: &RunArgs) -> Result<()> {
         std::thread::spawn(move || crate::panel::run(&command_tx, &status_rx, exaggerate))
     });
     let streamed = session::run(&scene, &opts, |frames| {
-        viz::log_session(&recording.stream, frames, &viz_opts)
+        viz::log_session(&recording, frames, &viz_opts)
     });
     bar.finish();
     // The panel ends when the stream's status channel closes.

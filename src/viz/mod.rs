@@ -122,6 +122,16 @@ pub struct Recording {
 }
 
 impl Recording {
+    /// Whether the recording goes to a file (or standard output) only, with no viewer
+    /// to keep up with.
+    pub fn is_file_only(&self) -> bool {
+        #[cfg(feature = "web")]
+        let served = self.web.is_some();
+        #[cfg(not(feature = "web"))]
+        let served = false;
+        self.viewer_dropped.is_none() && !served
+    }
+
     /// How many messages the viewer missed.
     pub fn viewer_dropped(&self) -> u64 {
         self.viewer_dropped
@@ -312,13 +322,26 @@ impl Default for VizOptions {
     }
 }
 
-/// Logs every frame of a session to `rec`, then flushes: the viewer's consumer for
-/// [`crate::session::run`]. What was logged before an error is kept.
+/// Simulated seconds between the waits of a file-only recording for its writer.
+///
+/// A headless run logs faster than rerun compresses and writes, so without the wait
+/// the messages queued for the writer grow with the length of the run. Each wait
+/// also ends one chunk per entity, and rerun keeps about 3.5 kB per chunk in memory
+/// for the file's footer until the file is closed: 2 s keeps that growth to about
+/// 70 kB per simulated second while the batches waiting stay a few MB (README,
+/// "Memory").
+const FILE_FLUSH_EVERY_S: f64 = 2.0;
+
+/// Logs every frame of a session to `recording`, then flushes: the viewer's consumer
+/// for [`crate::session::run`]. What was logged before an error is kept. A file-only
+/// recording waits for its writer every [`FILE_FLUSH_EVERY_S`] simulated seconds.
 pub fn log_session(
-    rec: &RecordingStream,
+    recording: &Recording,
     frames: &Receiver<Frame>,
     opts: &VizOptions,
 ) -> Result<(), VizError> {
+    let rec = &recording.stream;
+    let mut next_flush_s = recording.is_file_only().then_some(FILE_FLUSH_EVERY_S);
     let mut lanes: BTreeMap<&'static str, Lane> = BTreeMap::new();
     let mut summaries: BTreeMap<&'static str, crate::sim::RunMetrics> = BTreeMap::new();
     let mut scene = None;
@@ -358,7 +381,7 @@ pub fn log_session(
                     mode.name(),
                     Lane {
                         machine,
-                        series: plots::Series::new(mode),
+                        series: plots::Series::new(mode, next_flush_s.is_none()),
                         next_geometry_s: offset,
                     },
                 );
@@ -382,6 +405,13 @@ pub fn log_session(
                 }
                 if lane.series.due() {
                     lane.series.flush(rec).map_err(log_error)?;
+                }
+                if let Some(at_s) = next_flush_s.filter(|&at_s| sample.t_s >= at_s) {
+                    for lane in lanes.values_mut() {
+                        lane.series.flush(rec).map_err(log_error)?;
+                    }
+                    rec.flush_blocking().map_err(VizError::Flush)?;
+                    next_flush_s = Some(at_s + FILE_FLUSH_EVERY_S);
                 }
             }
             Frame::Event {

@@ -7,9 +7,10 @@ use crate::sim::{LiveStats, Sample};
 
 /// Samples gathered before a batch goes out, at most: every batch is a chunk of the
 /// recording, and each chunk costs memory until the file's footer is written, so a
-/// run at full speed sends few, large ones.
-pub const BATCH: usize = 8000;
-/// A batch goes out after this much wall time at the latest, so that a live viewer's
+/// run at full speed sends few, large ones (a file-only recording sends its batches
+/// when it waits for its writer, see `viz::log_session`).
+pub const BATCH: usize = 32768;
+/// A batch to a viewer goes out after this much wall time at the latest, so that the
 /// plots follow the run closely.
 pub const BATCH_WALL: std::time::Duration = std::time::Duration::from_millis(100);
 
@@ -83,10 +84,12 @@ pub struct Series {
     beta: Vec<f64>,
     /// When the last batch went out.
     flushed: std::time::Instant,
+    /// Whether a viewer watches: then a batch also goes out after [`BATCH_WALL`].
+    watched: bool,
 }
 
 impl Series {
-    pub fn new(mode: Mode) -> Self {
+    pub fn new(mode: Mode, watched: bool) -> Self {
         Self {
             mode,
             times: Vec::with_capacity(BATCH),
@@ -98,12 +101,14 @@ impl Series {
             beta_times: Vec::new(),
             beta: Vec::new(),
             flushed: std::time::Instant::now(),
+            watched,
         }
     }
 
-    /// Whether a batch is due: [`BATCH`] samples, or [`BATCH_WALL`] since the last.
+    /// Whether a batch is due: [`BATCH`] samples, or, with a viewer, [`BATCH_WALL`]
+    /// since the last.
     pub fn due(&self) -> bool {
-        self.times.len() >= BATCH || self.flushed.elapsed() >= BATCH_WALL
+        self.times.len() >= BATCH || (self.watched && self.flushed.elapsed() >= BATCH_WALL)
     }
 
     /// Buffers a sample and the stream's live figures at it.
