@@ -68,6 +68,8 @@ bad_scene! {
     extends_to_a_device_is_refused_without_reading_it => "extends-device.toml",
     an_empty_extends_is_rejected => "extends-empty.toml",
     a_cycle_through_a_parent_folder_is_caught => "cycle-up-a.toml",
+    an_unknown_solver_preset_is_rejected => "preset-unknown.toml",
+    a_preset_and_a_step_in_one_file_are_rejected => "preset-and-step-in-one-file.toml",
     a_huge_wheel_diameter_is_rejected => "huge-wheel-diameter.toml",
     a_vanishing_epsilon_is_rejected => "tiny-epsilon.toml",
     an_exciter_too_fast_for_the_step_is_rejected => "exciter-too-fast-for-the-step.toml",
@@ -174,6 +176,27 @@ fn many_keys_are_checked_in_linear_time() {
     assert!(err.contains("many"), "{err}");
     // Generous: the point is the complexity, not the figure.
     assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+}
+
+#[test]
+fn a_solver_preset_sets_the_solver_and_a_file_above_it_may_override_a_key() {
+    let (_dir, base) = temporary(
+        "preset-base.toml",
+        &format!("{}\n[solver]\npreset = \"accurate\"\n", base_line()),
+    );
+    let scene = Scene::load(&base).unwrap();
+    let accurate = &vibrogrind::scene::Solver::PRESETS[1];
+    assert_eq!(accurate.0, "accurate");
+    assert_eq!(scene.solver, accurate.1);
+    assert_ne!(
+        scene.solver,
+        common::scene("paper-conventional.toml").solver
+    );
+    let top = base.with_file_name("preset-top.toml");
+    std::fs::write(&top, "extends = \"scene.toml\"\n[solver]\nstep_s = 5e-5\n").unwrap();
+    let scene = Scene::load(&top).unwrap();
+    assert_eq!(scene.solver.step_s, 5e-5);
+    assert_eq!(scene.solver.method, accurate.1.method);
 }
 
 #[test]

@@ -8,7 +8,7 @@ use anyhow::Result;
 use vibrogrind::analysis::stability::chart::{self, ChartAxis};
 use vibrogrind::analysis::stability::{self, twin};
 use vibrogrind::scene::Mode;
-use vibrogrind::sim::Simulation;
+use vibrogrind::sim::{CallCosts, Simulation};
 
 use super::load;
 
@@ -26,8 +26,28 @@ struct Bench {
     repeats: u32,
     realtime_factor: f64,
     ns_per_rhs_evaluation: f64,
+    newton_iterations_per_evaluation: f64,
+    history_reads_per_step: f64,
     history_values: usize,
+    /// One call of each part timed alone, at the run's end.
+    call_costs: CallCosts,
+    /// The median wall time split by part: the model (the right-hand sides without
+    /// their delayed reads), the history (the delayed reads) and the solver (the rest:
+    /// stages, step control, history writes, breaking points, plausibility checks).
+    /// From `call_costs` times the counts, so the model and history parts are lower
+    /// bounds and the solver part an upper one.
+    wall_split_s: WallSplit,
 }
+
+#[derive(serde::Serialize)]
+struct WallSplit {
+    model: f64,
+    history: f64,
+    solver: f64,
+}
+
+/// Calls per part for `call_costs`.
+const COST_CALLS: u32 = 20_000;
 
 pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Result<()> {
     let scene = load(path)?;
@@ -35,8 +55,7 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Re
         return bench_stability(&scene);
     }
     let mut walls = Vec::new();
-    let mut stats = None;
-    let mut history = 0;
+    let mut last = None;
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
         let mut sim = Simulation::new(&scene, scene.mode)?;
@@ -44,12 +63,20 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Re
             sim.advance()?;
         }
         walls.push(start.elapsed().as_secs_f64());
-        stats = Some(sim.stats());
-        history = sim.history_len();
+        last = Some(sim);
     }
+    let Some(sim) = last else {
+        anyhow::bail!("bench ran no repeat");
+    };
     walls.sort_by(f64::total_cmp);
     let median = walls[walls.len() / 2];
-    let stats = stats.unwrap_or_default();
+    let stats = sim.stats();
+    let newton = sim.model().newton_iterations();
+    let costs = sim.call_costs(COST_CALLS);
+    let evaluations = stats.rhs_evaluations.max(1) as f64;
+    let reads = stats.history_reads as f64;
+    let history_s = 1e-9 * costs.history_read_ns * reads;
+    let model_s = (1e-9 * costs.rhs_ns * evaluations - history_s).max(0.0);
     let b = Bench {
         scene: path.display().to_string(),
         mode: scene.mode,
@@ -60,8 +87,16 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Re
         wall_s_min: walls[0],
         repeats: repeat.max(1),
         realtime_factor: scene.t_end_s / median,
-        ns_per_rhs_evaluation: 1e9 * median / stats.rhs_evaluations.max(1) as f64,
-        history_values: history,
+        ns_per_rhs_evaluation: 1e9 * median / evaluations,
+        newton_iterations_per_evaluation: newton as f64 / evaluations,
+        history_reads_per_step: reads / stats.accepted_steps.max(1) as f64,
+        history_values: sim.history_len(),
+        call_costs: costs,
+        wall_split_s: WallSplit {
+            model: model_s,
+            history: history_s,
+            solver: (median - model_s - history_s).max(0.0),
+        },
     };
     if json {
         say!("{}", serde_json::to_string_pretty(&b)?)?;
@@ -80,7 +115,24 @@ pub(super) fn bench(path: &Path, repeat: u32, stability: bool, json: bool) -> Re
     )?;
     say!("realtime_factor = {:.1}", b.realtime_factor)?;
     say!("ns_per_rhs_evaluation = {:.0}", b.ns_per_rhs_evaluation)?;
+    say!(
+        "newton_iterations_per_evaluation = {:.3}",
+        b.newton_iterations_per_evaluation
+    )?;
+    say!("history_reads_per_step = {:.2}", b.history_reads_per_step)?;
     say!("history_values = {}", b.history_values)?;
+    say!(
+        "call_costs_ns = rhs {:.0}, history read {:.0} (each timed alone)",
+        b.call_costs.rhs_ns,
+        b.call_costs.history_read_ns
+    )?;
+    let w = &b.wall_split_s;
+    say!(
+        "wall_split_s = model {:.4}, history {:.4}, solver {:.4} (estimated from the call costs)",
+        w.model,
+        w.history,
+        w.solver
+    )?;
     Ok(())
 }
 

@@ -15,7 +15,8 @@ pub(super) fn reproduce(out: &Path, quick: bool, scenes: &Path) -> Result<()> {
     let bar = Bar::new();
     let opts = reproduce::Options {
         quick,
-        threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        // rayon's count: every core, or RAYON_NUM_THREADS (as for sweeps).
+        threads: rayon::current_num_threads(),
         progress: Some(bar.progress()),
     };
     let rep = reproduce::reproduce(scenes, &opts);

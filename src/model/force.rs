@@ -10,6 +10,9 @@ pub struct GrindingLaw {
     /// with `a` in metres and `F` in newtons.
     coefficient: f64,
     epsilon: f64,
+    /// `a^ε` and `(v_w/v_s)^(2ε−1)` (eq. 13).
+    depth_power: Power,
+    speed_power: Power,
     wheel_speed_m_per_s: f64,
     k3_n_per_m: f64,
     /// The Hertz law, if chosen.
@@ -35,14 +38,69 @@ pub struct ContactSolution {
     pub deflection_m: f64,
     /// Radial wheel wear of this contact, λ·F_n.
     pub wear_m: f64,
+    /// Iterations the solve took (for `bench`).
+    pub newton_iterations: u32,
 }
 
-/// A starting point for [`GrindingLaw::solve`]: a depth and its power `a^ε`, kept
-/// from the last solve so that the first Newton step needs no `powf`.
+/// A starting point for [`GrindingLaw::solve`]: a depth, and the anchors of the two
+/// powers of eq. (13), kept from the last solves so that most iterations need no
+/// `powf` ([`Power::near`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Guess {
     depth_m: f64,
-    depth_pow_eps: f64,
+    depth: Anchor,
+    speed: Anchor,
+}
+
+/// A point `x` where `x^e` was computed by `powf`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Anchor {
+    x: f64,
+    power: f64,
+}
+
+/// The power `x^e` near an anchor, from the binomial series of `(x/x₀)^e`.
+///
+/// PERF: `powf` was a sixth of a run's time (three per evaluation). Within
+/// [`Power::WINDOW`] of the anchor, `(1 + d)^e = Σ C(e, k)·d^k` to k = 8 leaves a
+/// remainder below |C(e, 9)|·0.01⁹ < 1e-19 relative, under the rounding of `powf`
+/// itself; each result is taken from an anchor computed by `powf`, so rounding does
+/// not accumulate from one solve to the next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Power {
+    exponent: f64,
+    /// C(e, k) for k = 1 … 8.
+    binomial: [f64; 8],
+}
+
+impl Power {
+    const WINDOW: f64 = 1e-2;
+
+    fn new(exponent: f64) -> Self {
+        let mut binomial = [0.0; 8];
+        let mut c = 1.0;
+        for (k, b) in binomial.iter_mut().enumerate() {
+            c *= (exponent - k as f64) / (k + 1) as f64;
+            *b = c;
+        }
+        Self { exponent, binomial }
+    }
+
+    /// `x^e`, from `anchor` when `x` is within the window of it, else by `powf`
+    /// (and `x` becomes the anchor). `x` must be positive.
+    fn near(&self, x: f64, anchor: &mut Anchor) -> f64 {
+        let d = (x - anchor.x) / anchor.x;
+        if anchor.x > 0.0 && d.abs() < Self::WINDOW {
+            let mut series = 0.0;
+            for b in self.binomial.iter().rev() {
+                series = d * (b + series);
+            }
+            return anchor.power + anchor.power * series;
+        }
+        let power = x.powf(self.exponent);
+        *anchor = Anchor { x, power };
+        power
+    }
 }
 
 impl GrindingLaw {
@@ -50,7 +108,7 @@ impl GrindingLaw {
     pub fn guess(&self, depth_m: f64) -> Guess {
         Guess {
             depth_m,
-            depth_pow_eps: depth_m.max(0.0).powf(self.epsilon),
+            ..Guess::default()
         }
     }
 
@@ -85,6 +143,8 @@ impl GrindingLaw {
         Self {
             coefficient,
             epsilon: eps,
+            depth_power: Power::new(eps),
+            speed_power: Power::new(2.0 * eps - 1.0),
             wheel_speed_m_per_s: w.speed_m_per_s,
             k3_n_per_m: k3,
             hertz,
@@ -173,17 +233,22 @@ impl GrindingLaw {
         if free_depth_m <= 0.0 || v_w_m_per_s <= 0.0 {
             return (ContactSolution::default(), guess);
         }
-        let c = self.coefficient * self.speed_factor(v_w_m_per_s);
+        let mut guess = guess;
+        let c = self.coefficient
+            * self
+                .speed_power
+                .near(v_w_m_per_s / self.wheel_speed_m_per_s, &mut guess.speed);
         let eps = self.epsilon;
         let (mut lo, mut hi) = (0.0, free_depth_m);
-        let (mut a, mut p) = if guess.depth_m > 0.0 && guess.depth_m < free_depth_m {
-            (guess.depth_m, guess.depth_pow_eps)
+        let mut a = if guess.depth_m > 0.0 && guess.depth_m < free_depth_m {
+            guess.depth_m
         } else {
-            let a = 0.1 * free_depth_m;
-            (a, a.powf(eps))
+            0.1 * free_depth_m
         };
-        let mut f = c * p;
+        let mut f = c * self.depth_power.near(a, &mut guess.depth);
+        let mut iterations = 0;
         for _ in 0..200 {
+            iterations += 1;
             let (d, dd) = self.deflection(f);
             let g = a + d + self.wear_m_per_n * f - free_depth_m;
             if g > 0.0 {
@@ -195,16 +260,14 @@ impl GrindingLaw {
             let next = a - step;
             if !(next >= lo && next <= hi) {
                 a = 0.5 * (lo + hi);
-                p = a.powf(eps);
-                f = c * p;
+                f = c * self.depth_power.near(a, &mut guess.depth);
                 if hi - lo <= 1e-15 * free_depth_m {
                     break;
                 }
                 continue;
             }
             a = next;
-            p = a.powf(eps);
-            f = c * p;
+            f = c * self.depth_power.near(a, &mut guess.depth);
             // Newton converges quadratically here: after a step of relative size
             // 1e-6 the error left is of order 1e-13 relative, below what matters.
             if step.abs() <= 1e-6 * a {
@@ -216,14 +279,10 @@ impl GrindingLaw {
             f_n_n: f,
             deflection_m: self.deflection(f).0,
             wear_m: self.wear_m_per_n * f,
+            newton_iterations: iterations,
         };
-        (
-            solution,
-            Guess {
-                depth_m: a,
-                depth_pow_eps: p,
-            },
-        )
+        guess.depth_m = a;
+        (solution, guess)
     }
 }
 

@@ -643,6 +643,8 @@ pub struct Model {
     stock_height_m: f64,
     /// The last contact solution, the starting guess of the next solve.
     warm: Cell<Guess>,
+    /// Newton iterations of the contact solves so far (for `bench`).
+    newton_iterations: Cell<u64>,
 }
 
 impl Model {
@@ -718,6 +720,7 @@ impl Model {
             stock_waviness: None,
             stock_height_m: 0.0,
             warm: Cell::new(Guess::default()),
+            newton_iterations: Cell::new(0),
             structure,
             mode,
         }
@@ -732,6 +735,7 @@ impl Model {
         m.passes = self.passes;
         m.set_depth_m = self.set_depth_m;
         m.warm = self.warm.clone();
+        m.newton_iterations = self.newton_iterations.clone();
         m.test_force = self.test_force;
         m.stock_waviness = self.stock_waviness;
         m.stock_height_m = self.stock_height_m;
@@ -794,6 +798,11 @@ impl Model {
     }
 
     /// Eq. (13) with the contact law and the wear of one contact.
+    /// Newton iterations of the contact solves so far, over every model this one
+    /// took over from.
+    pub fn newton_iterations(&self) -> u64 {
+        self.newton_iterations.get()
+    }
     pub fn law(&self) -> &GrindingLaw {
         &self.law
     }
@@ -810,9 +819,10 @@ impl Model {
     /// the contact solve's warm start back as it was, so that the run's own solves
     /// and their last bits do not depend on whether it was looked at.
     pub fn preserving_warm_start<T>(&self, f: impl FnOnce() -> T) -> T {
-        let warm = self.warm.get();
+        let (warm, iterations) = (self.warm.get(), self.newton_iterations.get());
         let out = f();
         self.warm.set(warm);
+        self.newton_iterations.set(iterations);
         out
     }
 
@@ -926,6 +936,8 @@ impl Model {
         let (contact, surface_m, wheel_wear_m) = if self.in_contact {
             let (sol, warm) = self.law.solve(e.free_depth_m, v_w, self.warm.get());
             self.warm.set(warm);
+            self.newton_iterations
+                .set(self.newton_iterations.get() + u64::from(sol.newton_iterations));
             (sol, e.reach_m - sol.depth_m, e.previous_wear_m + sol.wear_m)
         } else {
             (ContactSolution::default(), 0.0, 0.0)
@@ -977,11 +989,20 @@ impl Model {
 
     /// `dydt = [q̇, M⁻¹(Q − (C+G)q̇ − Kq)]` for the forces `f`.
     fn accelerate(&self, y: &[f64], f: &Forces, dydt: &mut [f64]) {
-        let state = SVector::<f64, NY>::from_column_slice(y);
-        let acc =
-            self.generalised_forces(f).component_mul(&self.m_inv) - self.stiffness_damping * state;
+        let forced = self.generalised_forces(f).component_mul(&self.m_inv);
+        // `stiffness_damping·y` column by column on plain slices, which the compiler
+        // vectorises: nalgebra's product, the same sums in the same order, took a
+        // fifth of a run's time.
+        let mut product = [0.0; NQ];
+        for (column, &y_j) in self.stiffness_damping.as_slice().chunks_exact(NQ).zip(y) {
+            for (p, &k) in product.iter_mut().zip(column) {
+                *p += k * y_j;
+            }
+        }
         dydt[..NQ].copy_from_slice(&y[NQ..]);
-        dydt[NQ..].copy_from_slice(acc.as_slice());
+        for ((a, f), p) in dydt[NQ..].iter_mut().zip(forced.iter()).zip(product) {
+            *a = f - p;
+        }
     }
 
     /// Position of the contact point (x3, z3) relative to its nominal place, from the

@@ -246,6 +246,33 @@ pub struct Solver {
     pub atol: f64,
 }
 
+impl Solver {
+    /// The named settings a scene may ask for with `solver.preset` (docs/model.md,
+    /// "Solver presets"): the paper's fixed step, and the cheapest settings found to
+    /// keep z_rel within 1e-4 µm of the converged paper runs (`converge` estimates
+    /// 4.5e-5 µm for both paper scenes, with two thirds of the paper's evaluations).
+    pub const PRESETS: [(&'static str, Solver); 2] = [
+        (
+            "paper",
+            Solver {
+                method: Method::Fixed,
+                step_s: 1e-4,
+                rtol: 1e-6,
+                atol: 1e-12,
+            },
+        ),
+        (
+            "accurate",
+            Solver {
+                method: Method::Fixed,
+                step_s: 1.5e-4,
+                rtol: 1e-6,
+                atol: 1e-12,
+            },
+        ),
+    ];
+}
+
 /// A complete, merged scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -609,11 +636,84 @@ fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
         top: Some(path.to_path_buf()),
         ..Origins::default()
     };
+    let files: Vec<PathBuf> = chain
+        .iter()
+        .filter_map(|(_, o)| o.map.values().next().map(|o| o.file.clone()))
+        .collect();
     for (table, file_origins) in chain.into_iter().rev() {
         overlay(&mut merged, table);
         origins.map.extend(file_origins.map);
     }
+    apply_preset(&mut merged, &origins, &files)?;
     Ok((merged, origins))
+}
+
+/// The solver keys a preset sets.
+const PRESET_KEYS: [&str; 4] = ["method", "step_s", "rtol", "atol"];
+
+/// `solver.preset` names a whole solver setting ([`Solver::preset`]): it sets
+/// `method`, `step_s`, `rtol` and `atol` over what the files it extends give. A file
+/// nearer the top of the `extends` chain may still set one of them; the file that
+/// names the preset may not (one of the two would be ignored). `files` is the chain,
+/// top first.
+fn apply_preset(
+    merged: &mut toml::Table,
+    origins: &Origins,
+    files: &[PathBuf],
+) -> Result<(), SceneError> {
+    let Some(toml::Value::Table(solver)) = merged.get_mut("solver") else {
+        return Ok(());
+    };
+    let Some(preset) = solver.remove("preset") else {
+        return Ok(());
+    };
+    let names = Solver::PRESETS.map(|(name, _)| format!("\"{name}\""));
+    let Some(settings) = preset
+        .as_str()
+        .and_then(|name| Solver::PRESETS.iter().find(|(n, _)| *n == name))
+        .map(|(_, settings)| settings)
+    else {
+        return Err(origins.key_error(
+            "solver.preset",
+            format!("must be one of {}", names.join(", ")),
+        ));
+    };
+    let rank = |key: &str| {
+        origins
+            .map
+            .get(key)
+            .and_then(|o| files.iter().position(|f| *f == o.file))
+    };
+    let preset_rank = rank("solver.preset");
+    for key in PRESET_KEYS {
+        let full = format!("solver.{key}");
+        match (rank(&full), preset_rank) {
+            (Some(k), Some(p)) if k == p => {
+                return Err(origins.key_error(
+                    &full,
+                    "is set by `solver.preset` in the same file; keep one of the two",
+                ));
+            }
+            // Set nearer the top than the preset: it stays.
+            (Some(k), Some(p)) if k < p => {}
+            _ => {
+                let value = match key {
+                    "method" => toml::Value::String(
+                        match settings.method {
+                            Method::Fixed => "fixed",
+                            Method::Adaptive => "adaptive",
+                        }
+                        .into(),
+                    ),
+                    "step_s" => toml::Value::Float(settings.step_s),
+                    "rtol" => toml::Value::Float(settings.rtol),
+                    _ => toml::Value::Float(settings.atol),
+                };
+                solver.insert(key.into(), value);
+            }
+        }
+    }
+    Ok(())
 }
 
 fn overlay(base: &mut toml::Table, top: toml::Table) {

@@ -91,6 +91,14 @@ impl Guard {
     }
 }
 
+/// The cost of one call of the hot parts, timed in isolation (warm caches: a lower
+/// bound of their cost inside a run).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CallCosts {
+    pub rhs_ns: f64,
+    pub history_read_ns: f64,
+}
+
 /// Everything the model says about one instant, in SI units. Feed coordinates are
 /// absolute here (`x1 = drive + u1`); everything else is a displacement from the
 /// nominal position.
@@ -302,6 +310,40 @@ impl Simulation {
         self.solver.history_len()
     }
 
+    /// Times `calls` right-hand-side evaluations at the current point and as many
+    /// delayed reads of the wheel's wear one revolution back, for splitting a run's
+    /// wall time by part (`bench`). The evaluations include their own delayed reads.
+    pub fn call_costs(&self, calls: u32) -> CallCosts {
+        use crate::solver::DelaySystem as _;
+        let calls = calls.max(1);
+        let (t, y) = (self.solver.t(), self.solver.y());
+        let past = self.solver.past_inside();
+        let model = self.model();
+        let mut dydt = [0.0; NY];
+        let start = Instant::now();
+        model.preserving_warm_start(|| {
+            for _ in 0..calls {
+                model.rhs(std::hint::black_box(t), y, &past, &mut dydt);
+            }
+        });
+        let rhs_ns = 1e9 * start.elapsed().as_secs_f64() / f64::from(calls);
+        let back = t - model.wheel_delay_s();
+        let start = Instant::now();
+        let mut sum = 0.0;
+        for k in 0..calls {
+            sum += past.aux(
+                std::hint::black_box(back - 1e-9 * f64::from(k % 64)),
+                model::aux::WHEEL_WEAR,
+            );
+        }
+        std::hint::black_box(sum);
+        let history_read_ns = 1e9 * start.elapsed().as_secs_f64() / f64::from(calls);
+        CallCosts {
+            rhs_ns,
+            history_read_ns,
+        }
+    }
+
     fn error(&self, source: crate::solver::SolverError) -> SimError {
         match source {
             SolverError::NonFinite { t } => {
@@ -432,7 +474,7 @@ impl Simulation {
         // On a breaking point inside a pass, take its right-hand side as a call of its
         // own, so that a sample sees both sides of the jump there.
         if self.solver.on_breaking_point() {
-            return self.solver.restart().map_err(|e| self.error(e));
+            return self.solver.take_breaking_point().map_err(|e| self.error(e));
         }
         let next_pass = self
             .model()

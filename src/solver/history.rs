@@ -68,6 +68,8 @@ pub struct History {
     interpolants: RefCell<[Option<Interpolant>; INTERPOLANT_CACHE]>,
     /// `dropped + index` of the last sample located for each component.
     hints: Vec<Cell<u64>>,
+    /// Delayed reads (state components and aux values) so far, for `bench`.
+    reads: Cell<u64>,
 }
 
 /// The interpolating polynomial of one aux component over one interval of the past,
@@ -126,7 +128,13 @@ impl History {
             dropped: 0,
             interpolants: Default::default(),
             hints: vec![Cell::new(0); m],
+            reads: Cell::new(0),
         }
+    }
+
+    /// Delayed reads so far.
+    pub(super) fn reads(&self) -> u64 {
+        self.reads.get()
     }
 
     pub(super) fn widen(&mut self, max_delay: f64) {
@@ -426,6 +434,7 @@ impl<'a, S: DelaySystem + ?Sized> Past<'a, S> {
     /// iteration from extrapolating the last accepted step.
     pub fn state(&self, t: f64, i: usize) -> f64 {
         let h = self.history;
+        h.reads.set(h.reads.get() + 1);
         if t <= h.t0 {
             return self.sys.initial_state(t, i);
         }
@@ -442,6 +451,8 @@ impl<'a, S: DelaySystem + ?Sized> Past<'a, S> {
     /// Aux value `j` at time `t`. The initial function holds for `t < t0` only; at
     /// `t0` and at every other jump the read takes the side of this evaluation.
     pub fn aux(&self, t: f64, j: usize) -> f64 {
+        let reads = &self.history.reads;
+        reads.set(reads.get() + 1);
         if t < self.history.t0 {
             return self.sys.initial_aux(t, j);
         }

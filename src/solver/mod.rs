@@ -154,6 +154,8 @@ pub struct Stats {
     pub dropped_breaking_points: u64,
     /// Sign changes of the event functions located and stepped onto.
     pub events: u64,
+    /// Delayed reads of the past (state components and aux values).
+    pub history_reads: u64,
 }
 
 // Butcher tableau of DOPRI5 (Hairer et al., Table II.5.2).
@@ -451,6 +453,17 @@ impl<S: DelaySystem> Dopri5<S> {
             .iter()
             .map(|d| d.tau_s)
             .fold(f64::INFINITY, f64::min);
+        self.take_right_hand_side()
+    }
+
+    /// [`Dopri5::restart`] for an unchanged system, on a breaking point the solver
+    /// has stepped onto: the same right-hand limits, without asking the system for
+    /// its delays again (which allocates, and a run meets hundreds of these).
+    pub fn take_breaking_point(&mut self) -> Result<(), SolverError> {
+        self.take_right_hand_side()
+    }
+
+    fn take_right_hand_side(&mut self) -> Result<(), SolverError> {
         let past = Past::new(&self.sys, &self.history, None, Side::Right);
         self.sys.rhs_and_aux(
             self.t,
@@ -558,7 +571,10 @@ impl<S: DelaySystem> Dopri5<S> {
         &mut self.sys
     }
     pub fn stats(&self) -> Stats {
-        self.stats
+        Stats {
+            history_reads: self.history.reads(),
+            ..self.stats
+        }
     }
     /// The past as the system sees it at the current point: on a breaking point not
     /// yet restarted from, as the step that ended there saw it (left-hand limits).
