@@ -12,7 +12,7 @@ mod common;
 use std::alloc::System;
 
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
-use vibrogrind::scene::Mode;
+use vibrogrind::scene::{Mode, SurfaceIndex};
 use vibrogrind::sim::Simulation;
 
 #[global_allocator]
@@ -20,8 +20,13 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 #[test]
 fn steps_inside_a_pass_do_not_allocate() {
-    for mode in [Mode::Conventional, Mode::Vibratory] {
-        let scene = common::scene("paper-compare.toml");
+    for (mode, surface) in [
+        (Mode::Conventional, SurfaceIndex::Time),
+        (Mode::Vibratory, SurfaceIndex::Time),
+        (Mode::Vibratory, SurfaceIndex::Position),
+    ] {
+        let mut scene = common::scene("paper-compare.toml");
+        scene.process.surface = surface;
         let mut sim = Simulation::new(&scene, mode).unwrap();
         // Five passes first: the history then spans both delays, and its sample
         // buffers, which drop their dead front in bulk once it exceeds 4096 samples,
@@ -40,10 +45,13 @@ fn steps_inside_a_pass_do_not_allocate() {
         }
         let change = region.change();
         let steps = sim.stats().accepted_steps - before.accepted_steps;
-        assert!(steps > 1000, "{mode:?}: only {steps} steps counted");
+        assert!(
+            steps > 1000,
+            "{mode:?}, {surface:?}: only {steps} steps counted"
+        );
         assert!(
             change.allocations == 0 && change.reallocations == 0,
-            "{mode:?}: {} allocations and {} reallocations in {steps} steps of a pass",
+            "{mode:?}, {surface:?}: {} allocations and {} reallocations in {steps} steps of a pass",
             change.allocations,
             change.reallocations
         );

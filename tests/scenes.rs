@@ -69,6 +69,7 @@ bad_scene! {
     an_empty_extends_is_rejected => "extends-empty.toml",
     a_cycle_through_a_parent_folder_is_caught => "cycle-up-a.toml",
     an_unknown_solver_preset_is_rejected => "preset-unknown.toml",
+    the_contact_filter_is_refused_with_the_surface_by_position => "surface-by-position-with-contact-filter.toml",
     a_preset_and_a_step_in_one_file_are_rejected => "preset-and-step-in-one-file.toml",
     a_huge_wheel_diameter_is_rejected => "huge-wheel-diameter.toml",
     a_vanishing_epsilon_is_rejected => "tiny-epsilon.toml",

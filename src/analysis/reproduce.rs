@@ -481,7 +481,10 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
     )?;
     let mut options = Vec::new();
     type Switch = fn(&mut Scene);
-    let switches: [(&'static str, Switch); 3] = [
+    let switches: [(&'static str, Switch); 4] = [
+        ("process.surface = \"position\"", |s| {
+            s.process.surface = crate::scene::SurfaceIndex::Position;
+        }),
         ("contact.filter = \"uniform\"", |s| {
             s.contact.filter = crate::scene::ContactFilter::Uniform;
         }),

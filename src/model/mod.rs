@@ -12,11 +12,12 @@ mod force;
 pub use force::{ContactSolution, GrindingLaw, Guess};
 
 use std::cell::Cell;
+use std::collections::VecDeque;
 use std::f64::consts::PI;
 
 use nalgebra::{Complex, SMatrix, SVector};
 
-use crate::scene::{ContactFilter, GyroscopicForm, Issue, Mode, Scene};
+use crate::scene::{ContactFilter, GyroscopicForm, Issue, Mode, Scene, SurfaceIndex};
 use crate::solver::{Delay, DelaySystem, Past, Reads};
 
 /// Aux jumps up to this size (m) are not followed as breaking points
@@ -94,6 +95,14 @@ pub fn check(scene: &Scene) -> Result<(), Issue> {
         key: key.into(),
         message,
     };
+    if scene.process.surface == SurfaceIndex::Position
+        && scene.contact.filter != ContactFilter::None
+    {
+        return Err(issue(
+            "contact.filter",
+            "the contact-length filter reads the surface by time; with process.surface = \"position\" it must be \"none\"".into(),
+        ));
+    }
     let step_s = scene.solver.step_s;
     let tau_s = wheel_delay_s(scene);
     if scene.process.in_contact && step_s > tau_s {
@@ -597,6 +606,161 @@ struct Engagement {
     free_depth_m: f64,
 }
 
+/// Spacing of the surface profile's nodes at most (`process.surface = "position"`):
+/// a fiftieth of the shortest chatter wavelength in range (v0/f = 50 µm at
+/// 1 m/min and 333 Hz), and a step's travel at the paper's feed is 17 nodes.
+const PROFILE_NODE_SPACING_M: f64 = 1e-6;
+
+/// The workpiece surface as a profile over its own length (docs/model.md §9.4): how
+/// deep the passes so far have cut below the stock at each node, on a ring of the
+/// ground length (passes follow each other without a gap). The solver's stages read
+/// it as the last accepted step left it; each accepted step cuts the nodes the wheel
+/// swept since the one before down to the level its bottom reached.
+#[derive(Debug, Clone)]
+pub struct Profile {
+    spacing_m: f64,
+    cut_m: Vec<f64>,
+    /// Where the wheel was at the last accepted step and the level it cut to there.
+    last: Option<(f64, f64)>,
+    /// The direction of the wheel's current run along the workpiece (+1, −1, or 0
+    /// before it has moved), and the depths the nodes it cut in that run had before
+    /// ([`BEFORE_NODES`] of them at most, nearest the wheel, from the unwrapped node
+    /// `before_first` on in increasing order).
+    direction: f64,
+    before_first: i64,
+    before_m: VecDeque<f64>,
+}
+
+/// Nodes of the current run whose depth before the wheel's own cut is kept: a read
+/// needs the one or two next to the wheel.
+const BEFORE_NODES: usize = 4;
+
+impl Profile {
+    fn new(length_m: f64) -> Self {
+        let nodes = (length_m / PROFILE_NODE_SPACING_M).ceil().max(1.0) as usize;
+        Self {
+            spacing_m: length_m / nodes as f64,
+            cut_m: vec![0.0; nodes],
+            last: None,
+            direction: 0.0,
+            before_first: 0,
+            before_m: VecDeque::with_capacity(BEFORE_NODES + 1),
+        }
+    }
+
+    /// The node at `k` spacings from the origin, on the ring.
+    fn node(&self, k: i64) -> usize {
+        k.rem_euclid(self.cut_m.len() as i64) as usize
+    }
+
+    /// The depth cut below the stock at position `xi_m`, linear between nodes, as the
+    /// wheel meets it there. Going on in the direction of its run, a node the wheel
+    /// cut behind itself in that run counts with the depth it had before (its lowest
+    /// point is at `xi_m`, and what lies ahead is not yet cut by it); turned back into
+    /// what it has just cut (the workpiece running back under it), it meets that cut.
+    pub fn cut_at(&self, xi_m: f64) -> f64 {
+        let u = xi_m / self.spacing_m;
+        let k = u.floor() as i64;
+        let going_on = self
+            .last
+            .is_none_or(|(at, _)| (xi_m - at) * self.direction >= 0.0);
+        let depth = |k: i64| {
+            let i = k - self.before_first;
+            match usize::try_from(i).ok().and_then(|i| self.before_m.get(i)) {
+                Some(&before) if going_on => before,
+                _ => self.cut_m[self.node(k)],
+            }
+        };
+        let (a, b) = (depth(k), depth(k + 1));
+        a + (u - k as f64) * (b - a)
+    }
+
+    /// The wheel's bottom reached `level_m` below the stock at `xi_m`: the nodes swept
+    /// since the last accepted step are cut down to the level, taken linearly between
+    /// the two (a node already cut deeper keeps its depth).
+    fn cut(&mut self, xi_m: f64, level_m: f64) {
+        let ring_m = self.spacing_m * self.cut_m.len() as f64;
+        // A sweep longer than half the ring is the run's first step: only the node
+        // under the wheel is cut.
+        let (from, from_level) = self
+            .last
+            .filter(|(x, _)| (xi_m - x).abs() <= 0.5 * ring_m)
+            .unwrap_or((xi_m, level_m));
+        let direction = (xi_m - from).signum();
+        if xi_m != from && direction != self.direction {
+            self.direction = direction;
+            self.before_m.clear();
+        }
+        let (lo, hi) = if from <= xi_m {
+            (from, xi_m)
+        } else {
+            (xi_m, from)
+        };
+        // The nodes the sweep reaches, without the one it starts from (the sweep
+        // before cut it, or the run starts there).
+        let (first, last) = if from <= xi_m {
+            (
+                (from / self.spacing_m).floor() as i64 + 1,
+                (xi_m / self.spacing_m).floor() as i64,
+            )
+        } else {
+            (
+                (xi_m / self.spacing_m).ceil() as i64,
+                (from / self.spacing_m).ceil() as i64 - 1,
+            )
+        };
+        // In the direction of travel, so that the nodes remembered stay next to the
+        // wheel.
+        for j in 0..=(last - first).max(-1) {
+            let k = if direction < 0.0 { last - j } else { first + j };
+            let x = k as f64 * self.spacing_m;
+            let w = if hi > lo {
+                (x - from) / (xi_m - from)
+            } else {
+                1.0
+            };
+            let level = from_level + w * (level_m - from_level);
+            let node = self.node(k);
+            self.remember(k, self.cut_m[node]);
+            self.cut_m[node] = self.cut_m[node].max(level);
+        }
+        self.last = Some((xi_m, level_m));
+    }
+
+    /// Keeps node `k`'s depth before the current run cut it, unless the run already
+    /// holds it, dropping the one farthest behind the wheel beyond [`BEFORE_NODES`].
+    fn remember(&mut self, k: i64, depth_m: f64) {
+        let len = self.before_m.len() as i64;
+        if self.before_m.is_empty() {
+            self.before_first = k;
+            self.before_m.push_back(depth_m);
+        } else if k == self.before_first + len {
+            self.before_m.push_back(depth_m);
+            if self.before_m.len() > BEFORE_NODES {
+                self.before_m.pop_front();
+                self.before_first += 1;
+            }
+        } else if k == self.before_first - 1 {
+            self.before_m.push_front(depth_m);
+            self.before_first = k;
+            if self.before_m.len() > BEFORE_NODES {
+                self.before_m.pop_back();
+            }
+        } else if k < self.before_first || k > self.before_first + len {
+            // Not next to the nodes held (a jump): start afresh from here.
+            self.before_m.clear();
+            self.before_first = k;
+            self.before_m.push_back(depth_m);
+        }
+    }
+
+    /// The nodes' depths below the stock, from the origin along the ring, and their
+    /// spacing.
+    pub fn cut_m(&self) -> (&[f64], f64) {
+        (&self.cut_m, self.spacing_m)
+    }
+}
+
 /// The grinder with its process, ready for the solver.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -645,6 +809,12 @@ pub struct Model {
     warm: Cell<Guess>,
     /// Newton iterations of the contact solves so far (for `bench`).
     newton_iterations: Cell<u64>,
+    /// The surface by position (`process.surface = "position"`), or `None` for the
+    /// paper's ζ(t − τ_p).
+    profile: Option<Profile>,
+    /// The set depths of the passes before this one, summed: with the current set
+    /// depth, the level the wheel is set to below the stock.
+    cut_before_pass_m: f64,
 }
 
 impl Model {
@@ -721,6 +891,11 @@ impl Model {
             stock_height_m: 0.0,
             warm: Cell::new(Guess::default()),
             newton_iterations: Cell::new(0),
+            profile: (scene.process.surface == SurfaceIndex::Position
+                && scene.process.in_contact
+                && scene.process.workpiece_regeneration)
+                .then(|| Profile::new(scene.process.workpiece_length_mm * 1e-3)),
+            cut_before_pass_m: 0.0,
             structure,
             mode,
         }
@@ -736,6 +911,15 @@ impl Model {
         m.set_depth_m = self.set_depth_m;
         m.warm = self.warm.clone();
         m.newton_iterations = self.newton_iterations.clone();
+        m.cut_before_pass_m = self.cut_before_pass_m;
+        if m.profile.is_some() {
+            m.profile.clone_from(&self.profile);
+            // A clone holds only what is in use: room for the nodes remembered now,
+            // so that the steps do not allocate.
+            if let Some(p) = &mut m.profile {
+                p.before_m.reserve(BEFORE_NODES + 1);
+            }
+        }
         m.test_force = self.test_force;
         m.stock_waviness = self.stock_waviness;
         m.stock_height_m = self.stock_height_m;
@@ -834,7 +1018,21 @@ impl Model {
     /// The next pass starts at `t` with `feed` and cuts at `set_depth_m`.
     pub fn start_pass(&mut self, t: f64, feed_m_per_s: f64, set_depth_m: f64) {
         self.passes = self.passes.next(t, feed_m_per_s);
+        self.cut_before_pass_m += self.set_depth_m;
         self.set_depth_m = set_depth_m;
+    }
+
+    /// The surface profile, with `process.surface = "position"`.
+    pub fn profile(&self) -> Option<&Profile> {
+        self.profile.as_ref()
+    }
+
+    /// Where on the workpiece the wheel is at `(t, q)`: the drive's travel plus the
+    /// workpiece's displacement relative to the wheel along the feed, whose rate is
+    /// eq. (13)'s v_w.
+    fn position_on_workpiece_m(&self, t: f64, q: &Vec8) -> f64 {
+        let s = &self.structure;
+        self.passes.drive_position(t) + s.work_x.dot(q) - s.wheel_x.dot(q)
     }
 
     /// The machine with neither unbalance nor exciter, driven by a harmonic test force
@@ -885,7 +1083,11 @@ impl Model {
     fn engagement(&self, t: f64, q: &Vec8, v: &Vec8, past: &Past<'_, Self>) -> Engagement {
         let s = &self.structure;
         let v_w = self.passes.feed_m_per_s + s.work_x.dot(v) - s.wheel_x.dot(v);
-        let previous_surface = if self.in_contact && self.workpiece_regeneration {
+        let previous_surface = if let Some(profile) = &self.profile {
+            // The stock less what the passes so far cut here, against the level the
+            // wheel is set to in this pass: the same meaning as ζ one pass back.
+            self.cut_before_pass_m - profile.cut_at(self.position_on_workpiece_m(t, q))
+        } else if self.in_contact && self.workpiece_regeneration {
             past.aux(
                 self.passes.previous_time(t, self.workpiece_length_m),
                 aux::SURFACE,
@@ -1024,6 +1226,10 @@ impl DelaySystem for Model {
     /// τ_p reads the surface ζ (eq. 14), τ_s the wheel profile W (eq. 15).
     fn delays(&self) -> Vec<Delay> {
         let mut d = Vec::new();
+        // With the surface by position the delay is not read, but its breaking points
+        // are kept: the kinks the last pass left (its entry into the cut, contact
+        // events) come back within |Δx_rel|/v0 of them, nanoseconds here, so that the
+        // steps still meet them (§9.4).
         if self.in_contact && self.workpiece_regeneration {
             d.push(Delay {
                 tau_s: self.workpiece_delay_s,
@@ -1064,6 +1270,21 @@ impl DelaySystem for Model {
 
     fn reads_delayed_state(&self) -> bool {
         false
+    }
+
+    /// The surface profile is cut where the wheel stands at the step's end, to the
+    /// level its surface value gives (ζ = reach − a, so the level is the cut set in
+    /// this pass less ζ).
+    fn accepted(&mut self, t: f64, y: &[f64], aux: &[f64]) {
+        if self.profile.is_none() {
+            return;
+        }
+        let q = Vec8::from_column_slice(&y[..NQ]);
+        let xi = self.position_on_workpiece_m(t, &q);
+        let level = self.cut_before_pass_m + self.set_depth_m - aux[aux::SURFACE];
+        if let Some(profile) = &mut self.profile {
+            profile.cut(xi, level);
+        }
     }
 
     fn aux_dim(&self) -> usize {

@@ -147,6 +147,7 @@ pub struct Contact {
 /// The model options of docs/model.md §9, as `summary --json` reports them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct ModelOptions {
+    pub surface: SurfaceIndex,
     pub contact_filter: ContactFilter,
     pub exciter_reaction_on_table: bool,
     pub gyroscopic_form: GyroscopicForm,
@@ -161,6 +162,26 @@ pub enum GyroscopicForm {
     Paper,
     /// M = J·ω0 on the tilt rates alone, as for a rigid rotor.
     RigidRotor,
+}
+
+/// How the surface left by earlier passes is indexed (docs/model.md §9.4).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SurfaceIndex {
+    /// ζ(t − τ_p): the surface one pass period back in time, as the paper's eq. (14).
+    #[default]
+    Time,
+    /// A profile over the workpiece's own length, read and cut where the wheel is.
+    Position,
+}
+
+impl SurfaceIndex {
+    pub fn name(self) -> &'static str {
+        match self {
+            SurfaceIndex::Time => "time",
+            SurfaceIndex::Position => "position",
+        }
+    }
 }
 
 /// The contact-length filter of the regenerative surface (docs/model.md §9.1).
@@ -207,6 +228,10 @@ pub struct Process {
     pub workpiece_regeneration: bool,
     /// Eq. (15): the wheel profile, worn one revolution earlier, shapes the depth.
     pub wheel_regeneration: bool,
+    /// The surface met one pass back at the same time in the pass (`time`, the
+    /// paper), or at the same place on the workpiece (`position`; docs/model.md §9.4).
+    #[serde(default)]
+    pub surface: SurfaceIndex,
 }
 
 /// The exciter of the oscillating table (eq. 12); acts only in vibratory mode.
@@ -452,6 +477,7 @@ impl Scene {
     /// Which of the model options (docs/model.md §9) the scene sets.
     pub fn model_options(&self) -> ModelOptions {
         ModelOptions {
+            surface: self.process.surface,
             contact_filter: self.contact.filter,
             exciter_reaction_on_table: self.exciter.reaction_on_table,
             gyroscopic_form: self.spindle.gyroscopic_form,

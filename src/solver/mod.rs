@@ -94,6 +94,11 @@ pub trait DelaySystem {
     }
     /// The event functions at `(t, y)`.
     fn events(&self, _t: f64, _y: &[f64], _past: &Past<'_, Self>, _out: &mut [f64]) {}
+    /// Called after each accepted step with its end point and aux values, and at each
+    /// restart with the right-hand values: a system with a memory of its own (a
+    /// surface profile) updates it here, so that every stage of a step reads the
+    /// memory as the last accepted step left it.
+    fn accepted(&mut self, _t: f64, _y: &[f64], _aux: &[f64]) {}
     /// Component `i` of the initial function (the state for `t ≤ t0`).
     fn initial_state(&self, t: f64, i: usize) -> f64;
     /// Component `j` of the aux values for `t < t0`.
@@ -493,6 +498,8 @@ impl<S: DelaySystem> Dopri5<S> {
         let landed = self.landed.take();
         let snap = self.snap();
         let t = self.t;
+        // The right-hand values start what the next step's end continues.
+        self.sys.accepted(t, &self.y, &self.aux);
         let left = self.history.record_right(t, &self.aux);
         for d in &self.delays {
             let Reads::Aux(j) = d.reads else { continue };
@@ -726,6 +733,7 @@ impl<S: DelaySystem> Dopri5<S> {
             }
             self.history.record_left(self.t, &self.aux);
             self.history.trim(self.t);
+            self.sys.accepted(self.t, &self.y, &self.aux);
             self.stats.accepted_steps += 1;
             if on_grid {
                 self.grid_index += 1;

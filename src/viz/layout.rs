@@ -267,7 +267,7 @@ fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
          | pass (τ_p) | {tp:.4} s; wheel revolution τ_s = {ts:.4} s |\n\
          | exciter (vibratory) | {amp} at {f} Hz{reaction} |\n\
          | eq. 13 | K·C = {kc} N/mm², ε = {eps}, μ = {mu} |\n\
-         | contact k3 | {k3:.3e} N/m ({law:?}); filter over the contact length: {filter} |\n\
+         | contact k3 | {k3:.3e} N/m ({law:?}); filter over the contact length: {filter}; surface indexed by {surface} |\n\
          | solver | {method:?}, step {h} s, to {t_end} s |\n",
         ex = opts.exaggerate,
         d = scene.wheel.diameter_mm,
@@ -286,6 +286,7 @@ fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
         mu = p.force_ratio,
         k3 = scene.contact.k3_n_per_m,
         filter = scene.contact.filter.name(),
+        surface = p.surface.name(),
         reaction = if e.reaction_on_table {
             ", its reaction on the grinder table"
         } else {

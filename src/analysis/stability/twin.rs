@@ -65,6 +65,11 @@ pub fn twin_scene(scene: &Scene, passes: u32) -> Result<Scene, StabilityError> {
     s.wheel.eccentricity_um = 0.0;
     s.process.grinding_passes = passes;
     s.events.clear();
+    // The seed waviness and the surface read back are indexed by time. About a flat
+    // surface the surface by position linearises to the same thing (the shift of
+    // where it is read multiplies the surface's slope, zero there: §9.4), so the
+    // twins measure the gain of either.
+    s.process.surface = crate::scene::SurfaceIndex::Time;
     let tau = model::workpiece_delay_s(&s);
     s.t_end_s = f64::from(passes) * tau;
     if s.solver.method != Method::Fixed {
