@@ -691,11 +691,6 @@ impl Profile {
             self.direction = direction;
             self.before_m.clear();
         }
-        let (lo, hi) = if from <= xi_m {
-            (from, xi_m)
-        } else {
-            (xi_m, from)
-        };
         // The nodes the sweep reaches, without the one it starts from (the sweep
         // before cut it, or the run starts there).
         let (first, last) = if from <= xi_m {
@@ -714,10 +709,10 @@ impl Profile {
         for j in 0..=(last - first).max(-1) {
             let k = if direction < 0.0 { last - j } else { first + j };
             let x = k as f64 * self.spacing_m;
-            let w = if hi > lo {
-                (x - from) / (xi_m - from)
-            } else {
+            let w = if xi_m == from {
                 1.0
+            } else {
+                (x - from) / (xi_m - from)
             };
             let level = from_level + w * (level_m - from_level);
             let node = self.node(k);

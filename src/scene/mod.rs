@@ -610,7 +610,7 @@ pub(crate) fn record_origins(
 
 /// Loads `path` and the files it extends, then overlays them, base first.
 fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
-    let mut chain: Vec<(toml::Table, Origins)> = Vec::new();
+    let mut chain: Vec<(toml::Table, Origins, PathBuf)> = Vec::new();
     let mut seen: Vec<PathBuf> = Vec::new();
     let mut next = Some(path.to_path_buf());
     while let Some(file) = next.take() {
@@ -654,7 +654,7 @@ fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
             }
             next = Some(base);
         }
-        chain.push((table, origins));
+        chain.push((table, origins, file));
     }
 
     let mut merged = toml::Table::new();
@@ -662,11 +662,8 @@ fn load_merged(path: &Path) -> Result<(toml::Table, Origins), SceneError> {
         top: Some(path.to_path_buf()),
         ..Origins::default()
     };
-    let files: Vec<PathBuf> = chain
-        .iter()
-        .filter_map(|(_, o)| o.map.values().next().map(|o| o.file.clone()))
-        .collect();
-    for (table, file_origins) in chain.into_iter().rev() {
+    let files: Vec<PathBuf> = chain.iter().map(|(_, _, file)| file.clone()).collect();
+    for (table, file_origins, _) in chain.into_iter().rev() {
         overlay(&mut merged, table);
         origins.map.extend(file_origins.map);
     }
@@ -704,6 +701,11 @@ fn apply_preset(
             format!("must be one of {}", names.join(", ")),
         ));
     };
+    // The preset's values as the scene file writes them.
+    let values = match toml::Value::try_from(settings) {
+        Ok(toml::Value::Table(values)) => values,
+        _ => return Err(origins.key_error("solver.preset", "cannot be written as keys")),
+    };
     let rank = |key: &str| {
         origins
             .map
@@ -723,19 +725,9 @@ fn apply_preset(
             // Set nearer the top than the preset: it stays.
             (Some(k), Some(p)) if k < p => {}
             _ => {
-                let value = match key {
-                    "method" => toml::Value::String(
-                        match settings.method {
-                            Method::Fixed => "fixed",
-                            Method::Adaptive => "adaptive",
-                        }
-                        .into(),
-                    ),
-                    "step_s" => toml::Value::Float(settings.step_s),
-                    "rtol" => toml::Value::Float(settings.rtol),
-                    _ => toml::Value::Float(settings.atol),
-                };
-                solver.insert(key.into(), value);
+                if let Some(value) = values.get(key) {
+                    solver.insert(key.into(), value.clone());
+                }
             }
         }
     }
