@@ -458,17 +458,13 @@ impl<S: DelaySystem> Dopri5<S> {
             .iter()
             .map(|d| d.tau_s)
             .fold(f64::INFINITY, f64::min);
-        self.take_right_hand_side()
+        self.take_breaking_point()
     }
 
     /// [`Dopri5::restart`] for an unchanged system, on a breaking point the solver
     /// has stepped onto: the same right-hand limits, without asking the system for
     /// its delays again (which allocates, and a run meets hundreds of these).
     pub fn take_breaking_point(&mut self) -> Result<(), SolverError> {
-        self.take_right_hand_side()
-    }
-
-    fn take_right_hand_side(&mut self) -> Result<(), SolverError> {
         let past = Past::new(&self.sys, &self.history, None, Side::Right);
         self.sys.rhs_and_aux(
             self.t,
