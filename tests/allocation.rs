@@ -12,7 +12,7 @@ mod common;
 use std::alloc::System;
 
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
-use vibrogrind::scene::{Mode, SurfaceIndex};
+use vibrogrind::scene::{Mode, PassPattern, SurfaceIndex};
 use vibrogrind::sim::Simulation;
 
 #[global_allocator]
@@ -20,13 +20,29 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 #[test]
 fn steps_inside_a_pass_do_not_allocate() {
-    for (mode, surface) in [
-        (Mode::Conventional, SurfaceIndex::Time),
-        (Mode::Vibratory, SurfaceIndex::Time),
-        (Mode::Vibratory, SurfaceIndex::Position),
+    for (mode, surface, passes) in [
+        (
+            Mode::Conventional,
+            SurfaceIndex::Time,
+            PassPattern::Continuous,
+        ),
+        (Mode::Vibratory, SurfaceIndex::Time, PassPattern::Continuous),
+        (
+            Mode::Vibratory,
+            SurfaceIndex::Position,
+            PassPattern::Continuous,
+        ),
+        (
+            Mode::Vibratory,
+            SurfaceIndex::Position,
+            PassPattern::Reciprocating,
+        ),
     ] {
         let mut scene = common::scene("paper-compare.toml");
         scene.process.surface = surface;
+        scene.process.passes = passes;
+        scene.process.overrun_mm = Some(10.0);
+        scene.t_end_s = 2.0;
         let mut sim = Simulation::new(&scene, mode).unwrap();
         // Five passes first: the history then spans both delays, and its sample
         // buffers, which drop their dead front in bulk once it exceeds 4096 samples,
@@ -34,24 +50,27 @@ fn steps_inside_a_pass_do_not_allocate() {
         while sim.pass() < 5 {
             sim.advance().unwrap();
         }
-        // Up to the step that lands on the pass's end; the next call starts a pass
-        // with a new model, which may allocate.
-        let model = sim.model();
-        let end_s = model.passes().end_s(model.workpiece_length_m());
+        // Up to the step that lands on the pass's end (through a reciprocating
+        // table's reversals); the next call starts a pass with a new model, which may
+        // allocate.
+        let on_pass_end = |sim: &Simulation| {
+            let clock = sim.model().passes();
+            clock.segment_ends_pass() && sim.t() >= clock.segment_end_s()
+        };
         let before = sim.stats();
         let region = Region::new(GLOBAL);
-        while sim.t() < end_s {
+        while !on_pass_end(&sim) {
             sim.advance().unwrap();
         }
         let change = region.change();
         let steps = sim.stats().accepted_steps - before.accepted_steps;
         assert!(
             steps > 1000,
-            "{mode:?}, {surface:?}: only {steps} steps counted"
+            "{mode:?}, {surface:?}, {passes:?}: only {steps} steps counted"
         );
         assert!(
             change.allocations == 0 && change.reallocations == 0,
-            "{mode:?}, {surface:?}: {} allocations and {} reallocations in {steps} steps of a pass",
+            "{mode:?}, {surface:?}, {passes:?}: {} allocations and {} reallocations in {steps} steps of a pass",
             change.allocations,
             change.reallocations
         );

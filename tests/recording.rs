@@ -15,7 +15,7 @@ use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rerun::{ChunkStore, ChunkStoreConfig, Scalars};
+use rerun::{ChunkStore, ChunkStoreConfig, LineStrips3D, Scalars};
 use vibrogrind::scene::{Mode, Scene};
 use vibrogrind::sim::{self, Pace, StreamOptions, Streamed};
 use vibrogrind::viz::{self, VizOptions};
@@ -133,6 +133,65 @@ fn a_headless_recording_holds_the_machine_and_every_sample_of_each_series() {
     let depth = series(&store, "plots/depth/conventional");
     assert_eq!(depth.len(), expected.len());
     assert!((depth[500].1 - expected[500].depth_m * 1e6).abs() < 1e-12);
+}
+
+/// With the surface by position the workpiece's line after a pass is the model's own
+/// profile (2 000 of its nodes), not the 300 points sampled under the wheel: its
+/// depths below its top, over the exaggeration, are the profile's at the end of the
+/// pass, to f32 rounding.
+#[test]
+fn the_surface_by_position_is_drawn_as_the_models_profile() {
+    let mut sc = scene("what-if-reciprocating.toml", 0.5);
+    sc.mode = Mode::Conventional;
+    let file = temp("profile.rrd");
+    record(
+        &sc,
+        &options(vec![Mode::Conventional], Arc::default(), Pace::Max),
+        &file,
+    );
+    // The model's profile when the first pass ends.
+    let mut sim = sim::Simulation::new(&sc, Mode::Conventional).unwrap();
+    while sim.pass() == 0 {
+        sim.advance().unwrap();
+    }
+    let (cut, _) = sim.model().profile().unwrap().cut_m();
+    let store = load(&file);
+    let component = LineStrips3D::descriptor_strips().component;
+    let mut strips = Vec::new();
+    for chunk in store.iter_physical_chunks() {
+        if chunk.entity_path().to_string() != "/machine/conventional/table/osc/surface/pass_0" {
+            continue;
+        }
+        for row in chunk.iter_component::<rerun::components::LineStrip3D>(component) {
+            strips.extend(row.iter().map(|s| s.0.clone()));
+        }
+    }
+    let line = strips
+        .iter()
+        .max_by_key(|s| s.len())
+        .expect("a line for pass 0");
+    let every = cut.len().div_ceil(2000);
+    assert_eq!(line.len(), cut.len().div_ceil(every));
+    let top = line
+        .iter()
+        .map(rerun::Vec3D::z)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let exaggeration = VizOptions::default().exaggerate as f32;
+    let deepest = cut.iter().copied().fold(0.0, f64::max);
+    assert!(deepest > 1e-7, "pass 0 cut {deepest} m");
+    for (i, p) in line.iter().enumerate() {
+        let drawn = f64::from((top - p.z()) / exaggeration);
+        let modelled = cut[i * every]
+            - cut
+                .iter()
+                .step_by(every)
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+        assert!(
+            (drawn - modelled).abs() < 1e-3 * deepest + 1e-10,
+            "point {i}: drawn {drawn:e} m, profile {modelled:e} m"
+        );
+    }
 }
 
 #[test]

@@ -188,8 +188,9 @@ pub struct OptionEffect {
     /// The scene key and its value when on.
     pub option: &'static str,
     pub process: &'static str,
-    /// Gain per pass of the stability analysis, off and on.
-    pub gain_per_pass: [f64; 2],
+    /// Gain per pass of the stability analysis, off and on; `None` where it does not
+    /// apply (a reciprocating table has no constant delay between passes).
+    pub gain_per_pass: [Option<f64>; 2],
     /// RMS of z_rel in the last complete pass of the 1 s run, off and on (µm).
     pub final_rms_z_um: [f64; 2],
 }
@@ -481,10 +482,18 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
     )?;
     let mut options = Vec::new();
     type Switch = fn(&mut Scene);
-    let switches: [(&'static str, Switch); 4] = [
+    let switches: [(&'static str, Switch); 5] = [
         ("process.surface = \"position\"", |s| {
             s.process.surface = crate::scene::SurfaceIndex::Position;
         }),
+        (
+            "process.passes = \"reciprocating\", overrun_mm = 10 (surface by position)",
+            |s| {
+                s.process.passes = crate::scene::PassPattern::Reciprocating;
+                s.process.overrun_mm = Some(10.0);
+                s.process.surface = crate::scene::SurfaceIndex::Position;
+            },
+        ),
         ("contact.filter = \"uniform\"", |s| {
             s.contact.filter = crate::scene::ContactFilter::Uniform;
         }),
@@ -505,10 +514,14 @@ fn stability_study(plan: &Plan) -> Result<StabilityStudy, ReproduceError> {
             }
             let mut on = scene.clone();
             switch(&mut on);
-            let mut gain = [0.0; 2];
+            let mut gain = [None; 2];
             let mut rms = [0.0; 2];
             for (k, sc) in [&scene, &on].into_iter().enumerate() {
-                gain[k] = stability::analyse(sc, &stability::Options::default())?.gain_per_pass;
+                gain[k] = match stability::analyse(sc, &stability::Options::default()) {
+                    Ok(a) => Some(a.gain_per_pass),
+                    Err(stability::StabilityError::Reciprocating) => None,
+                    Err(e) => return Err(e.into()),
+                };
                 rms[k] = sweep::Job::metrics(sc.clone(), sc.mode)
                     .run()?
                     .metrics

@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Complex, SMatrix, SVector};
 
-use crate::scene::{ContactFilter, GyroscopicForm, Issue, Mode, Scene, SurfaceIndex};
+use crate::scene::{ContactFilter, GyroscopicForm, Issue, Mode, PassPattern, Scene, SurfaceIndex};
 use crate::solver::{Delay, DelaySystem, Past, Reads};
 
 /// Aux jumps up to this size (m) are not followed as breaking points
@@ -101,6 +101,14 @@ pub fn check(scene: &Scene) -> Result<(), Issue> {
         return Err(issue(
             "contact.filter",
             "the contact-length filter reads the surface by time; with process.surface = \"position\" it must be \"none\"".into(),
+        ));
+    }
+    if scene.process.passes == PassPattern::Reciprocating
+        && scene.process.surface != SurfaceIndex::Position
+    {
+        return Err(issue(
+            "process.passes",
+            "a reciprocating table meets the last pass at the same place, not after one pass period; set process.surface = \"position\"".into(),
         ));
     }
     let step_s = scene.solver.step_s;
@@ -461,14 +469,20 @@ impl Phase {
 /// Where the passes are: the current one started at `start_s` with `feed`; the one
 /// before it, if any, at `previous`. With the feed constant within a pass, the point
 /// under the wheel at `t` was under it in the previous pass at
-/// `previous.start + (t − start)·feed / previous.feed` (eq. 14's t − τ_p).
+/// `previous.start + (t − start)·feed / previous.feed` (eq. 14's t − τ_p). The drive
+/// moves piece by piece ([`Segment`]): one piece per pass at the feed for continuous
+/// passes, three for a reciprocating stroke ([`Stroke`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PassClock {
     pub start_s: f64,
     pub feed_m_per_s: f64,
-    /// Drive position x1 − u1 at the pass start (m).
-    pub drive_at_start_m: f64,
+    /// The ground length L.
+    pub length_m: f64,
     pub previous: Option<PreviousPass>,
+    /// The stroke of a reciprocating table, `None` for continuous passes.
+    pub stroke: Option<Stroke>,
+    /// The piece of the drive's motion in force now.
+    pub segment: Segment,
 }
 
 /// When the pass before the current one started, and at what feed.
@@ -478,32 +492,174 @@ pub struct PreviousPass {
     pub feed_m_per_s: f64,
 }
 
+/// A piece of the drive's motion at constant acceleration, from `t0_s` to `end_s`.
+/// The simulation steps onto its end and restarts there, as at a pass start: the
+/// acceleration jumps, and with it the inertial load of the tables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub t0_s: f64,
+    pub x0_m: f64,
+    pub v0_m_per_s: f64,
+    pub a_m_per_s2: f64,
+    pub end_s: f64,
+}
+
+/// Where a reciprocating table is in its stroke (docs/model.md §9.5). The wheel's
+/// nominal place on the workpiece runs from −o to L + o; the table cruises at the
+/// feed over [−o/2, L + o/2], so that the wheel enters and leaves the work at
+/// constant speed, and reverses over the outer halves of the overruns at
+/// a = v0²/o.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stroke {
+    /// +1: towards the workpiece's far end (the first pass), −1: back.
+    pub direction: f64,
+    pub overrun_m: f64,
+    pub phase: StrokePhase,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StrokePhase {
+    Accelerate,
+    Cruise,
+    Decelerate,
+}
+
+impl Stroke {
+    /// The piece of the motion of this phase, starting at `t` at feed `v0` over a
+    /// workpiece of length `l`.
+    fn segment(&self, t: f64, v0: f64, l: f64) -> Segment {
+        let (d, o) = (self.direction, self.overrun_m);
+        let turn = if d > 0.0 { -o } else { l + o };
+        let a = v0 * v0 / o;
+        let (x0, v, acc, duration) = match self.phase {
+            StrokePhase::Accelerate => (turn, 0.0, d * a, o / v0),
+            StrokePhase::Cruise => (turn + 0.5 * d * o, d * v0, 0.0, (l + o) / v0),
+            StrokePhase::Decelerate => (turn + d * (l + 1.5 * o), d * v0, -d * a, o / v0),
+        };
+        Segment {
+            t0_s: t,
+            x0_m: x0,
+            v0_m_per_s: v,
+            a_m_per_s2: acc,
+            end_s: t + duration,
+        }
+    }
+}
+
 impl PassClock {
-    /// The time at which the previous pass ground the point now under the wheel.
+    /// The first pass at `feed`: from the workpiece's start on for continuous passes;
+    /// for a reciprocating table of overrun `overrun_m`, cruising into the workpiece
+    /// from half the overrun before it.
+    pub fn first(feed_m_per_s: f64, length_m: f64, overrun_m: Option<f64>) -> Self {
+        let stroke = overrun_m.map(|overrun_m| Stroke {
+            direction: 1.0,
+            overrun_m,
+            phase: StrokePhase::Cruise,
+        });
+        let segment = match &stroke {
+            Some(stroke) => stroke.segment(0.0, feed_m_per_s, length_m),
+            None => Segment {
+                t0_s: 0.0,
+                x0_m: 0.0,
+                v0_m_per_s: feed_m_per_s,
+                a_m_per_s2: 0.0,
+                end_s: length_m / feed_m_per_s,
+            },
+        };
+        Self {
+            start_s: 0.0,
+            feed_m_per_s,
+            length_m,
+            previous: None,
+            stroke,
+            segment,
+        }
+    }
+    /// The time at which the previous pass ground the point now under the wheel
+    /// (continuous passes).
     pub fn previous_time(&self, t: f64, length_m: f64) -> f64 {
         match self.previous {
             Some(p) => p.start_s + (t - self.start_s) * self.feed_m_per_s / p.feed_m_per_s,
             None => t - length_m / self.feed_m_per_s,
         }
     }
-    /// The drive's position at `t`.
+    /// The drive's position at `t`: the wheel's nominal place along the workpiece for
+    /// a reciprocating table, the travel since the run's start for continuous passes.
     pub fn drive_position(&self, t: f64) -> f64 {
-        self.drive_at_start_m + self.feed_m_per_s * (t - self.start_s)
+        let g = &self.segment;
+        let dt = t - g.t0_s;
+        g.x0_m + dt * (g.v0_m_per_s + 0.5 * g.a_m_per_s2 * dt)
     }
-    /// When the current pass ends.
-    pub fn end_s(&self, length_m: f64) -> f64 {
-        self.start_s + length_m / self.feed_m_per_s
+    /// The drive's speed at `t`.
+    pub fn drive_velocity(&self, t: f64) -> f64 {
+        self.segment.v0_m_per_s + self.segment.a_m_per_s2 * (t - self.segment.t0_s)
     }
-    /// The clock of the next pass, starting at `t` with `feed`.
+    /// The drive's acceleration now.
+    pub fn drive_acceleration(&self) -> f64 {
+        self.segment.a_m_per_s2
+    }
+    /// The direction in which the wheel cuts in this pass: +1, or −1 on the return
+    /// stroke of a reciprocating table.
+    pub fn direction(&self) -> f64 {
+        self.stroke.map_or(1.0, |s| s.direction)
+    }
+    /// The wheel's nominal place along the workpiece, from its start (beyond its ends
+    /// in a reciprocating table's overruns).
+    pub fn along_m(&self, t: f64) -> f64 {
+        match self.stroke {
+            Some(_) => self.drive_position(t),
+            None => self.drive_position(t) - self.segment.x0_m,
+        }
+    }
+    /// When the piece of motion in force ends.
+    pub fn segment_end_s(&self) -> f64 {
+        self.segment.end_s
+    }
+    /// Whether the piece of motion in force ends the pass.
+    pub fn segment_ends_pass(&self) -> bool {
+        self.stroke
+            .is_none_or(|s| s.phase == StrokePhase::Decelerate)
+    }
+    /// The next piece of motion within the pass, from `t` on.
+    pub fn next_segment(&self, t: f64) -> Self {
+        let mut clock = *self;
+        if let Some(stroke) = &mut clock.stroke {
+            stroke.phase = match stroke.phase {
+                StrokePhase::Accelerate => StrokePhase::Cruise,
+                StrokePhase::Cruise | StrokePhase::Decelerate => StrokePhase::Decelerate,
+            };
+            clock.segment = stroke.segment(t, self.feed_m_per_s, self.length_m);
+        }
+        clock
+    }
+    /// The clock of the next pass, starting at `t` with `feed`: on at the feed, or
+    /// the other way from the turning point.
     pub fn next(&self, t: f64, feed_m_per_s: f64) -> Self {
+        let stroke = self.stroke.map(|s| Stroke {
+            direction: -s.direction,
+            phase: StrokePhase::Accelerate,
+            ..s
+        });
+        let segment = match &stroke {
+            Some(stroke) => stroke.segment(t, feed_m_per_s, self.length_m),
+            None => Segment {
+                t0_s: t,
+                x0_m: self.drive_position(t),
+                v0_m_per_s: feed_m_per_s,
+                a_m_per_s2: 0.0,
+                end_s: t + self.length_m / feed_m_per_s,
+            },
+        };
         Self {
             start_s: t,
             feed_m_per_s,
-            drive_at_start_m: self.drive_position(t),
+            length_m: self.length_m,
             previous: Some(PreviousPass {
                 start_s: self.start_s,
                 feed_m_per_s: self.feed_m_per_s,
             }),
+            stroke,
+            segment,
         }
     }
 }
@@ -533,6 +689,10 @@ pub struct Forces {
     pub v_w_m_per_s: f64,
     /// The depth a rigid, unworn wheel would cut; contact holds while it is positive.
     pub free_depth_m: f64,
+    /// v_w in the direction of cut of the pass; contact holds while it is positive.
+    pub cut_speed_m_per_s: f64,
+    /// How far inside the workpiece's nearer end the wheel is (reciprocating table).
+    pub inside_m: f64,
     pub f_w1x_n: f64,
     pub f_w1z_n: f64,
     pub f_w2_n: f64,
@@ -601,6 +761,12 @@ fn filtered(window_s: f64, at_zero: f64, f: impl Fn(f64) -> f64) -> f64 {
 #[derive(Debug, Clone, Copy)]
 struct Engagement {
     v_w_m_per_s: f64,
+    /// The workpiece's speed in the direction of cut of the pass (v_w, or −v_w on a
+    /// reciprocating table's return stroke): eq. (13)'s speed, positive in contact.
+    cut_speed_m_per_s: f64,
+    /// How far inside the workpiece's nearer end the wheel is (negative past it;
+    /// reciprocating table only).
+    inside_m: f64,
     reach_m: f64,
     previous_wear_m: f64,
     free_depth_m: f64,
@@ -613,13 +779,17 @@ const PROFILE_NODE_SPACING_M: f64 = 1e-6;
 
 /// The workpiece surface as a profile over its own length (docs/model.md §9.4): how
 /// deep the passes so far have cut below the stock at each node, on a ring of the
-/// ground length (passes follow each other without a gap). The solver's stages read
-/// it as the last accepted step left it; each accepted step cuts the nodes the wheel
-/// swept since the one before down to the level its bottom reached.
+/// ground length for continuous passes (they follow each other without a gap), or
+/// from one end of the workpiece to the other for a reciprocating table. The solver's
+/// stages read it as the last accepted step left it; each accepted step cuts the
+/// nodes the wheel swept since the one before down to the level its bottom reached.
 #[derive(Debug, Clone)]
 pub struct Profile {
     spacing_m: f64,
     cut_m: Vec<f64>,
+    /// Whether the nodes close on themselves (continuous passes); otherwise the
+    /// first and last node are the workpiece's ends.
+    ring: bool,
     /// Where the wheel was at the last accepted step and the level it cut to there.
     last: Option<(f64, f64)>,
     /// The direction of the wheel's current run along the workpiece (+1, −1, or 0
@@ -636,11 +806,12 @@ pub struct Profile {
 const BEFORE_NODES: usize = 4;
 
 impl Profile {
-    fn new(length_m: f64) -> Self {
-        let nodes = (length_m / PROFILE_NODE_SPACING_M).ceil().max(1.0) as usize;
+    fn new(length_m: f64, ring: bool) -> Self {
+        let intervals = (length_m / PROFILE_NODE_SPACING_M).ceil().max(1.0) as usize;
         Self {
-            spacing_m: length_m / nodes as f64,
-            cut_m: vec![0.0; nodes],
+            spacing_m: length_m / intervals as f64,
+            cut_m: vec![0.0; intervals + usize::from(!ring)],
+            ring,
             last: None,
             direction: 0.0,
             before_first: 0,
@@ -648,9 +819,14 @@ impl Profile {
         }
     }
 
-    /// The node at `k` spacings from the origin, on the ring.
+    /// The node at `k` spacings from the origin: on the ring, or the nearest end's.
     fn node(&self, k: i64) -> usize {
-        k.rem_euclid(self.cut_m.len() as i64) as usize
+        let n = self.cut_m.len() as i64;
+        if self.ring {
+            k.rem_euclid(n) as usize
+        } else {
+            k.clamp(0, n - 1) as usize
+        }
     }
 
     /// The depth cut below the stock at position `xi_m`, linear between nodes, as the
@@ -660,7 +836,12 @@ impl Profile {
     /// what it has just cut (the workpiece running back under it), it meets that cut.
     pub fn cut_at(&self, xi_m: f64) -> f64 {
         let u = xi_m / self.spacing_m;
-        let k = u.floor() as i64;
+        let k = if self.ring {
+            u.floor() as i64
+        } else {
+            // Up to the last interval, so that the far end reads its own node.
+            (u.floor() as i64).clamp(0, self.cut_m.len() as i64 - 2)
+        };
         let going_on = self
             .last
             .is_none_or(|(at, _)| (xi_m - at) * self.direction >= 0.0);
@@ -684,7 +865,7 @@ impl Profile {
         // under the wheel is cut.
         let (from, from_level) = self
             .last
-            .filter(|(x, _)| (xi_m - x).abs() <= 0.5 * ring_m)
+            .filter(|(x, _)| !self.ring || (xi_m - x).abs() <= 0.5 * ring_m)
             .unwrap_or((xi_m, level_m));
         let direction = (xi_m - from).signum();
         if xi_m != from && direction != self.direction {
@@ -708,6 +889,10 @@ impl Profile {
         // wheel.
         for j in 0..=(last - first).max(-1) {
             let k = if direction < 0.0 { last - j } else { first + j };
+            // Past a workpiece's end there is nothing to cut.
+            if !self.ring && !(0..self.cut_m.len() as i64).contains(&k) {
+                continue;
+            }
             let x = k as f64 * self.spacing_m;
             let w = if xi_m == from {
                 1.0
@@ -756,6 +941,18 @@ impl Profile {
     }
 }
 
+/// The generalised forces of the drive at `t`: the guideway friction −c_f·v_d on the
+/// grinder table, and the inertial loads −m1·a_d and −m2·a_d that the drive's
+/// acceleration puts on the tables in the deviation coordinates (zero for continuous
+/// passes; docs/model.md §9.5).
+fn drive_load(friction_ns_per_m: f64, (m1, m2): (f64, f64), clock: &PassClock, t: f64) -> Vec8 {
+    let a = clock.drive_acceleration();
+    let mut load = Vec8::zeros();
+    load[dof::U1] = -friction_ns_per_m * clock.drive_velocity(t) - m1 * a;
+    load[dof::U2] = -m2 * a;
+    load
+}
+
 /// The grinder with its process, ready for the solver.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -764,8 +961,14 @@ pub struct Model {
     m_inv: Vec8,
     /// `M⁻¹·[K | C + G]`, so that `q̈ = M⁻¹Q − stiffness_damping·y`.
     stiffness_damping: SMatrix<f64, NQ, NY>,
-    /// Constant generalised forces (the guideway friction at the feed speed).
-    load: Vec8,
+    /// The guideway friction force per unit of drive speed on the grinder table
+    /// (N·s/m), and the masses the drive's acceleration loads (in the deviations
+    /// `u = x − drive`, the tables feel −m·a).
+    friction_ns_per_m: f64,
+    drive_masses_kg: (f64, f64),
+    /// d_s, for the run-in and run-out of the cut at the ends of a reciprocating
+    /// table's workpiece (`None` for continuous passes, which have no ends).
+    ends_diameter_m: Option<f64>,
     /// The generalised force of a unit exciter force F_w2 (with its reaction on the
     /// grinder table when the scene asks for it).
     exciter_load: Vec8,
@@ -818,9 +1021,25 @@ impl Model {
         let w = &scene.wheel;
         let feed = scene.process.feed_m_per_min / 60.0;
         let omega0 = wheel_speed_rad_per_s(scene);
-        let mut load = Vec8::zeros();
-        load[dof::U1] = -scene.table.friction_ns_per_m * feed;
-        let equilibrium = structure.static_deflection(&load);
+        let reciprocating = scene.process.passes == PassPattern::Reciprocating;
+        let length_m = scene.process.workpiece_length_mm * 1e-3;
+        let passes = PassClock::first(
+            feed,
+            length_m,
+            scene
+                .process
+                .overrun_mm
+                .filter(|_| reciprocating)
+                .map(|o| o * 1e-3),
+        );
+        let friction_ns_per_m = scene.table.friction_ns_per_m;
+        let drive_masses_kg = (scene.table.m1_kg, scene.oscillating_table.m2_kg);
+        let equilibrium = structure.static_deflection(&drive_load(
+            friction_ns_per_m,
+            drive_masses_kg,
+            &passes,
+            0.0,
+        ));
         // F_w2 pushes the oscillating table along its line of action (eq. 2) and,
         // with the reaction, the grinder table it is mounted on the other way (§9.2).
         let exciter_load = if scene.exciter.reaction_on_table {
@@ -856,7 +1075,9 @@ impl Model {
                 };
                 entry / structure.m[i]
             }),
-            load,
+            friction_ns_per_m,
+            drive_masses_kg,
+            ends_diameter_m: reciprocating.then_some(scene.wheel.diameter_mm * 1e-3),
             exciter_load,
             equilibrium,
             law: GrindingLaw::new(scene),
@@ -864,13 +1085,8 @@ impl Model {
             workpiece_regeneration: scene.process.workpiece_regeneration,
             wheel_regeneration: scene.process.wheel_regeneration,
             omega0_rad_per_s: omega0,
-            workpiece_length_m: scene.process.workpiece_length_mm * 1e-3,
-            passes: PassClock {
-                start_s: 0.0,
-                feed_m_per_s: feed,
-                drive_at_start_m: 0.0,
-                previous: None,
-            },
+            workpiece_length_m: length_m,
+            passes,
             workpiece_delay_s: workpiece_delay_s(scene),
             wheel_delay_s: wheel_delay_s(scene),
             contact_filter_diameter_m: (scene.contact.filter == ContactFilter::Uniform)
@@ -889,7 +1105,7 @@ impl Model {
             profile: (scene.process.surface == SurfaceIndex::Position
                 && scene.process.in_contact
                 && scene.process.workpiece_regeneration)
-                .then(|| Profile::new(scene.process.workpiece_length_mm * 1e-3)),
+                .then(|| Profile::new(length_m, !reciprocating)),
             cut_before_pass_m: 0.0,
             structure,
             mode,
@@ -1017,6 +1233,12 @@ impl Model {
         self.set_depth_m = set_depth_m;
     }
 
+    /// The next piece of the drive's motion within the pass starts at `t` (a
+    /// reciprocating table's reversal begins or ends).
+    pub fn next_segment(&mut self, t: f64) {
+        self.passes = self.passes.next_segment(t);
+    }
+
     /// The surface profile, with `process.surface = "position"`.
     pub fn profile(&self) -> Option<&Profile> {
         self.profile.as_ref()
@@ -1054,7 +1276,8 @@ impl Model {
     pub fn in_steady_cut(mut self, f_n: f64) -> Model {
         let s = &self.structure;
         let f_t = self.force_ratio * f_n;
-        let load = self.load + (s.wheel_z - s.work_z) * f_n + (s.wheel_x - s.work_x) * f_t;
+        let load =
+            self.drive_load(0.0) + (s.wheel_z - s.work_z) * f_n + (s.wheel_x - s.work_x) * f_t;
         self.equilibrium = s.static_deflection(&load);
         let approach = s.wheel_z.dot(&self.equilibrium) - s.work_z.dot(&self.equilibrium);
         let depth = self.law.depth_for_force(self.passes.feed_m_per_s, f_n);
@@ -1077,11 +1300,23 @@ impl Model {
     /// would cut. Its sign decides contact.
     fn engagement(&self, t: f64, q: &Vec8, v: &Vec8, past: &Past<'_, Self>) -> Engagement {
         let s = &self.structure;
-        let v_w = self.passes.feed_m_per_s + s.work_x.dot(v) - s.wheel_x.dot(v);
+        let v_w = self.passes.drive_velocity(t) + s.work_x.dot(v) - s.wheel_x.dot(v);
+        let length = self.workpiece_length_m;
+        // A reciprocating table's workpiece has ends; the wheel past them reads the
+        // surface at the end it passed.
+        let (xi, inside) = if self.profile.is_some() || self.ends_diameter_m.is_some() {
+            let xi = self.position_on_workpiece_m(t, q);
+            match self.ends_diameter_m {
+                Some(_) => (xi.clamp(0.0, length), xi.min(length - xi)),
+                None => (xi, 0.0),
+            }
+        } else {
+            (0.0, 0.0)
+        };
         let previous_surface = if let Some(profile) = &self.profile {
             // The stock less what the passes so far cut here, against the level the
             // wheel is set to in this pass: the same meaning as ζ one pass back.
-            self.cut_before_pass_m - profile.cut_at(self.position_on_workpiece_m(t, q))
+            self.cut_before_pass_m - profile.cut_at(xi)
         } else if self.in_contact && self.workpiece_regeneration {
             past.aux(
                 self.passes.previous_time(t, self.workpiece_length_m),
@@ -1114,11 +1349,21 @@ impl Model {
             }
             _ => reach,
         };
+        let free = reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q));
+        // Past an end the cut runs out over the geometric contact length
+        // l_c = √(a·d_s) of the depth a at the end: the free depth falls linearly
+        // to zero there (§9.5).
+        let run_out = match self.ends_diameter_m {
+            Some(d_s) if inside < 0.0 => -inside * (free.max(0.0) / d_s).sqrt(),
+            _ => 0.0,
+        };
         Engagement {
             v_w_m_per_s: v_w,
-            reach_m: reach,
+            cut_speed_m_per_s: self.passes.direction() * v_w,
+            inside_m: inside,
+            reach_m: reach - run_out,
             previous_wear_m: previous_wear,
-            free_depth_m: reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q)),
+            free_depth_m: free - run_out,
         }
     }
 
@@ -1131,7 +1376,9 @@ impl Model {
         let v_w = e.v_w_m_per_s;
 
         let (contact, surface_m, wheel_wear_m) = if self.in_contact {
-            let (sol, warm) = self.law.solve(e.free_depth_m, v_w, self.warm.get());
+            let (sol, warm) = self
+                .law
+                .solve(e.free_depth_m, e.cut_speed_m_per_s, self.warm.get());
             self.warm.set(warm);
             self.newton_iterations
                 .set(self.newton_iterations.get() + u64::from(sol.newton_iterations));
@@ -1154,6 +1401,8 @@ impl Model {
             f_t_n: self.force_ratio * contact.f_n_n,
             v_w_m_per_s: v_w,
             free_depth_m: e.free_depth_m,
+            cut_speed_m_per_s: e.cut_speed_m_per_s,
+            inside_m: e.inside_m,
             // Eq. (11), with the z component shifted by π/2.
             f_w1x_n: self.unbalance_n * unbalance_sin,
             f_w1z_n: self.unbalance_n * unbalance_cos,
@@ -1166,8 +1415,18 @@ impl Model {
         }
     }
 
-    /// Generalised forces of everything but the structure itself.
-    fn generalised_forces(&self, f: &Forces) -> Vec8 {
+    /// The drive's generalised forces at `t` ([`drive_load`]).
+    fn drive_load(&self, t: f64) -> Vec8 {
+        drive_load(
+            self.friction_ns_per_m,
+            self.drive_masses_kg,
+            &self.passes,
+            t,
+        )
+    }
+
+    /// Generalised forces of everything but the structure itself at `t`.
+    fn generalised_forces(&self, t: f64, f: &Forces) -> Vec8 {
         let s = &self.structure;
         let (test_x, test_z) = match self.test_force.map(|t| t.axis) {
             Some(Axis::X) => (f.test_n, 0.0),
@@ -1176,7 +1435,7 @@ impl Model {
         };
         // The grinding forces push the wheel up (+z) and along +x (up-grinding), and
         // the workpiece the opposite way (eqs. 2–8).
-        self.load
+        self.drive_load(t)
             + (s.wheel_x - s.work_x) * f.f_t_n
             + (s.wheel_z - s.work_z) * f.contact.f_n_n
             + s.wheel_x * (f.f_w1x_n + test_x)
@@ -1185,8 +1444,8 @@ impl Model {
     }
 
     /// `dydt = [q̇, M⁻¹(Q − (C+G)q̇ − Kq)]` for the forces `f`.
-    fn accelerate(&self, y: &[f64], f: &Forces, dydt: &mut [f64]) {
-        let forced = self.generalised_forces(f).component_mul(&self.m_inv);
+    fn accelerate(&self, t: f64, y: &[f64], f: &Forces, dydt: &mut [f64]) {
+        let forced = self.generalised_forces(t, f).component_mul(&self.m_inv);
         // `stiffness_damping·y` column by column on plain slices, which the compiler
         // vectorises: nalgebra's product, the same sums in the same order, took a
         // fifth of a run's time.
@@ -1213,6 +1472,16 @@ impl Model {
     }
 }
 
+/// The event functions of [`DelaySystem::events`], as many as `out` holds.
+fn write_events(free_depth_m: f64, cut_speed_m_per_s: f64, inside_m: f64, out: &mut [f64]) {
+    for (o, v) in out
+        .iter_mut()
+        .zip([free_depth_m, cut_speed_m_per_s, inside_m])
+    {
+        *o = v;
+    }
+}
+
 impl DelaySystem for Model {
     fn dim(&self) -> usize {
         NY
@@ -1224,8 +1493,9 @@ impl DelaySystem for Model {
         // With the surface by position the delay is not read, but its breaking points
         // are kept: the kinks the last pass left (its entry into the cut, contact
         // events) come back within |Δx_rel|/v0 of them, nanoseconds here, so that the
-        // steps still meet them (§9.4).
-        if self.in_contact && self.workpiece_regeneration {
+        // steps still meet them (§9.4). A reciprocating table meets the last pass
+        // after a time that changes along the workpiece: no constant delay (§9.5).
+        if self.in_contact && self.workpiece_regeneration && self.ends_diameter_m.is_none() {
             d.push(Delay {
                 tau_s: self.workpiece_delay_s,
                 reads: Reads::Aux(aux::SURFACE),
@@ -1247,20 +1517,23 @@ impl DelaySystem for Model {
         AUX_JUMP_TOLERANCE_M
     }
 
-    /// Contact holds while the free depth and the workpiece speed are positive
-    /// (eq. 13); where either changes sign the force has a kink.
+    /// Contact holds while the free depth and the workpiece speed in the direction
+    /// of cut are positive (eq. 13); where either changes sign the force has a kink.
+    /// A reciprocating table's workpiece has ends, where the run-out of the cut
+    /// begins (another kink).
     fn event_dim(&self) -> usize {
-        if self.in_contact { 2 } else { 0 }
+        match (self.in_contact, self.ends_diameter_m) {
+            (false, _) => 0,
+            (true, None) => 2,
+            (true, Some(_)) => 3,
+        }
     }
 
     fn events(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
         let q = Vec8::from_column_slice(&y[..NQ]);
         let v = Vec8::from_column_slice(&y[NQ..]);
         let e = self.engagement(t, &q, &v, past);
-        if let [free, speed] = out {
-            *free = e.free_depth_m;
-            *speed = e.v_w_m_per_s;
-        }
+        write_events(e.free_depth_m, e.cut_speed_m_per_s, e.inside_m, out);
     }
 
     fn reads_delayed_state(&self) -> bool {
@@ -1289,7 +1562,7 @@ impl DelaySystem for Model {
     /// `q̈ = M⁻¹(Q − (C+G)q̇ − Kq)`.
     fn rhs(&self, t: f64, y: &[f64], past: &Past<'_, Self>, dydt: &mut [f64]) {
         let f = self.evaluate(t, y, past);
-        self.accelerate(y, &f, dydt);
+        self.accelerate(t, y, &f, dydt);
     }
 
     fn aux(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
@@ -1306,12 +1579,9 @@ impl DelaySystem for Model {
         events: &mut [f64],
     ) {
         let f = self.evaluate(t, y, past);
-        self.accelerate(y, &f, dydt);
+        self.accelerate(t, y, &f, dydt);
         f.write_aux(out);
-        if let [free, speed] = events {
-            *free = f.free_depth_m;
-            *speed = f.v_w_m_per_s;
-        }
+        write_events(f.free_depth_m, f.cut_speed_m_per_s, f.inside_m, events);
     }
 
     /// The machine at rest in equilibrium before the wheel meets the workpiece.

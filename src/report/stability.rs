@@ -278,17 +278,18 @@ fn write_chart_files(c: &Chart, out: &Path, stem: &str) -> std::io::Result<()> {
 /// the gain spectra, the Nyquist plot and the two charts (files written into `out`).
 /// The table of what each model option changes (docs/model.md §9).
 fn options_table(st: &StabilityStudy) -> String {
+    let gain = |g: Option<f64>| g.map_or_else(|| "–".to_string(), |g| format!("{g:.5}"));
     let mut md = String::from(
-        "\n### Model options (docs/model.md §9)\n\nEach option off (the paper's model) and on, at the paper's settings: the gain per pass of the analysis and the RMS of z_rel in the last complete pass of the 1 s run. The RMS of one grinding pass and its spark-out is not a stability measure; the gain per pass is.\n\n| option | process | gain per pass off → on | final-pass RMS off → on (µm) |\n|---|---|---|---|\n",
+        "\n### Model options (docs/model.md §9)\n\nEach option off (the paper's model) and on, at the paper's settings: the gain per pass of the analysis and the RMS of z_rel in the last complete pass of the 1 s run. The RMS of one grinding pass and its spark-out is not a stability measure; the gain per pass is. A reciprocating table meets the last pass after a delay that changes along the workpiece, which the analysis (one constant τ_p) does not cover (–); its RMS is over the time the wheel is over the work.\n\n| option | process | gain per pass off → on | final-pass RMS off → on (µm) |\n|---|---|---|---|\n",
     );
     for o in &st.options {
         put!(
             md,
-            "| `{}` | {} | {:.5} → {:.5} | {:.4} → {:.4} |",
+            "| `{}` | {} | {} → {} | {:.4} → {:.4} |",
             o.option,
             o.process,
-            o.gain_per_pass[0],
-            o.gain_per_pass[1],
+            gain(o.gain_per_pass[0]),
+            gain(o.gain_per_pass[1]),
             o.final_rms_z_um[0],
             o.final_rms_z_um[1]
         );

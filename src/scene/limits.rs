@@ -447,6 +447,15 @@ pub const LIMITS: &[Limit] = &[
         |s| Some(s.process.workpiece_length_mm)
     ),
     limit!(
+        "process.overrun_mm",
+        "mm",
+        1.0,
+        true,
+        1000.0,
+        "a table's run past the end of the work, where it reverses",
+        |s| s.process.overrun_mm
+    ),
+    limit!(
         "exciter.frequency_hz",
         "Hz",
         0.0,

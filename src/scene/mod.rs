@@ -145,9 +145,13 @@ pub struct Contact {
 }
 
 /// The model options of docs/model.md §9, as `summary --json` reports them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ModelOptions {
     pub surface: SurfaceIndex,
+    pub passes: PassPattern,
+    /// With `passes = "reciprocating"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overrun_mm: Option<f64>,
     pub contact_filter: ContactFilter,
     pub exciter_reaction_on_table: bool,
     pub gyroscopic_form: GyroscopicForm,
@@ -180,6 +184,29 @@ impl SurfaceIndex {
         match self {
             SurfaceIndex::Time => "time",
             SurfaceIndex::Position => "position",
+        }
+    }
+}
+
+/// How the table carries the workpiece past the wheel (docs/model.md §9.5).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PassPattern {
+    /// Pass after pass in one direction at the feed, the wheel never leaving the
+    /// work (the paper's pass clock: plunge grinding with period τ_p).
+    #[default]
+    Continuous,
+    /// The table reverses in an overrun past each end: the wheel leaves the work,
+    /// the table decelerates, stands, re-accelerates, and the next pass cuts the
+    /// other way.
+    Reciprocating,
+}
+
+impl PassPattern {
+    pub fn name(self) -> &'static str {
+        match self {
+            PassPattern::Continuous => "continuous",
+            PassPattern::Reciprocating => "reciprocating",
         }
     }
 }
@@ -232,6 +259,15 @@ pub struct Process {
     /// paper), or at the same place on the workpiece (`position`; docs/model.md §9.4).
     #[serde(default)]
     pub surface: SurfaceIndex,
+    /// One way without a gap (`continuous`, the paper), or a reciprocating table
+    /// that runs past each end of the workpiece by `overrun_mm` and reverses there
+    /// (`reciprocating`; docs/model.md §9.5).
+    #[serde(default)]
+    pub passes: PassPattern,
+    /// How far the table runs past each end of the workpiece before it stands still
+    /// and reverses; read with `passes = "reciprocating"` only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overrun_mm: Option<f64>,
 }
 
 /// The exciter of the oscillating table (eq. 12); acts only in vibratory mode.
@@ -476,8 +512,11 @@ impl Scene {
 
     /// Which of the model options (docs/model.md §9) the scene sets.
     pub fn model_options(&self) -> ModelOptions {
+        let reciprocating = self.process.passes == PassPattern::Reciprocating;
         ModelOptions {
             surface: self.process.surface,
+            passes: self.process.passes,
+            overrun_mm: self.process.overrun_mm.filter(|_| reciprocating),
             contact_filter: self.contact.filter,
             exciter_reaction_on_table: self.exciter.reaction_on_table,
             gyroscopic_form: self.spindle.gyroscopic_form,

@@ -20,6 +20,12 @@ impl Scene {
                 "must be > 0 while process.in_contact = true (a wheel that stands still cannot grind)",
             ));
         }
+        if p.passes == super::PassPattern::Reciprocating && p.overrun_mm.is_none() {
+            return Err(origins.key_error(
+                "process.overrun_mm",
+                "is needed with process.passes = \"reciprocating\": how far the table runs past each end of the workpiece before it reverses",
+            ));
+        }
 
         let e = &self.exciter;
         if e.force_amplitude_n.is_some() == e.displacement_amplitude_um.is_some() {

@@ -89,28 +89,59 @@ struct Accumulator {
 }
 
 impl Accumulator {
-    fn new(pass: u32, z: f64) -> Self {
+    fn new(pass: u32) -> Self {
         Self {
             pass,
-            z_min: z,
-            z_max: z,
+            z_min: f64::INFINITY,
+            z_max: f64::NEG_INFINITY,
             ..Self::default()
         }
     }
 
-    fn add(&mut self, a: &Sample, b: &Sample) {
+    /// Adds the interval from `a` to `b`, of which the fraction `over_work` has a
+    /// reciprocating table's wheel over the workpiece: only the material removed
+    /// counts for the rest.
+    fn add(&mut self, a: &Sample, b: &Sample, over_work: f64) {
         let dt = b.t_s - a.t_s;
+        // The cut's run-out past an end still removes material.
+        self.removed_m2 +=
+            0.5 * (a.depth_m * a.v_w_m_per_s.abs() + b.depth_m * b.v_w_m_per_s.abs()) * dt;
+        if over_work == 0.0 {
+            return;
+        }
+        let dt = dt * over_work;
         let mid = |f: fn(&Sample) -> f64| 0.5 * (f(a) + f(b)) * dt;
         self.duration_s += dt;
         self.set_depth_time_m_s += mid(|s| s.set_depth_m);
         self.z += mid(|s| s.z_rel_m);
         self.z2 += mid(|s| s.z_rel_m * s.z_rel_m);
-        self.z_min = self.z_min.min(b.z_rel_m);
-        self.z_max = self.z_max.max(b.z_rel_m);
+        // The interval's start counts unless it is the other side of a pass start
+        // (no time between them), which belongs to the pass before.
+        for z in [a.z_rel_m, b.z_rel_m]
+            .into_iter()
+            .skip(usize::from(dt == 0.0))
+        {
+            self.z_min = self.z_min.min(z);
+            self.z_max = self.z_max.max(z);
+        }
         self.f_n += mid(|s| s.f_n_n);
         self.f_t += mid(|s| s.f_t_n);
-        self.removed_m2 += mid(|s| s.depth_m * s.v_w_m_per_s);
     }
+}
+
+/// The fraction of the way from `a` to `b` that lies within `[0, length]`, the
+/// wheel's nominal place moving linearly between samples; so that where an interval
+/// is cut by a workpiece's end does not depend on where the steps fall.
+fn fraction_within(a: f64, b: f64, length: f64) -> f64 {
+    let (lo, hi) = (a.min(b), a.max(b));
+    if hi == lo {
+        return if (0.0..=length).contains(&lo) {
+            1.0
+        } else {
+            0.0
+        };
+    }
+    ((hi.min(length) - lo.max(0.0)) / (hi - lo)).clamp(0.0, 1.0)
 }
 
 /// Accumulates [`RunMetrics`] from the samples of one run.
@@ -119,6 +150,9 @@ pub struct Metrics {
     mode: Mode,
     width_m: f64,
     length_m: f64,
+    /// A reciprocating table: figures other than the material removed count only
+    /// while the wheel is over the workpiece.
+    reciprocating: bool,
     wear_m3_per_n_m: f64,
     wheel_speed_m_per_s: f64,
     last: Option<Sample>,
@@ -132,6 +166,7 @@ impl Metrics {
             mode,
             width_m: scene.wheel.width_mm * 1e-3,
             length_m: scene.process.workpiece_length_mm * 1e-3,
+            reciprocating: scene.process.passes == crate::scene::PassPattern::Reciprocating,
             wear_m3_per_n_m: scene.wheel.wear_coefficient_mm3_per_n_m * 1e-9,
             wheel_speed_m_per_s: scene.wheel.speed_m_per_s,
             last: None,
@@ -145,10 +180,15 @@ impl Metrics {
     pub fn add(&mut self, s: &Sample) {
         if self.current.as_ref().is_none_or(|c| c.pass != s.pass) {
             self.done.extend(self.current.take());
-            self.current = Some(Accumulator::new(s.pass, s.z_rel_m));
+            self.current = Some(Accumulator::new(s.pass));
         }
         if let (Some(last), Some(c)) = (self.last, self.current.as_mut()) {
-            c.add(&last, s);
+            let over_work = if self.reciprocating {
+                fraction_within(last.along_m, s.along_m, self.length_m)
+            } else {
+                1.0
+            };
+            c.add(&last, s, over_work);
         }
         self.last = Some(*s);
     }

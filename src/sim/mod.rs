@@ -111,6 +111,14 @@ pub struct Sample {
     pub pass_start_s: f64,
     pub drive_m: f64,
     pub feed_m_per_s: f64,
+    /// The drive's speed now (the feed, or a reciprocating table's stroke profile).
+    pub drive_m_per_s: f64,
+    /// The wheel's nominal place along the workpiece, from its start (past its ends
+    /// in a reciprocating table's overruns).
+    pub along_m: f64,
+    /// The direction of cut of the pass: +1, or −1 on a reciprocating table's
+    /// return stroke.
+    pub cut_direction: f64,
     /// `x1, x2, z2, α2y, x4, z4, α4z, α4x` (m, rad).
     pub q: [f64; NQ],
     /// Their rates (m/s, rad/s).
@@ -200,8 +208,9 @@ pub struct Simulation {
     scene: Scene,
     mode: Mode,
     pass: u32,
-    /// Set when a step has landed on a pass start that is not yet applied.
-    at_pass_start: bool,
+    /// Set when a step has landed on the end of a piece of the drive's motion (a pass
+    /// end, or a reciprocating table's reversal starting or ending) not yet applied.
+    at_boundary: bool,
     /// The scene's events not yet applied, latest first.
     scheduled: Vec<(f64, Control)>,
     /// Every change applied, with the time it took effect.
@@ -269,7 +278,7 @@ impl Simulation {
             scene: scene.clone(),
             mode,
             pass: 0,
-            at_pass_start: false,
+            at_boundary: false,
             scheduled,
             applied: Vec::new(),
         })
@@ -421,7 +430,7 @@ impl Simulation {
     /// to apply, the right-hand side of a breaking point to take). A change is applied
     /// only then, so that where it lands does not depend on when it arrived.
     pub fn is_settled(&self) -> bool {
-        !self.at_pass_start && !self.solver.on_breaking_point()
+        !self.at_boundary && !self.solver.on_breaking_point()
     }
 
     /// Applies a change now, at a step boundary, keeping the state and its past. A new
@@ -462,8 +471,15 @@ impl Simulation {
             self.scheduled.pop();
             return self.control(c);
         }
-        if self.at_pass_start {
-            self.at_pass_start = false;
+        if self.at_boundary && !self.model().passes().segment_ends_pass() {
+            // The table's acceleration jumps; the state and the delays carry on, so
+            // the right-hand side is taken anew as at a breaking point.
+            self.at_boundary = false;
+            self.solver.system_mut().next_segment(t);
+            return self.solver.take_breaking_point().map_err(|e| self.error(e));
+        }
+        if self.at_boundary {
+            self.at_boundary = false;
             self.pass += 1;
             let feed = self.scene.process.feed_m_per_min / 60.0;
             let mut model = self.model().rebuilt(&self.scene, self.mode, t);
@@ -476,19 +492,16 @@ impl Simulation {
         if self.solver.on_breaking_point() {
             return self.solver.take_breaking_point().map_err(|e| self.error(e));
         }
-        let next_pass = self
-            .model()
-            .passes()
-            .end_s(self.model().workpiece_length_m());
+        let boundary = self.model().passes().segment_end_s();
         let t_end = self.scene.t_end_s;
         // A pass that ends (up to rounding) with the run is the run's end.
-        let target = if (t_end - next_pass).abs() <= 1e-9 * t_end {
+        let target = if (t_end - boundary).abs() <= 1e-9 * t_end {
             t_end
         } else {
-            next_pass.min(t_end)
+            boundary.min(t_end)
         };
         self.solver.step(target).map_err(|e| self.error(e))?;
-        self.at_pass_start = self.solver.t() == next_pass && target < t_end;
+        self.at_boundary = self.solver.t() == boundary && target < t_end;
         if self
             .solver
             .stats()
@@ -540,7 +553,7 @@ impl Simulation {
         let mut v_abs: [f64; NQ] = v.into();
         for i in [dof::U1, dof::U2] {
             q_abs[i] += clock.drive_position(t);
-            v_abs[i] += clock.feed_m_per_s;
+            v_abs[i] += clock.drive_velocity(t);
         }
         Sample {
             t_s: t,
@@ -548,6 +561,9 @@ impl Simulation {
             pass_start_s: clock.start_s,
             drive_m: clock.drive_position(t),
             feed_m_per_s: clock.feed_m_per_s,
+            drive_m_per_s: clock.drive_velocity(t),
+            along_m: clock.along_m(t),
+            cut_direction: clock.direction(),
             q: q_abs,
             v: v_abs,
             x3_m: x3,

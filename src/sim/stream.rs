@@ -32,6 +32,14 @@ pub enum Frame {
         message: String,
         warning: bool,
     },
+    /// The workpiece's surface profile after `pass` (`process.surface = "position"`):
+    /// the depth cut below the stock at points `spacing_m` apart from its start.
+    Profile {
+        mode: Mode,
+        pass: u32,
+        spacing_m: f64,
+        cut_m: Vec<f32>,
+    },
     /// The controllable parameters of `mode`'s run, at the start and after a change.
     Controls {
         mode: Mode,
@@ -338,6 +346,7 @@ pub fn stream(
         .map(|l| l.sim.applied().to_vec())
         .unwrap_or_default();
     for lane in lanes {
+        let _ = send_profile(&lane, lane.sim.pass(), tx);
         let m = lane.metrics.finish(lane.sim.stats(), wall_s);
         // The receiver may be gone; the metrics are returned all the same.
         let _ = tx.send(Frame::End {
@@ -464,7 +473,10 @@ fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> 
     lane.last_fn = (sample.t_s, sample.f_n_n);
     let touching = sample.f_n_n > 0.0;
     let mut open = true;
-    if lane.in_contact && !touching {
+    // A reciprocating table's wheel leaves the work at every end, as it should.
+    let length_m = lane.sim.model().workpiece_length_m();
+    let over_work = (0.0..=length_m).contains(&sample.along_m);
+    if lane.in_contact && !touching && over_work {
         open &= tx
             .send(Frame::Event {
                 mode: lane.mode,
@@ -507,9 +519,31 @@ fn step(
     lane.sim.advance()?;
     let mut open = true;
     if lane.sim.pass() != pass {
+        open &= send_profile(lane, pass, tx);
         open &= announce_pass(lane, tx);
     }
     Ok(open & emit(lane, conventional_mean, tx))
+}
+
+/// Points of the profile sent after each pass, at most: the viewer's line, not the
+/// model's 1 µm nodes.
+const PROFILE_POINTS: usize = 2000;
+
+/// Sends the surface profile as `pass` left it, if the model keeps one. Returns
+/// whether the receiver is still there.
+fn send_profile(lane: &Lane, pass: u32, tx: &Sender<Frame>) -> bool {
+    let Some(profile) = lane.sim.model().profile() else {
+        return true;
+    };
+    let (cut, spacing_m) = profile.cut_m();
+    let every = cut.len().div_ceil(PROFILE_POINTS).max(1);
+    tx.send(Frame::Profile {
+        mode: lane.mode,
+        pass,
+        spacing_m: spacing_m * every as f64,
+        cut_m: cut.iter().step_by(every).map(|&c| c as f32).collect(),
+    })
+    .is_ok()
 }
 
 fn announce_pass(lane: &Lane, tx: &Sender<Frame>) -> bool {

@@ -461,9 +461,10 @@ impl<S: DelaySystem> Dopri5<S> {
         self.take_breaking_point()
     }
 
-    /// [`Dopri5::restart`] for an unchanged system, on a breaking point the solver
-    /// has stepped onto: the same right-hand limits, without asking the system for
-    /// its delays again (which allocates, and a run meets hundreds of these).
+    /// [`Dopri5::restart`] for a system whose delays are unchanged, on a breaking
+    /// point the solver has stepped onto (or where the system's right-hand side
+    /// changed in itself): the right-hand limits, without asking the system for its
+    /// delays again (which allocates, and a run meets hundreds of these).
     pub fn take_breaking_point(&mut self) -> Result<(), SolverError> {
         let past = Past::new(&self.sys, &self.history, None, Side::Right);
         self.sys.rhs_and_aux(

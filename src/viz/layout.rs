@@ -255,21 +255,34 @@ fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
     format!(
         "# vibrogrind\n\n\
          Conventional (orange) and vibratory (blue) surface grinding.\n\n\
-         **3D view:** deflections ×{ex:.0}; the table feed is true to scale and each pass \
-         starts the workpiece again at the wheel. Arrows, drawn in front of the wheel: F_n (red) and F_t (amber) on the wheel at the contact \
+         **3D view:** deflections ×{ex:.0}; the table feed is true to scale and {travel}. Arrows, drawn in front of the wheel: F_n (red) and F_t (amber) on the wheel at the contact \
          (5 mm/N), unbalance (violet, 30 mm/N), gyroscopic force (teal, 10 m/N), exciter force (red, at the \
          oscillating table, 1 mm/N); hover an arrow for its value. \
-         The line on the workpiece is the ground surface of each pass, ×{ex:.0}.\n\n\
+         The line on the workpiece is {line}, ×{ex:.0}.\n\n\
          | parameter | value |\n|---|---|\n\
          | wheel | d_s = {d} mm, b_D = {b} mm, v_s = {vs} m/s, A_0 = {a0} µm |\n\
          | feed v0 | {v0} m/min |\n\
          | set depth a_n | {an} mm in {gp} pass(es), then spark-out |\n\
-         | pass (τ_p) | {tp:.4} s; wheel revolution τ_s = {ts:.4} s |\n\
+         | pass | {passes}; wheel revolution τ_s = {ts:.4} s |\n\
          | exciter (vibratory) | {amp} at {f} Hz{reaction} |\n\
          | eq. 13 | K·C = {kc} N/mm², ε = {eps}, μ = {mu} |\n\
          | contact k3 | {k3:.3e} N/m ({law:?}); filter over the contact length: {filter}; surface indexed by {surface} |\n\
          | solver | {method:?}, step {h} s, to {t_end} s |\n",
         ex = opts.exaggerate,
+        travel = match p.passes {
+            crate::scene::PassPattern::Continuous => {
+                "each pass starts the workpiece again at the wheel"
+            }
+            crate::scene::PassPattern::Reciprocating => {
+                "the table runs past each end of the workpiece and reverses there"
+            }
+        },
+        line = match p.surface {
+            crate::scene::SurfaceIndex::Time => "the surface under the wheel in each pass",
+            crate::scene::SurfaceIndex::Position => {
+                "the surface under the wheel in the current pass, and the workpiece's profile after each pass before it"
+            }
+        },
         d = scene.wheel.diameter_mm,
         b = scene.wheel.width_mm,
         vs = scene.wheel.speed_m_per_s,
@@ -277,7 +290,17 @@ fn scene_markdown(scene: &Scene, opts: &VizOptions) -> String {
         v0 = p.feed_m_per_min,
         an = p.depth_of_cut_mm,
         gp = p.grinding_passes,
-        tp = crate::model::workpiece_delay_s(scene),
+        passes = match (p.passes, p.overrun_mm) {
+            (crate::scene::PassPattern::Reciprocating, Some(o)) => format!(
+                "reciprocating, {o} mm overrun: a stroke of {:.4} s, one way {:.4} s over the work",
+                (p.workpiece_length_mm + 3.0 * o) * 1e-3 / (p.feed_m_per_min / 60.0),
+                crate::model::workpiece_delay_s(scene)
+            ),
+            _ => format!(
+                "continuous, τ_p = {:.4} s",
+                crate::model::workpiece_delay_s(scene)
+            ),
+        },
         ts = crate::model::wheel_delay_s(scene),
         amp = amplitude,
         f = e.frequency_hz,

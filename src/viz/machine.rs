@@ -64,6 +64,8 @@ pub struct Machine {
     surface_logged: usize,
     /// A finished pass's profile, to be logged whole with the next frame.
     finished_surface: Option<(u32, Vec<[f32; 3]>)>,
+    /// The model keeps the surface as a profile, sent after each pass.
+    true_profile: bool,
 }
 
 /// Where a mode's machine stands along x: the two side by side.
@@ -103,6 +105,7 @@ impl Machine {
             next_surface_s: 0.0,
             surface_logged: 0,
             finished_surface: None,
+            true_profile: scene.process.surface == crate::scene::SurfaceIndex::Position,
         }
     }
 
@@ -250,7 +253,32 @@ impl Machine {
 
     /// Where the surface point of this sample lies along the workpiece (true scale).
     fn along_workpiece(&self, s: &Sample) -> f64 {
-        0.5 * self.workpiece_length_m - s.feed_m_per_s * (s.t_s - s.pass_start_s)
+        0.5 * self.workpiece_length_m - s.along_m
+    }
+
+    /// Draws the surface profile the model keeps (`process.surface = "position"`) as
+    /// `pass` left it, the depth `cut_m` below the stock at points `spacing_m` apart,
+    /// in place of the line sampled under the wheel during that pass.
+    pub fn log_profile(
+        &self,
+        rec: &RecordingStream,
+        pass: u32,
+        spacing_m: f64,
+        cut_m: &[f32],
+    ) -> Result<(), RecordingStreamError> {
+        let top = 0.02 + 2.0 * f64::from(WORKPIECE_HALF_HEIGHT);
+        let line = cut_m
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| {
+                v3(
+                    0.5 * self.workpiece_length_m - i as f64 * spacing_m,
+                    -0.5 * self.width_m - 0.002,
+                    top - self.exaggeration * f64::from(c),
+                )
+            })
+            .collect();
+        self.log_surface(rec, pass, line)
     }
 
     /// Adds the sample to the surface profile being ground.
@@ -269,7 +297,8 @@ impl Machine {
         }
         // The set depth in force now: a live change of the depth moves the level.
         self.set_depth_m = s.set_depth_m;
-        if s.t_s < self.next_surface_s {
+        // A reciprocating table's wheel past the workpiece's ends leaves no surface.
+        if s.t_s < self.next_surface_s || !(0.0..=self.workpiece_length_m).contains(&s.along_m) {
             return;
         }
         let pass_period_s = self.workpiece_length_m / s.feed_m_per_s;
@@ -321,7 +350,10 @@ impl Machine {
             self.path("spindle/wheel/rotor"),
             &Transform3D::from_rotation(Quat::from_rotation_y(s.wheel_angle_rad as f32)),
         )?;
-        if let Some((pass, profile)) = self.finished_surface.take() {
+        // With the model's own profile, that replaces the line of a finished pass.
+        if let Some((pass, profile)) = self.finished_surface.take()
+            && !self.true_profile
+        {
             self.log_surface(rec, pass, profile)?;
         }
         if self.surface.len() > 1 && self.surface.len() >= self.surface_logged + SURFACE_LOG_POINTS

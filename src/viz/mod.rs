@@ -414,6 +414,18 @@ pub fn log_session(
                     next_flush_s = Some(at_s + FILE_FLUSH_EVERY_S);
                 }
             }
+            Frame::Profile {
+                mode,
+                pass,
+                spacing_m,
+                cut_m,
+            } => {
+                if let Some(lane) = lanes.get(mode.name()) {
+                    lane.machine
+                        .log_profile(rec, pass, spacing_m, &cut_m)
+                        .map_err(log_error)?;
+                }
+            }
             Frame::Event {
                 t_s,
                 message,

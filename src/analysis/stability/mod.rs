@@ -33,6 +33,10 @@ pub enum StabilityError {
     )]
     NoRegeneration,
     #[error(
+        "the stability analysis is for passes one constant delay τ_p apart; a reciprocating table (process.passes) meets the last pass after a delay that changes along the workpiece: compare runs instead"
+    )]
+    Reciprocating,
+    #[error(
         "the operating depth must be positive and finite, got {depth_um} µm (process.depth_of_cut_mm or --depth)"
     )]
     Depth { depth_um: f64 },
@@ -111,6 +115,9 @@ impl Process {
         let model = Model::new(scene, mode);
         if !model.workpiece_regeneration() {
             return Err(StabilityError::NoRegeneration);
+        }
+        if scene.process.passes == crate::scene::PassPattern::Reciprocating {
+            return Err(StabilityError::Reciprocating);
         }
         let s = model.structure().clone();
         let law = model.law().clone();
