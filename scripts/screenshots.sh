@@ -36,7 +36,7 @@ shoot() { # shoot RECORDING PNG
   echo "wrote $2"
 }
 
-for scene in paper-compare paper-conventional paper-vibratory lesson-switch-on-vibration; do
+for scene in paper-compare paper-conventional paper-vibratory lesson-switch-on-vibration what-if-reciprocating; do
   "$bin" run "scenes/$scene.toml" --headless
   shoot "recordings/$scene.rrd" "screenshots/$scene.png"
 done

@@ -1302,18 +1302,14 @@ impl Model {
         let s = &self.structure;
         let v_w = self.passes.drive_velocity(t) + s.work_x.dot(v) - s.wheel_x.dot(v);
         let length = self.workpiece_length_m;
-        // A reciprocating table's workpiece has ends; the wheel past them reads the
-        // surface at the end it passed.
-        let (xi, inside) = if self.profile.is_some() || self.ends_diameter_m.is_some() {
-            let xi = self.position_on_workpiece_m(t, q);
-            match self.ends_diameter_m {
-                Some(_) => (xi.clamp(0.0, length), xi.min(length - xi)),
-                None => (xi, 0.0),
-            }
-        } else {
-            (0.0, 0.0)
-        };
         let previous_surface = if let Some(profile) = &self.profile {
+            let xi = self.position_on_workpiece_m(t, q);
+            // A reciprocating table's workpiece has ends; the wheel past them reads
+            // the surface at the end it passed.
+            let xi = match self.ends_diameter_m {
+                Some(_) => xi.clamp(0.0, length),
+                None => xi,
+            };
             // The stock less what the passes so far cut here, against the level the
             // wheel is set to in this pass: the same meaning as ζ one pass back.
             self.cut_before_pass_m - profile.cut_at(xi)
@@ -1349,22 +1345,30 @@ impl Model {
             }
             _ => reach,
         };
-        let free = reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q));
-        // Past an end the cut runs out over the geometric contact length
-        // l_c = √(a·d_s) of the depth a at the end: the free depth falls linearly
-        // to zero there (§9.5).
-        let run_out = match self.ends_diameter_m {
-            Some(d_s) if inside < 0.0 => -inside * (free.max(0.0) / d_s).sqrt(),
-            _ => 0.0,
-        };
-        Engagement {
+        let mut e = Engagement {
             v_w_m_per_s: v_w,
-            cut_speed_m_per_s: self.passes.direction() * v_w,
-            inside_m: inside,
-            reach_m: reach - run_out,
+            cut_speed_m_per_s: v_w,
+            inside_m: 0.0,
+            reach_m: reach,
             previous_wear_m: previous_wear,
-            free_depth_m: free - run_out,
+            free_depth_m: reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q)),
+        };
+        if let Some(d_s) = self.ends_diameter_m {
+            e.cut_speed_m_per_s = self.passes.direction() * v_w;
+            // With the profile this is computed a second time: carrying it from there
+            // cost the scenes that have neither 0.4 % of their instructions.
+            let xi = self.position_on_workpiece_m(t, q);
+            e.inside_m = xi.min(length - xi);
+            if e.inside_m < 0.0 {
+                // Past an end the cut runs out over the geometric contact length
+                // l_c = √(a·d_s) of the depth a at the end: the free depth falls
+                // linearly to zero there (§9.5).
+                let run_out = -e.inside_m * (e.free_depth_m.max(0.0) / d_s).sqrt();
+                e.reach_m -= run_out;
+                e.free_depth_m -= run_out;
+            }
         }
+        e
     }
 
     /// Evaluates every force at `(t, y)`, solving the contact point.
