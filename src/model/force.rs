@@ -9,8 +9,7 @@ pub struct GrindingLaw {
     /// b_D·K·C_st1^γ·d_s^(1-ε) converted so that `F = coefficient·(v/v_s)^(2ε-1)·a^ε`
     /// with `a` in metres and `F` in newtons.
     coefficient: f64,
-    epsilon: f64,
-    /// `a^ε` and `(v_w/v_s)^(2ε−1)` (eq. 13).
+    /// `a^ε` and `(v_w/v_s)^(2ε−1)` (eq. 13); the first holds ε.
     depth_power: Power,
     speed_power: Power,
     wheel_speed_m_per_s: f64,
@@ -142,7 +141,6 @@ impl GrindingLaw {
         };
         Self {
             coefficient,
-            epsilon: eps,
             depth_power: Power::new(eps),
             speed_power: Power::new(2.0 * eps - 1.0),
             wheel_speed_m_per_s: w.speed_m_per_s,
@@ -152,17 +150,22 @@ impl GrindingLaw {
         }
     }
 
+    /// ε of eq. (13).
+    fn epsilon(&self) -> f64 {
+        self.depth_power.exponent
+    }
+
     /// Eq. (13): F_n for workpiece speed `v_w` and depth `a`; zero without engagement.
     pub fn force(&self, v_w_m_per_s: f64, depth_m: f64) -> f64 {
         if depth_m <= 0.0 || v_w_m_per_s <= 0.0 {
             return 0.0;
         }
-        self.speed_factor(v_w_m_per_s) * self.coefficient * depth_m.powf(self.epsilon)
+        self.speed_factor(v_w_m_per_s) * self.coefficient * depth_m.powf(self.epsilon())
     }
 
     /// `(v_w / v_s)^(2ε-1)`.
     fn speed_factor(&self, v_w_m_per_s: f64) -> f64 {
-        (v_w_m_per_s / self.wheel_speed_m_per_s).powf(2.0 * self.epsilon - 1.0)
+        (v_w_m_per_s / self.wheel_speed_m_per_s).powf(2.0 * self.epsilon() - 1.0)
     }
 
     /// Contact compression δ(F) and its slope dδ/dF (eq. 17, or F/k3).
@@ -187,13 +190,13 @@ impl GrindingLaw {
         if f == 0.0 {
             return (0.0, 0.0, 0.0);
         }
-        let eps = self.epsilon;
+        let eps = self.epsilon();
         (f, eps * f / depth_m, (2.0 * eps - 1.0) * f / v_w_m_per_s)
     }
 
     /// The depth at which eq. (13) gives `f_n` at workpiece speed `v_w` (its inverse).
     pub fn depth_for_force(&self, v_w_m_per_s: f64, f_n: f64) -> f64 {
-        (f_n / (self.coefficient * self.speed_factor(v_w_m_per_s))).powf(1.0 / self.epsilon)
+        (f_n / (self.coefficient * self.speed_factor(v_w_m_per_s))).powf(1.0 / self.epsilon())
     }
 
     /// The contact compression δ at `f_n` (eqs. 6, 17).
@@ -238,7 +241,7 @@ impl GrindingLaw {
             * self
                 .speed_power
                 .near(v_w_m_per_s / self.wheel_speed_m_per_s, &mut guess.speed);
-        let eps = self.epsilon;
+        let eps = self.epsilon();
         let (mut lo, mut hi) = (0.0, free_depth_m);
         let mut a = if guess.depth_m > 0.0 && guess.depth_m < free_depth_m {
             guess.depth_m

@@ -162,9 +162,11 @@ macro_rules! columns {
 }
 
 /// The columns of a sample, in the order of `summary --samples` (CSV).
-pub const SAMPLE_COLUMNS: [SampleColumn; 26] = columns![
+pub const SAMPLE_COLUMNS: [SampleColumn; 28] = columns![
     "t_s" => |s| s.t_s,
     "pass" => |s| f64::from(s.pass),
+    "along_m" => |s| s.along_m,
+    "drive_m_per_s" => |s| s.drive_m_per_s,
     "x1_m" => |s| s.q[dof::U1],
     "x2_m" => |s| s.q[dof::U2],
     "z2_m" => |s| s.q[dof::Z2],
