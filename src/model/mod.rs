@@ -577,10 +577,10 @@ impl PassClock {
     }
     /// The time at which the previous pass ground the point now under the wheel
     /// (continuous passes).
-    pub fn previous_time(&self, t: f64, length_m: f64) -> f64 {
+    pub fn previous_time(&self, t: f64) -> f64 {
         match self.previous {
             Some(p) => p.start_s + (t - self.start_s) * self.feed_m_per_s / p.feed_m_per_s,
-            None => t - length_m / self.feed_m_per_s,
+            None => t - self.length_m / self.feed_m_per_s,
         }
     }
     /// The drive's position at `t`: the wheel's nominal place along the workpiece for
@@ -689,8 +689,6 @@ pub struct Forces {
     pub v_w_m_per_s: f64,
     /// The depth a rigid, unworn wheel would cut; contact holds while it is positive.
     pub free_depth_m: f64,
-    /// v_w in the direction of cut of the pass; contact holds while it is positive.
-    pub cut_speed_m_per_s: f64,
     /// How far inside the workpiece's nearer end the wheel is (reciprocating table).
     pub inside_m: f64,
     pub f_w1x_n: f64,
@@ -978,8 +976,6 @@ pub struct Model {
     workpiece_regeneration: bool,
     wheel_regeneration: bool,
     omega0_rad_per_s: f64,
-    /// The ground length, the distance between passes over one point.
-    workpiece_length_m: f64,
     /// The passes (eq. 14's delay follows from them).
     passes: PassClock,
     /// τ_p of the current feed, for the history span.
@@ -1085,7 +1081,6 @@ impl Model {
             workpiece_regeneration: scene.process.workpiece_regeneration,
             wheel_regeneration: scene.process.wheel_regeneration,
             omega0_rad_per_s: omega0,
-            workpiece_length_m: length_m,
             passes,
             workpiece_delay_s: workpiece_delay_s(scene),
             wheel_delay_s: wheel_delay_s(scene),
@@ -1153,7 +1148,7 @@ impl Model {
     }
     /// The ground length, the distance between passes over one point.
     pub fn workpiece_length_m(&self) -> f64 {
-        self.workpiece_length_m
+        self.passes.length_m
     }
     /// Where the passes are.
     pub fn passes(&self) -> PassClock {
@@ -1301,7 +1296,7 @@ impl Model {
     fn engagement(&self, t: f64, q: &Vec8, v: &Vec8, past: &Past<'_, Self>) -> Engagement {
         let s = &self.structure;
         let v_w = self.passes.drive_velocity(t) + s.work_x.dot(v) - s.wheel_x.dot(v);
-        let length = self.workpiece_length_m;
+        let length = self.passes.length_m;
         let previous_surface = if let Some(profile) = &self.profile {
             let xi = self.position_on_workpiece_m(t, q);
             // A reciprocating table's workpiece has ends; the wheel past them reads
@@ -1314,10 +1309,7 @@ impl Model {
             // wheel is set to in this pass: the same meaning as ζ one pass back.
             self.cut_before_pass_m - profile.cut_at(xi)
         } else if self.in_contact && self.workpiece_regeneration {
-            past.aux(
-                self.passes.previous_time(t, self.workpiece_length_m),
-                aux::SURFACE,
-            )
+            past.aux(self.passes.previous_time(t), aux::SURFACE)
         } else {
             0.0
         };
@@ -1332,7 +1324,7 @@ impl Model {
                 // The geometric contact length of the rigid wheel's interference,
                 // l_c = √(a·d_s), the mean of the surface met over it (§9.1).
                 let free = reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q));
-                let start = self.passes.previous_time(t, self.workpiece_length_m);
+                let start = self.passes.previous_time(t);
                 // The arc beyond the workpiece's end meets no surface: the window stops
                 // where the previous pass ended (the current pass's start), instead of
                 // reaching into the surface this pass has just cut.
@@ -1405,7 +1397,6 @@ impl Model {
             f_t_n: self.force_ratio * contact.f_n_n,
             v_w_m_per_s: v_w,
             free_depth_m: e.free_depth_m,
-            cut_speed_m_per_s: e.cut_speed_m_per_s,
             inside_m: e.inside_m,
             // Eq. (11), with the z component shifted by π/2.
             f_w1x_n: self.unbalance_n * unbalance_sin,
@@ -1585,7 +1576,8 @@ impl DelaySystem for Model {
         let f = self.evaluate(t, y, past);
         self.accelerate(t, y, &f, dydt);
         f.write_aux(out);
-        write_events(f.free_depth_m, f.cut_speed_m_per_s, f.inside_m, events);
+        let cut_speed = self.passes.direction() * f.v_w_m_per_s;
+        write_events(f.free_depth_m, cut_speed, f.inside_m, events);
     }
 
     /// The machine at rest in equilibrium before the wheel meets the workpiece.
