@@ -202,15 +202,6 @@ pub enum PassPattern {
     Reciprocating,
 }
 
-impl PassPattern {
-    pub fn name(self) -> &'static str {
-        match self {
-            PassPattern::Continuous => "continuous",
-            PassPattern::Reciprocating => "reciprocating",
-        }
-    }
-}
-
 /// The contact-length filter of the regenerative surface (docs/model.md §9.1).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

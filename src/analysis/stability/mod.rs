@@ -112,12 +112,12 @@ impl Process {
     /// Linearises `scene` in `mode` at steady infeed, or at the operating depth
     /// `depth_m` if given.
     pub fn new(scene: &Scene, mode: Mode, depth_m: Option<f64>) -> Result<Self, StabilityError> {
+        if scene.process.passes == crate::scene::PassPattern::Reciprocating {
+            return Err(StabilityError::Reciprocating);
+        }
         let model = Model::new(scene, mode);
         if !model.workpiece_regeneration() {
             return Err(StabilityError::NoRegeneration);
-        }
-        if scene.process.passes == crate::scene::PassPattern::Reciprocating {
-            return Err(StabilityError::Reciprocating);
         }
         let s = model.structure().clone();
         let law = model.law().clone();
