@@ -49,6 +49,12 @@ done
 shoot recordings/contact-closeup.rrd screenshots/contact-closeup.png
 "$bin" run scenes/paper-compare.toml --save recordings/surface-relief.rrd --view surface
 shoot recordings/surface-relief.rrd screenshots/surface-relief.png
+"$bin" run scenes/paper-compare.toml --save recordings/one-grit.rrd --view grit
+shoot recordings/one-grit.rrd screenshots/one-grit.png
+
+# One grit's chip at low work speed, where the work runs backwards at the end.
+"$bin" run scenes/lesson-grain-path.toml --save recordings/lesson-grain-path.rrd --view grit
+shoot recordings/lesson-grain-path.rrd screenshots/lesson-grain-path.png
 
 # What a run rings at: the low-damping what-if for 2 s, opened on its spectra.
 printf 'extends = "../scenes/what-if-low-bearing-damping.toml"\nt_end_s = 2.0\n' \

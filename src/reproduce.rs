@@ -43,6 +43,8 @@ pub enum ReproduceError {
     Map(String),
     #[error("a job of the case `{case}` returned a result of another kind")]
     Mismatch { case: &'static str },
+    #[error(transparent)]
+    Kinematics(#[from] crate::analysis::kinematics::KinematicsError),
 }
 
 /// What the paper reports, as numbers to compare with.
@@ -197,6 +199,14 @@ pub struct Reproduction {
     /// The paper's conventional process run for 3 s (20 passes): long enough for its
     /// slow chatter to show in the spectrum of each pass.
     pub long_conventional: RunMetrics,
+    /// One grit's chip in the middle of the first pass of the paper's two runs
+    /// (Fig. 5), with the vibratory run's chips over one exciter period (the report
+    /// gives them; the nodes are too many for the JSON).
+    #[serde(skip)]
+    pub grit: [(
+        crate::analysis::kinematics::Kinematics,
+        Vec<crate::analysis::kinematics::Chip>,
+    ); 2],
     /// The stability analysis at each pass's own depth: the paper runs and the long
     /// run, conventional and vibratory.
     pub pass_stability_conventional: Vec<stability::PassStability>,
@@ -767,8 +777,23 @@ fn assemble(
         final_rms_z_um: column("final_pass_rms_z_um"),
         conventional_final_rms_z_um: reference.final_rms_z_um(),
     };
+    // The grit kinematics take a tenth of a second: run here, not as jobs.
+    let t_grit_s = 0.5 * crate::model::workpiece_delay_s(&plan.base);
+    let grit = [
+        crate::analysis::kinematics::at_with_chips(
+            &plan.base.with_mode(Mode::Conventional),
+            Mode::Conventional,
+            t_grit_s,
+        )?,
+        crate::analysis::kinematics::at_with_chips(
+            &plan.base.with_mode(Mode::Vibratory),
+            Mode::Vibratory,
+            t_grit_s,
+        )?,
+    ];
     let mut rep = Reproduction {
         quick: plan.quick,
+        grit,
         frf_x: frfs.0.ok_or_else(missing)?,
         frf_z: frfs.1.ok_or_else(missing)?,
         conventional,

@@ -214,7 +214,7 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
     std::fs::create_dir_all(file.parent().unwrap()).unwrap();
     let rec = vibrogrind::viz::open(
         &vibrogrind::viz::Target::Save(file.clone()),
-        &vibrogrind::viz::Shown::new(&[Mode::Conventional]),
+        &vibrogrind::viz::Shown::new(&s, &[Mode::Conventional]),
     )
     .unwrap();
     let opts = StreamOptions {
@@ -242,8 +242,17 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
     let component = rerun::Scalars::descriptor_scalars().component;
     let mut steps: Vec<(i64, f64)> = Vec::new();
     let mut texts: Vec<String> = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    let mut control_plotted = false;
     for chunk in store.iter_physical_chunks() {
         let path = chunk.entity_path().to_string();
+        control_plotted |= path == "/plots/z_rel/control";
+        if path == "/machine/conventional/name" {
+            let label = rerun::Points3D::descriptor_labels().component;
+            for t in chunk.iter_slices::<String>(label) {
+                names.extend(t.iter().map(ToString::to_string));
+            }
+        }
         if path == "/controls/vibration/conventional" {
             let times = chunk
                 .iter_component_indices("sim_time".into(), component)
@@ -264,6 +273,36 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
     assert!(
         texts.iter().any(|t| t.contains("vibration on")),
         "{texts:?}"
+    );
+    // The machine's name follows the change.
+    assert!(
+        names
+            .iter()
+            .any(|n| n == "conventional grinding, vibration on from 0.9 s"),
+        "{names:?}"
+    );
+    // The control run, the scene without its event, is plotted and noted, and is
+    // the plain run's to the bit.
+    assert!(control_plotted);
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("control (conventional, without the scene's changes): pass 5")),
+        "{texts:?}"
+    );
+    let mut plain = s.clone();
+    plain.events.clear();
+    let expected = vibrogrind::sim::run(&plain, Mode::Conventional, usize::MAX, |_| {}).unwrap();
+    let control = streamed.control.expect("a control run");
+    assert_eq!(control.passes.len(), expected.passes.len());
+    for (a, b) in control.passes.iter().zip(&expected.passes) {
+        assert_eq!(a.rms_z_rel_um.to_bits(), b.rms_z_rel_um.to_bits());
+        assert_eq!(a.mean_fn_n.to_bits(), b.mean_fn_n.to_bits());
+    }
+    // Before the switch the two runs are one.
+    assert_eq!(
+        control.passes[0].rms_z_rel_um.to_bits(),
+        streamed.metrics[0].passes[0].rms_z_rel_um.to_bits()
     );
 }
 

@@ -47,7 +47,7 @@ fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions
 fn record(scene: &Scene, opts: &StreamOptions, file: &Path) -> Streamed {
     let rec = viz::open(
         &viz::Target::Save(file.to_path_buf()),
-        &viz::Shown::new(&opts.modes),
+        &viz::Shown::new(scene, &opts.modes),
     )
     .unwrap();
     let streamed =

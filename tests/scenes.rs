@@ -359,6 +359,8 @@ fn the_placeholders_are_documented_and_the_lessons_captioned() {
         "lesson-depth-step.toml",
         "lesson-wheel-speed.toml",
         "lesson-passes-in-phase.toml",
+        "lesson-grain-path.toml",
+        "lesson-chatter-spectrum.toml",
         "paper-compare.toml",
     ] {
         let s = common::scene(lesson);

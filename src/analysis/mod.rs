@@ -4,5 +4,6 @@
 
 pub mod convergence;
 pub mod frf;
+pub mod kinematics;
 pub mod relief;
 pub mod stability;

@@ -247,7 +247,10 @@ fn bench_recording(scene: &vibrogrind::scene::Scene, repeat: u32, json: bool) ->
     let mut walls = Vec::new();
     for _ in 0..repeat {
         let start = Instant::now();
-        let rec = viz::open(&viz::Target::Save(file.clone()), &viz::Shown::new(&modes))?;
+        let rec = viz::open(
+            &viz::Target::Save(file.clone()),
+            &viz::Shown::new(scene, &modes),
+        )?;
         let opts = StreamOptions {
             modes: modes.clone(),
             pace: Pace::Max,

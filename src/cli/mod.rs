@@ -22,6 +22,7 @@ mod bench;
 mod check;
 mod converge;
 mod frf;
+mod kinematics;
 mod lessons;
 #[cfg(feature = "viewer")]
 mod panel;
@@ -149,6 +150,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// List the shipped lessons and what-ifs, each with its purpose and its command.
     Lessons(lessons::LessonsArgs),
+    /// One grit's path and chip at a time of the run (Fig. 5), beside the textbook.
+    Kinematics(kinematics::KinematicsArgs),
 }
 
 /// Serving the viewer to browsers: with `--web`, or when no native viewer starts.
@@ -188,6 +191,7 @@ pub fn main() -> Result<ExitCode> {
         Command::Stability(args) => args.run(),
         Command::Bench(args) => args.run(),
         Command::Lessons(args) => args.run(),
+        Command::Kinematics(args) => args.run(),
         Command::Reproduce(args) => args.run(),
         Command::View(args) => args.run(),
         Command::Sweep(args) => args.run(),

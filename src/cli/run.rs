@@ -75,6 +75,7 @@ enum ViewArg {
     Machine,
     Contact,
     Surface,
+    Grit,
     Spectrum,
 }
 
@@ -171,15 +172,15 @@ mod live {
             ViewArg::Machine => viz::FirstView::Machine,
             ViewArg::Contact => viz::FirstView::Contact,
             ViewArg::Surface => viz::FirstView::Surface,
+            ViewArg::Grit => viz::FirstView::Grit,
             ViewArg::Spectrum => viz::FirstView::Spectrum,
         };
         let recording = viz::open(
             &target,
             &Shown {
-                modes: modes.clone(),
                 first,
                 exaggeration,
-                lesson: !scene.captions.is_empty(),
+                ..Shown::new(&scene, &modes)
             },
         )?;
         // A viewer is watching: the native one, or browsers.

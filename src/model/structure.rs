@@ -239,6 +239,41 @@ impl Structure {
             .collect()
     }
 
+    /// The mode that dominates the wheel's compliance against the workpiece normal
+    /// to the surface, the paper's "main natural frequency mode direction" n (Fig.
+    /// 5; docs/model.md §11): of the undamped modes, with the relative displacement
+    /// at the contact `d = ((w_x − c_x)·φ, (w_z − c_z)·φ)`, φ mass-normalised, the
+    /// one of the largest static compliance in depth, `d_z²/ω²`: the mode the
+    /// regenerative loop runs through. Its frequency (Hz) and `d / |d|` (x, z), with
+    /// z ≥ 0.
+    pub fn main_contact_mode(&self) -> (f64, [f64; 2]) {
+        let eigen = self.mass_normalised_stiffness().symmetric_eigen();
+        let rel_x = self.wheel_x - self.work_x;
+        let rel_z = self.wheel_z - self.work_z;
+        let mut best = (0.0, f64::NAN, [0.0, 1.0]);
+        for (k, &l) in eigen.eigenvalues.iter().enumerate() {
+            if l <= 0.0 {
+                continue;
+            }
+            let phi = eigen
+                .eigenvectors
+                .column(k)
+                .component_div(&self.m.map(f64::sqrt));
+            let (dx, dz) = (rel_x.dot(&phi), rel_z.dot(&phi));
+            let compliance = dz * dz / l;
+            if compliance > best.0 {
+                let norm = dx.hypot(dz);
+                let sign = if dz < 0.0 { -1.0 } else { 1.0 };
+                best = (
+                    compliance,
+                    l.sqrt() / (2.0 * PI),
+                    [sign * dx / norm, sign * dz / norm],
+                );
+            }
+        }
+        (best.1, best.2)
+    }
+
     /// The scene section whose coordinate moves most in the `i`-th mode (ascending
     /// frequency), the place to look when that mode is wrong.
     pub(super) fn weakest_section(&self, i: usize) -> &'static str {

@@ -100,6 +100,8 @@ fn pass_rows(r: &Reproduction) -> Vec<(u32, [f64; 8])> {
 pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
 
+    fig5(r, out)?;
+
     // Fig. 7: frequency response.
     let mut csv = String::from(
         "freq_hz,amp_sweep_x_m_per_n,amp_modal_x_m_per_n,amp_sweep_z_m_per_n,amp_modal_z_m_per_n\n",
@@ -463,6 +465,135 @@ fn accuracy_section(md: &mut String, r: &Reproduction) {
     );
 }
 
+/// Fig. 5 from the model: one grit's chip along its path, the conventional run's and
+/// the vibratory run's thinnest and thickest over one exciter period.
+fn fig5(r: &Reproduction, out: &Path) -> std::io::Result<()> {
+    use crate::analysis::kinematics::Chip;
+    // The chip and a tenth of its length before it.
+    let profile = |c: &Chip| -> Vec<(f64, f64)> {
+        let margin = 0.1 * (c.exit_m - c.entry_m);
+        c.nodes
+            .iter()
+            .filter(|n| n[0] >= c.entry_m - margin && n[0] <= c.exit_m + 0.5 * margin)
+            .map(|n| ((n[0] - c.grit.along_m) * 1e3, (n[1] - n[2]).max(0.0) * 1e6))
+            .collect()
+    };
+    let [(_, conv), (_, vib)] = &r.grit;
+    fn by_thickness(chips: &[Chip]) -> (Option<&Chip>, Option<&Chip>) {
+        let mut sorted: Vec<&Chip> = chips.iter().filter(|c| c.exists()).collect();
+        sorted.sort_by(|a, b| a.max_thickness_m.total_cmp(&b.max_thickness_m));
+        (sorted.first().copied(), sorted.last().copied())
+    }
+    let mut csv = String::from("case,along_mm,chip_thickness_um\n");
+    let mut lines = Vec::new();
+    let cases: Vec<(&str, &str, bool, Option<&Chip>)> = {
+        let (thin, thick) = by_thickness(vib);
+        vec![
+            ("conventional", "#e67814", false, conv.first()),
+            ("vibratory, thinnest over the period", "#1e78dc", true, thin),
+            (
+                "vibratory, thickest over the period",
+                "#1e78dc",
+                false,
+                thick,
+            ),
+        ]
+    };
+    for (label, color, dashed, chip) in cases {
+        let Some(chip) = chip else { continue };
+        let points = profile(chip);
+        for (x, h) in &points {
+            put!(csv, "{label},{x},{h}");
+        }
+        lines.push(Line {
+            label,
+            color,
+            points,
+            dashed,
+        });
+    }
+    write(out, "fig5-chip.csv", &csv)?;
+    let plot = Plot {
+        title: "Fig. 5 from the model: one grit's chip along its path, mid first pass",
+        x_label: "along the workpiece from the grit's lowest point (mm)",
+        y_label: "undeformed chip thickness (µm)",
+        lines,
+        markers: vec![],
+        log_y: false,
+        equal_aspect: false,
+    };
+    write(out, "fig5-chip.svg", &plot.to_svg())
+}
+
+/// The grit kinematics' figures beside the textbook's, for both runs.
+fn grit_section(md: &mut String, r: &Reproduction) {
+    let [(c, _), (v, _)] = &r.grit;
+    put!(
+        md,
+        "## One grit's chip (Fig. 5)\n\nThe paper's Fig. 5 sketches one grain's path in up-grinding and the chip it cuts. From the model's motion (`vibrogrind kinematics`, docs/model.md §11), in the middle of the first pass (t = {:.4} s), grits {} mm apart:\n\n![Fig. 5](fig5-chip.svg)\n",
+        c.t_s,
+        c.grit_spacing_mm
+    );
+    put!(
+        md,
+        "| | conventional | vibratory at t | vibratory over one exciter period | textbook, conventional |\n|---|---|---|---|---|"
+    );
+    let range = |key: &str| {
+        v.over_exciter_period
+            .as_ref()
+            .and_then(|o| o.get(key))
+            .map_or("–".into(), |r| format!("{:.4} … {:.4}", r.min, r.max))
+    };
+    let angle = |a: Option<f64>| a.map_or("no chip".into(), |a| format!("{a:.3}"));
+    put!(
+        md,
+        "| depth (µm) | {:.4} | {:.4} | {} | {:.4} |",
+        c.depth_um,
+        v.depth_um,
+        range("depth_um"),
+        c.depth_um
+    );
+    put!(
+        md,
+        "| contact length (mm) | {:.4} | {:.4} | {} | {:.4} |",
+        c.contact_length_mm,
+        v.contact_length_mm,
+        range("contact_length_mm"),
+        c.textbook.contact_length_mm
+    );
+    put!(
+        md,
+        "| largest chip thickness (µm) | {:.4} | {:.4} | {} | {:.4} |",
+        c.max_chip_thickness_um,
+        v.max_chip_thickness_um,
+        range("max_chip_thickness_um"),
+        c.textbook.max_chip_thickness_um
+    );
+    put!(
+        md,
+        "| mean chip thickness (µm) | {:.4} | {:.4} | {} | {:.4} |",
+        c.mean_chip_thickness_um,
+        v.mean_chip_thickness_um,
+        range("mean_chip_thickness_um"),
+        c.textbook.mean_chip_thickness_um
+    );
+    put!(
+        md,
+        "| profile line against n (°) | {} | {} | {} | 90 − √(a/d_s) |",
+        angle(c.profile_angle_deg),
+        angle(v.profile_angle_deg),
+        range("profile_angle_deg")
+    );
+    let share = v.share_of_exciter_period.map_or(0.0, |s| s.without_chip);
+    put!(
+        md,
+        "\nn is the {:.1} Hz mode, {:.1}° from the vertical. What the model says about the paper's argument: the vibration does modulate the chip, in step with the work speed (h_max ∝ v_w) and the depth, but it hardly turns its profile line: the angle is set by the contact angle √(a/d_s), a tenth of a degree at these depths, and moves by hundredths of a degree over the period. {:.0} % of the vibratory run's grits cut nothing over the period; at low work speeds a grit finds no material wherever the wheel rises faster than 2·v_w·√(a/d_s) (`scenes/lesson-grain-path.toml`).\n",
+        c.main_mode_hz,
+        c.main_mode_angle_deg,
+        100.0 * share
+    );
+}
+
 fn markdown(r: &Reproduction, stability_md: &str) -> String {
     let mut md = String::new();
     put!(md, "# vibrogrind against the paper\n");
@@ -510,6 +641,8 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
     );
 
     accuracy_section(&mut md, r);
+
+    grit_section(&mut md, r);
 
     put!(md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
     put!(

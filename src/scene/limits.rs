@@ -376,6 +376,15 @@ pub const LIMITS: &[Limit] = &[
         |s| Some(s.wheel.wear_coefficient_mm3_per_n_m)
     ),
     limit!(
+        "wheel.grit_spacing_mm",
+        "mm",
+        0.01,
+        false,
+        100.0,
+        "successive cutting edges in one track, from touching grains of a fine wheel to a few per revolution",
+        |s| Some(s.wheel.grit_spacing_mm)
+    ),
+    limit!(
         "contact.k3_n_per_m",
         "N/m",
         1e3,

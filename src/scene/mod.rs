@@ -117,6 +117,9 @@ pub struct Wheel {
     pub eccentricity_um: f64,
     /// Archard-type wear: wheel volume lost per newton of F_n and metre of sliding.
     pub wear_coefficient_mm3_per_n_m: f64,
+    /// Spacing of successive cutting edges along one track of the periphery: the
+    /// grit kinematics only (Fig. 5; `analysis::kinematics`), not the force law.
+    pub grit_spacing_mm: f64,
 }
 
 /// The contact law between wheel and workpiece.
@@ -362,7 +365,7 @@ pub struct Caption {
 /// The figures a caption may quote, and what each is. Each is the run's own at the
 /// caption's time: of the last pass finished by then, or running. In a compare run
 /// each gives both runs' values.
-pub const PLACEHOLDERS: [(&str, &str); 6] = [
+pub const PLACEHOLDERS: [(&str, &str); 12] = [
     (
         "pass",
         "the pass under way, counted from 0 as in the events",
@@ -380,7 +383,25 @@ pub const PLACEHOLDERS: [(&str, &str); 6] = [
         "the gain per pass at the last finished pass's own depth (its rightmost root)",
     ),
     ("chatter_frequency_hz", "that root's frequency (Hz)"),
+    ("rms_z_rel_um", "the last finished pass's RMS of z_rel (µm)"),
+    ("mean_fn_n", "the last finished pass's mean F_n (N)"),
+    (
+        "control_rms_z_rel_um",
+        "the same of the control run, the scene without its changes (µm)",
+    ),
+    (
+        "control_mean_fn_n",
+        "the control run's last finished pass's mean F_n (N)",
+    ),
     ("beta", "the running dynamic relief β (compare runs)"),
+    (
+        "max_chip_thickness_um",
+        "one grit's largest chip over the last exciter period, or as long (µm; the \"one grit\" view)",
+    ),
+    (
+        "chipless_share",
+        "the share of that period's grits that find no material (%)",
+    ),
 ];
 
 impl Caption {

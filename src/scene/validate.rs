@@ -74,14 +74,11 @@ impl Scene {
                 .placeholders()
                 .find(|n| !super::PLACEHOLDERS.iter().any(|(known, _)| known == n))
             {
-                let known: Vec<String> = super::PLACEHOLDERS
-                    .iter()
-                    .map(|(n, _)| format!("{{{n}}}"))
-                    .collect();
+                let known: Vec<&str> = super::PLACEHOLDERS.iter().map(|(n, _)| *n).collect();
                 return Err(origins.key_error(
                     &format!("{key}.text"),
                     format!(
-                        "unknown placeholder `{{{}}}`; a caption may quote {}",
+                        "unknown placeholder `{{{}}}`; known: {}",
                         super::shorten_to(name, 40),
                         known.join(", ")
                     ),

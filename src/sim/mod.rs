@@ -10,8 +10,8 @@ mod stream;
 pub use metrics::{Metrics, PassMetrics, RunMetrics, dynamic_relief};
 pub use samples::{SampleFile, SampleFileError};
 pub use stream::{
-    Command, Exaggeration, Frame, LiveStats, Pace, RunStatus, Status, StreamOptions, Streamed,
-    shown_factor, stream,
+    Command, ControlFrame, Exaggeration, Frame, LiveStats, Pace, RunStatus, Status, StreamOptions,
+    Streamed, shown_factor, stream,
 };
 
 use std::path::Path;

@@ -70,6 +70,22 @@ pub enum Frame {
         metrics: Box<RunMetrics>,
         interrupted: bool,
     },
+    /// The control run of a scene with changes: the same scene without its events
+    /// (in the last mode of a comparison), so that a lesson shows what its change
+    /// changed.
+    Control(ControlFrame),
+}
+
+/// What the control run sends: its samples, its passes and its end.
+// PERF: as in `Frame`, samples are nearly all the traffic and stay unboxed.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum ControlFrame {
+    /// The control run starts, in this mode.
+    Begin(Mode),
+    Sample(Sample),
+    Pass(Box<PassMetrics>),
+    End(Box<RunMetrics>),
 }
 
 /// What the stream derives from a run as it goes, computed here once and carried in
@@ -209,6 +225,8 @@ pub struct Streamed {
     pub applied: Vec<Event>,
     /// The run was ended by a Quit command (and not by a stop request).
     pub quit: bool,
+    /// The control run's metrics, if there was one.
+    pub control: Option<RunMetrics>,
 }
 
 /// Wheel revolutions over which the live RMS is taken.
@@ -216,6 +234,8 @@ const LIVE_RMS_REVOLUTIONS: f64 = 3.0;
 
 struct Lane {
     mode: Mode,
+    /// The control run: its frames go out as [`Frame::Control`].
+    control: bool,
     sim: Simulation,
     metrics: Metrics,
     in_contact: bool,
@@ -236,6 +256,7 @@ impl Lane {
     fn new(scene: &Scene, mode: Mode) -> Result<Self, SimError> {
         Ok(Lane {
             mode,
+            control: false,
             sim: Simulation::new(scene, mode)?,
             metrics: Metrics::new(scene, mode),
             in_contact: false,
@@ -295,7 +316,23 @@ pub fn stream(
         }
         Ok((lanes, open))
     };
+    // A scene with changes runs its control beside it: the last mode's run (the
+    // vibratory one of a comparison) without the changes.
+    let start_control = |tx: &Sender<Frame>| -> Result<(Option<Lane>, bool), SimError> {
+        let Some(&mode) = opts.modes.last().filter(|_| !scene.events.is_empty()) else {
+            return Ok((None, true));
+        };
+        let mut plain = scene.clone();
+        plain.events.clear();
+        let mut lane = Lane::new(&plain, mode)?;
+        lane.control = true;
+        let open =
+            tx.send(Frame::Control(ControlFrame::Begin(mode))).is_ok() && emit(&mut lane, None, tx);
+        Ok((Some(lane), open))
+    };
     let (mut lanes, mut open) = start_lanes(tx)?;
+    let (mut control, control_open) = start_control(tx)?;
+    open &= control_open;
     let mut pace = opts.pace;
     // Pacing runs from this wall instant and simulated time; reset on pause or speed.
     let mut origin = (Instant::now(), 0.0);
@@ -345,6 +382,8 @@ pub fn stream(
                             .is_ok();
                         let (fresh, ok) = start_lanes(tx)?;
                         (lanes, open) = (fresh, open && ok);
+                        let (fresh, ok) = start_control(tx)?;
+                        (control, open) = (fresh, open && ok);
                         origin = (Instant::now(), 0.0);
                     }
                     Command::Exaggerate(f) => {
@@ -381,6 +420,7 @@ pub fn stream(
         };
         let Some(lane) = lanes
             .iter_mut()
+            .chain(control.iter_mut())
             .filter(|l| !l.sim.done())
             .min_by(|a, b| a.sim.t().total_cmp(&b.sim.t()))
         else {
@@ -427,12 +467,20 @@ pub fn stream(
         });
         metrics.push(m);
     }
+    let control = control.map(|mut lane| {
+        lane.metrics.complete_current();
+        let _ = send_completed_pass(&mut lane, tx);
+        let m = lane.metrics.finish(lane.sim.stats(), wall_s);
+        let _ = tx.send(Frame::Control(ControlFrame::End(Box::new(m.clone()))));
+        m
+    });
     Ok(Streamed {
         metrics,
         interrupted_at_s,
         queue_peak,
         applied,
         quit,
+        control,
     })
 }
 
@@ -531,6 +579,12 @@ fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> 
     let sample = lane.sim.sample();
     lane.metrics.add(&sample);
     let mut open = send_completed_pass(lane, tx);
+    if lane.control {
+        return open
+            && tx
+                .send(Frame::Control(ControlFrame::Sample(sample)))
+                .is_ok();
+    }
     if lane.announce && sample.t_s > sample.pass_start_s {
         lane.announce = false;
         open &= announce_pass(lane, &sample, tx);
@@ -591,6 +645,11 @@ fn send_completed_pass(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
     let Some((metrics, spectra)) = lane.metrics.take_completed() else {
         return true;
     };
+    if lane.control {
+        return tx
+            .send(Frame::Control(ControlFrame::Pass(Box::new(metrics))))
+            .is_ok();
+    }
     tx.send(Frame::Pass {
         mode: lane.mode,
         metrics: Box::new(metrics),
@@ -611,7 +670,7 @@ fn step(
     let pass = lane.sim.pass();
     lane.sim.advance()?;
     let mut open = true;
-    if lane.sim.pass() != pass {
+    if lane.sim.pass() != pass && !lane.control {
         open &= send_profile(lane, pass, tx);
         lane.announce = true;
     }

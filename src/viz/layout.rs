@@ -1,15 +1,13 @@
 //! The default layout (blueprint), the series styles, and the text panels.
 
-use std::collections::BTreeMap;
-
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
-    SelectionPanel, Spatial3DView, StateTimelineView, Tabs, TextDocumentView, TextLogView,
-    TimePanel, TimeSeriesView, Vertical,
+    SelectionPanel, Spatial2DView, Spatial3DView, StateTimelineView, Tabs, TextDocumentView,
+    TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    Background, EyeControls3D, LineGrid3D, PlotLegend, TimeAxis,
+    Background, EyeControls3D, LineGrid3D, PlotLegend, TimeAxis, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::blueprint::components::{BackgroundKind, PlayState};
 use rerun::log::LogMsg;
@@ -28,6 +26,9 @@ use crate::parts::nominal;
 use crate::scene::{ControlState, Mode, Scene};
 use crate::sim::RunMetrics;
 use crate::sim::{Exaggeration, shown_factor};
+
+/// The control run's colour in the plots: apart from both modes'.
+const CONTROL_GREY: [u8; 3] = [150, 150, 150];
 
 fn series_view(title: &str, names: &[&str]) -> TimeSeriesView {
     TimeSeriesView::new(title).with_contents(names.iter().map(|n| format!("/plots/{n}/**")))
@@ -131,6 +132,8 @@ pub enum FirstView {
     Contact,
     /// The ground surface of each workpiece, from above.
     Surface,
+    /// One grit's path and chip in each run (Fig. 5).
+    Grit,
     /// The spectra of the relative motion, each pass's and the last moments', with
     /// the lines a reader looks for marked.
     Spectrum,
@@ -316,6 +319,33 @@ fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
             )
         })
         .collect();
+    let grit_views: Vec<ContainerLike> = modes
+        .iter()
+        .map(|m| {
+            let view = ContainerLike::from(
+                Spatial2DView::new(format!(
+                    "one grit, {}: heights ×{}, the chip under it ×{}",
+                    m.name(),
+                    shown_factor(shown.grit.heights),
+                    shown_factor(shown.grit.chip_thickness)
+                ))
+                .with_origin(format!("/{}", super::grit::root(*m))),
+            );
+            if let ContainerLike::View(v) = &view {
+                let (x, y) = shown.grit.bounds_mm();
+                properties.push((
+                    v.blueprint_path(),
+                    "VisualBounds2D",
+                    Box::new(VisualBounds2D::new(rerun::datatypes::Range2D {
+                        x_range: [f64::from(x[0]), f64::from(x[1])].into(),
+                        y_range: [f64::from(y[0]), f64::from(y[1])].into(),
+                    })),
+                ));
+            }
+            view
+        })
+        .collect();
+    let grit = Horizontal::new(grit_views).with_name("one grit").into();
     let contact = Horizontal::new(contact_views)
         .with_name("contact close-up")
         .into();
@@ -328,20 +358,24 @@ fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
         .collect();
     // The tab the area opens on comes first (an active tab can name only a view).
     let tabs: Vec<ContainerLike> = match shown.first {
-        FirstView::Machine => [machine, contact, surface]
+        FirstView::Machine => [machine, contact, surface, grit]
             .into_iter()
             .chain(spectra)
             .collect(),
-        FirstView::Contact => [contact, machine, surface]
+        FirstView::Contact => [contact, machine, surface, grit]
             .into_iter()
             .chain(spectra)
             .collect(),
-        FirstView::Surface => [surface, machine, contact]
+        FirstView::Surface => [surface, machine, contact, grit]
+            .into_iter()
+            .chain(spectra)
+            .collect(),
+        FirstView::Grit => [grit, machine, contact, surface]
             .into_iter()
             .chain(spectra)
             .collect(),
         FirstView::Spectrum => {
-            spectra.splice(1..1, [machine, contact, surface]);
+            spectra.splice(1..1, [machine, contact, surface, grit]);
             spectra
         }
     };
@@ -407,6 +441,21 @@ fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
         Tabs::new(forces).into(),
         Tabs::new([
             series_view("depth of cut (µm)", &["depth"]).into(),
+            fast(
+                "one grit's largest chip thickness (µm)",
+                &[super::grit::SERIES[0].0],
+                &mut properties,
+            ),
+            fast(
+                "one grit's contact length (mm)",
+                &[super::grit::SERIES[1].0],
+                &mut properties,
+            ),
+            fast(
+                "chip's profile line against n (°)",
+                &[super::grit::SERIES[2].0],
+                &mut properties,
+            ),
             fast("workpiece speed (m/min)", &["v_w"], &mut properties),
             TimeSeriesView::new("controls (steps)")
                 .with_origin("/controls")
@@ -445,6 +494,18 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
                     .with_widths([1.5]),
             )?;
         }
+    }
+    for (name, legend) in QUANTITIES.iter().map(|q| (q.name, q.legend)).chain([
+        (MEAN_FN, "running mean of F_n (N)"),
+        (DYNAMIC_Z_REL, "z_rel less its pass mean (µm)"),
+    ]) {
+        rec.log_static(
+            plots::run_path(name, plots::CONTROL),
+            &SeriesLines::new()
+                .with_names([format!("control, without the scene's changes – {legend}")])
+                .with_colors([CONTROL_GREY])
+                .with_widths([1.5]),
+        )?;
     }
     // Only the names and legends are used here.
     let any = ControlState::default();
@@ -642,17 +703,23 @@ pub fn log_summary(
     rec: &RecordingStream,
     scene: &Scene,
     shown: &Shown,
-    runs: &BTreeMap<&'static str, RunMetrics>,
+    runs: &[(String, &RunMetrics)],
 ) -> Result<(), RecordingStreamError> {
     let mut md = scene_markdown(scene, shown);
     md.push_str("\n## Results\n\n| | ");
-    md.push_str(&runs.keys().copied().collect::<Vec<_>>().join(" | "));
+    md.push_str(
+        &runs
+            .iter()
+            .map(|(title, _)| title.as_str())
+            .collect::<Vec<_>>()
+            .join(" | "),
+    );
     md.push_str(" |\n|---|");
     md.push_str(&"---|".repeat(runs.len()));
     md.push('\n');
     let row = |md: &mut String, label: &str, f: &dyn Fn(&RunMetrics) -> String| {
         md.push_str(&format!("| {label} |"));
-        for m in runs.values() {
+        for (_, m) in runs {
             md.push_str(&format!(" {} |", f(m)));
         }
         md.push('\n');
@@ -667,7 +734,7 @@ pub fn log_summary(
     row(&mut md, "G-ratio", &|m| {
         m.g_ratio.map_or("–".into(), |g| format!("{g:.2}"))
     });
-    let passes = runs.values().map(|m| m.passes.len()).max().unwrap_or(0);
+    let passes = runs.iter().map(|(_, m)| m.passes.len()).max().unwrap_or(0);
     for k in 0..passes {
         row(&mut md, &format!("pass {k}: RMS / p-p z_rel (µm)"), &|m| {
             m.passes.get(k).map_or("–".into(), |p| {
@@ -675,10 +742,10 @@ pub fn log_summary(
             })
         });
     }
-    if let (Some(c), Some(v)) = (
-        runs.get(Mode::Conventional.name()),
-        runs.get(Mode::Vibratory.name()),
-    ) && c.mean_fn_n > 0.0
+    let of = |mode: Mode| runs.iter().find(|(_, m)| m.mode == mode).map(|(_, m)| *m);
+    if let (Some(c), Some(v)) = (of(Mode::Conventional), of(Mode::Vibratory))
+        && runs.len() == 2
+        && c.mean_fn_n > 0.0
     {
         md.push_str(&format!(
             "\n**Dynamic relief β = {:.5}** (mean F_n vibratory / conventional). The paper measured β ≈ 0.5; \
@@ -686,7 +753,7 @@ pub fn log_summary(
             v.beta_against(c)
         ));
     }
-    let t_end = runs.values().map(|m| m.sim_time_s).fold(0.0, f64::max);
+    let t_end = runs.iter().map(|(_, m)| m.sim_time_s).fold(0.0, f64::max);
     rec.set_duration_secs("sim_time", t_end);
     rec.log("info", &TextDocument::from_markdown(md))
 }

@@ -23,6 +23,12 @@ struct Figures {
     gain_per_pass: Option<f64>,
     chatter_frequency_hz: Option<f64>,
     beta: Option<f64>,
+    /// One grit's chips over the last exciter period: the largest (µm) and the
+    /// share without a chip (%).
+    max_chip_thickness_um: Option<f64>,
+    chipless_share: Option<f64>,
+    rms_z_rel_um: Option<f64>,
+    mean_fn_n: Option<f64>,
 }
 
 /// The captions of a run and the figures they quote.
@@ -31,6 +37,8 @@ pub struct Lesson {
     captions: Vec<Caption>,
     next: usize,
     runs: Vec<(Mode, Figures)>,
+    /// The control run's figures (a single run with changes has one).
+    control: Figures,
 }
 
 impl Lesson {
@@ -42,6 +50,7 @@ impl Lesson {
             captions,
             next: 0,
             runs: modes.iter().map(|&m| (m, Figures::default())).collect(),
+            control: Figures::default(),
         }
     }
 
@@ -61,6 +70,14 @@ impl Lesson {
         }
     }
 
+    /// One grit's chips of `mode`'s run over the last exciter period.
+    pub fn chips(&mut self, mode: Mode, max_thickness_um: f64, chipless_share: f64) {
+        if let Some(f) = self.figures(mode) {
+            f.max_chip_thickness_um = Some(max_thickness_um);
+            f.chipless_share = Some(chipless_share);
+        }
+    }
+
     /// The time every run has reached: a caption waits for the slowest, so that in
     /// a comparison both runs' figures are of the same moment.
     pub fn reached_s(&self) -> f64 {
@@ -77,7 +94,15 @@ impl Lesson {
             f.dominant_frequency_hz = p.dominant_frequency_hz;
             f.gain_per_pass = analysis.map(|a| a.gain_per_pass);
             f.chatter_frequency_hz = analysis.map(|a| a.chatter_frequency_hz);
+            f.rms_z_rel_um = Some(p.rms_z_rel_um);
+            f.mean_fn_n = Some(p.mean_fn_n);
         }
+    }
+
+    /// A pass of the control run has ended.
+    pub fn control_pass(&mut self, p: &PassMetrics) {
+        self.control.rms_z_rel_um = Some(p.rms_z_rel_um);
+        self.control.mean_fn_n = Some(p.mean_fn_n);
     }
 
     /// `text` with its placeholders replaced by the figures known now.
@@ -104,6 +129,17 @@ impl Lesson {
 
     /// A placeholder's value: the run's, or each run's by name in a comparison.
     fn value(&self, name: &str) -> String {
+        let passed = |v: Option<f64>, digits: usize| {
+            v.map_or_else(
+                || "— (no pass has ended yet)".to_string(),
+                |v| format!("{v:.digits$}"),
+            )
+        };
+        match name {
+            "control_rms_z_rel_um" => return passed(self.control.rms_z_rel_um, 3),
+            "control_mean_fn_n" => return passed(self.control.mean_fn_n, 2),
+            _ => {}
+        }
         let one = |f: &Figures| -> String {
             let shown = |v: Option<f64>, digits: usize| {
                 v.map_or_else(
@@ -117,6 +153,14 @@ impl Lesson {
                 "dominant_frequency_hz" => shown(f.dominant_frequency_hz, 1),
                 "gain_per_pass" => shown(f.gain_per_pass, 3),
                 "chatter_frequency_hz" => shown(f.chatter_frequency_hz, 1),
+                "rms_z_rel_um" => shown(f.rms_z_rel_um, 3),
+                "mean_fn_n" => shown(f.mean_fn_n, 2),
+                "max_chip_thickness_um" => f
+                    .max_chip_thickness_um
+                    .map_or_else(|| "— (no grit has cut yet)".into(), |h| format!("{h:.4}")),
+                "chipless_share" => f
+                    .chipless_share
+                    .map_or_else(|| "—".into(), |c| format!("{c:.0} %")),
                 "beta" => f.beta.map_or_else(
                     || "— (a compare run gives it)".into(),
                     |b| format!("{b:.4}"),

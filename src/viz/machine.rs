@@ -107,6 +107,11 @@ fn y_up_to_z_up() -> Quat {
 pub struct Machine {
     root: String,
     mode: Mode,
+    /// The machine in force: a conventional run whose vibration is switched on
+    /// runs released and vibrating from then (`since_s`).
+    in_force: Mode,
+    since_s: Option<f64>,
+    scene: Scene,
     layout: Layout,
     imposed: Imposed,
     exaggeration: Exaggeration,
@@ -132,6 +137,9 @@ impl Machine {
         Self {
             root: format!("machine/{}", mode.name()),
             mode,
+            in_force: mode,
+            since_s: None,
+            scene: scene.clone(),
             layout: Layout::new(scene, mode),
             imposed: Imposed::new(scene, mode),
             exaggeration,
@@ -158,7 +166,66 @@ impl Machine {
 
     /// The exciter now runs at `f_hz` (its imposed motion follows).
     pub fn set_exciter_frequency(&mut self, f_hz: f64) {
+        self.scene.exciter.frequency_hz = f_hz;
         self.imposed.set_frequency(f_hz);
+    }
+
+    /// The vibration is switched on or off at `t_s`: the machine in force changes,
+    /// with its exciter arrow, its imposed motion and its name ("conventional
+    /// grinding, vibration on from 0.9 s"). The frames so far go out first, as a
+    /// batch's frames all have the same arrows.
+    pub fn set_vibration(
+        &mut self,
+        rec: &RecordingStream,
+        on: bool,
+        t_s: f64,
+    ) -> Result<(), RecordingStreamError> {
+        let in_force = if on {
+            Mode::Vibratory
+        } else {
+            Mode::Conventional
+        };
+        if in_force == self.in_force {
+            return Ok(());
+        }
+        self.flush(rec)?;
+        self.in_force = in_force;
+        self.since_s = Some(t_s);
+        self.imposed = Imposed::new(&self.scene, in_force);
+        self.arrows_started = false;
+        self.next_label_s = 0.0;
+        rec.set_duration_secs("sim_time", t_s);
+        self.log_name(rec)
+    }
+
+    /// The machine's name over it, with a live change of its mode.
+    pub fn name(&self) -> String {
+        match self.since_s {
+            Some(t) if self.in_force != self.mode => format!(
+                "{} grinding, vibration {} from {} s",
+                self.mode.name(),
+                if self.in_force == Mode::Vibratory {
+                    "on"
+                } else {
+                    "off"
+                },
+                crate::sim::shown_factor((t * 1e3).round() / 1e3)
+            ),
+            _ => format!("{} grinding", self.mode.name()),
+        }
+    }
+
+    fn log_name(&self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
+        rec.log(
+            self.path("name"),
+            // White reads on the label's box in both of the viewer's themes (the mode's
+            // own colour did not on the light one); the guards carry the colour.
+            &Points3D::new([[0.0, 0.6, 1.8]])
+                .with_radii([0.0])
+                .with_colors([LABEL])
+                .with_labels([self.name()])
+                .with_show_labels(true),
+        )
     }
 
     /// The fastest motion drawn is at `f_hz`: the poses go out at least
@@ -203,16 +270,8 @@ impl Machine {
                 .with_colors([[255, 255, 255, 90]])
                 .with_fill_mode(FillMode::MajorWireframe),
         )?;
-        rec.log_static(
-            self.path("name"),
-            // White reads on the label's box in both of the viewer's themes (the mode's
-            // own colour did not on the light one); the guards carry the colour.
-            &Points3D::new([[0.0, 0.6, 1.8]])
-                .with_radii([0.0])
-                .with_colors([LABEL])
-                .with_labels([format!("{} grinding", self.mode.name())])
-                .with_show_labels(true),
-        )?;
+        rec.set_duration_secs("sim_time", 0.0);
+        self.log_name(rec)?;
         self.log_rim(rec)?;
         self.log_legend(rec)
     }
@@ -423,7 +482,7 @@ impl Machine {
         let dynamic = s.z_rel_m - self.pass_mean.1 / self.pass_mean.2.max(1) as f64;
         let pose = MachinePose::new(
             &self.layout,
-            self.mode,
+            self.in_force,
             s,
             &self.imposed.at(s),
             &self.exaggeration,

@@ -3,6 +3,7 @@
 //! the simulation's plain [`Frame`]s into the 3D machine, the plots and the text.
 
 mod detached;
+mod grit;
 mod layout;
 mod lesson;
 mod machine;
@@ -122,16 +123,19 @@ pub struct Shown {
     pub exaggeration: crate::sim::Exaggeration,
     /// The scene has captions: a "lesson" view shows them.
     pub lesson: bool,
+    /// The "one grit" drawing's scale, from the scene.
+    pub grit: grit::GritScale,
 }
 
 impl Shown {
-    /// `modes` with the default tab and factors.
-    pub fn new(modes: &[Mode]) -> Self {
+    /// The runs of `scene` in `modes`, with the default tab and factors.
+    pub fn new(scene: &crate::scene::Scene, modes: &[Mode]) -> Self {
         Self {
             modes: modes.to_vec(),
             first: FirstView::default(),
             exaggeration: crate::sim::Exaggeration::default(),
-            lesson: false,
+            lesson: !scene.captions.is_empty(),
+            grit: grit::GritScale::for_scene(scene, modes),
         }
     }
 }
@@ -366,9 +370,11 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
     let mut spectra: Option<spectrum::SpectrumLog> = None;
     let mut difference = plots::Difference::default();
     let mut lesson: Option<lesson::Lesson> = None;
+    let mut control: Option<ControlRun> = None;
     // After a restart the model's time starts again at 0; the recording's goes on.
     let mut offset = 0.0;
     layout::log_styles(rec).map_err(log_error)?;
+    grit::log_styles(rec).map_err(log_error)?;
     for frame in frames {
         match frame {
             Frame::Restart { at_s } => {
@@ -398,9 +404,10 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
                 if let Some(lane) = lanes.get_mut(mode.name()) {
                     lane.machine
                         .set_exciter_frequency(state.exciter_frequency_hz);
-                    lane.motions.exciter_hz = (mode == crate::scene::Mode::Vibratory
-                        && state.vibration)
-                        .then_some(state.exciter_frequency_hz);
+                    lane.machine
+                        .set_vibration(rec, state.vibration, t_s + offset)
+                        .map_err(log_error)?;
+                    lane.motions.exciter_hz = state.vibration.then_some(state.exciter_frequency_hz);
                     lane.motions.wheel_hz =
                         state.wheel_speed_m_per_s / (std::f64::consts::PI * lane.wheel_diameter_m);
                     lane.machine.set_fastest_motion(lane.motions.fastest_hz());
@@ -408,8 +415,7 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
             }
             Frame::Begin { mode, scene: s } => {
                 if let Some(old) = lanes.get_mut(mode.name()) {
-                    old.series.flush(rec).map_err(log_error)?;
-                    old.machine.flush(rec).map_err(log_error)?;
+                    old.flush(rec)?;
                 }
                 let mut machine =
                     machine::Machine::new(&s, mode, shown.exaggeration, next_flush_s.is_none());
@@ -425,14 +431,16 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
                     .begin(mode, offset);
                 let motions = Motions::new(&s, mode);
                 machine.set_fastest_motion(motions.fastest_hz());
+                let grits = grit::GritLog::new(&s, mode, shown.grit);
                 lanes.insert(
                     mode.name(),
                     Lane {
                         machine,
-                        series: plots::Series::new(mode, next_flush_s.is_none()),
+                        series: plots::Series::new(mode.name(), next_flush_s.is_none()),
                         motions,
                         wheel_diameter_m: s.wheel.diameter_mm * 1e-3,
                         last_t_s: offset,
+                        grits,
                     },
                 );
                 scene = Some(s);
@@ -457,19 +465,29 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
                         .map_err(log_error)?;
                 }
                 lane.machine.sample(rec, &sample).map_err(log_error)?;
+                if let Some(g) = lane.grits.as_mut() {
+                    g.sample(rec, &sample).map_err(log_error)?;
+                }
                 if let Some(l) = lesson.as_mut() {
                     l.sample(mode, sample.t_s, sample.pass, stats.beta);
+                    if let Some((h, share)) =
+                        lane.grits.as_ref().and_then(grit::GritLog::cycle_figures)
+                    {
+                        l.chips(mode, h, share);
+                    }
                     let reached_s = l.reached_s();
                     l.log_due(rec, reached_s).map_err(log_error)?;
                 }
                 if lane.series.due() {
                     lane.series.flush(rec).map_err(log_error)?;
+                    if let Some(g) = lane.grits.as_mut() {
+                        g.flush(rec).map_err(log_error)?;
+                    }
                     difference.flush(rec).map_err(log_error)?;
                 }
                 if let Some(at_s) = next_flush_s.filter(|&at_s| sample.t_s >= at_s) {
                     for lane in lanes.values_mut() {
-                        lane.series.flush(rec).map_err(log_error)?;
-                        lane.machine.flush(rec).map_err(log_error)?;
+                        lane.flush(rec)?;
                     }
                     difference.flush(rec).map_err(log_error)?;
                     rec.flush_blocking().map_err(VizError::Flush)?;
@@ -522,14 +540,51 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
                 warning,
                 ..
             } => layout::log_event(rec, t_s + offset, &message, warning).map_err(log_error)?,
+            Frame::Control(c) => match c {
+                crate::sim::ControlFrame::Begin(mode) => {
+                    control = Some(ControlRun::new(mode, next_flush_s.is_none()));
+                }
+                crate::sim::ControlFrame::Sample(mut sample) => {
+                    sample.t_s += offset;
+                    sample.pass_start_s += offset;
+                    if let Some(run) = control.as_mut() {
+                        run.push(&sample);
+                        if run.series.due() {
+                            run.series.flush(rec).map_err(log_error)?;
+                        }
+                    }
+                }
+                crate::sim::ControlFrame::Pass(p) => {
+                    if let Some(l) = lesson.as_mut() {
+                        l.control_pass(&p);
+                    }
+                    let mode = control.as_ref().map_or("", |c| c.mode.name());
+                    let text = format!(
+                        "control ({mode}, without the scene's changes): pass {} ({})",
+                        p.pass,
+                        spectrum::pass_figures(&p)
+                    );
+                    layout::log_event(rec, p.end_s + offset, &text, false).map_err(log_error)?;
+                }
+                crate::sim::ControlFrame::End(m) => {
+                    if let Some(run) = control.as_mut() {
+                        run.series.flush(rec).map_err(log_error)?;
+                        run.metrics = Some(*m);
+                    }
+                    if let Some(s) = &scene
+                        && summaries.len() == lanes.len()
+                    {
+                        log_summary(rec, s, &shown, &lanes, &summaries, control.as_ref())?;
+                    }
+                }
+            },
             Frame::End {
                 mode,
                 metrics,
                 interrupted,
             } => {
                 if let Some(lane) = lanes.get_mut(mode.name()) {
-                    lane.series.flush(rec).map_err(log_error)?;
-                    lane.machine.flush(rec).map_err(log_error)?;
+                    lane.flush(rec)?;
                 }
                 difference.flush(rec).map_err(log_error)?;
                 if interrupted {
@@ -551,17 +606,90 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
                 if let Some(s) = &scene
                     && summaries.len() == lanes.len()
                 {
-                    layout::log_summary(rec, s, &shown, &summaries).map_err(log_error)?;
+                    log_summary(rec, s, &shown, &lanes, &summaries, control.as_ref())?;
                 }
             }
         }
     }
     for lane in lanes.values_mut() {
-        lane.series.flush(rec).map_err(log_error)?;
-        lane.machine.flush(rec).map_err(log_error)?;
+        lane.flush(rec)?;
+    }
+    if let Some(run) = control.as_mut() {
+        run.series.flush(rec).map_err(log_error)?;
     }
     difference.flush(rec).map_err(log_error)?;
     rec.flush_blocking().map_err(VizError::Flush)
+}
+
+/// The results, each run under its machine's name (which follows a live change),
+/// and the control run's beside them.
+fn log_summary(
+    rec: &RecordingStream,
+    scene: &crate::scene::Scene,
+    shown: &Shown,
+    lanes: &BTreeMap<&'static str, Lane>,
+    summaries: &BTreeMap<&'static str, crate::sim::RunMetrics>,
+    control: Option<&ControlRun>,
+) -> Result<(), VizError> {
+    let mut runs: Vec<(String, &crate::sim::RunMetrics)> = summaries
+        .iter()
+        .map(|(name, m)| {
+            let title = lanes
+                .get(name)
+                .map_or_else(|| (*name).to_string(), |l| l.machine.name());
+            (title, m)
+        })
+        .collect();
+    if let Some(m) = control.and_then(|c| c.metrics.as_ref()) {
+        runs.push((
+            format!("control: {}, without the scene's changes", m.mode.name()),
+            m,
+        ));
+    }
+    layout::log_summary(rec, scene, shown, &runs).map_err(log_error)
+}
+
+/// The control run of a scene with changes: plotted in grey beside its run.
+struct ControlRun {
+    mode: Mode,
+    series: plots::Series,
+    /// ∫F_n dt and the last sample's (t, F_n), for the running mean.
+    impulse: f64,
+    last: Option<(f64, f64)>,
+    start_s: f64,
+    metrics: Option<crate::sim::RunMetrics>,
+}
+
+impl ControlRun {
+    fn new(mode: Mode, watched: bool) -> Self {
+        Self {
+            mode,
+            series: plots::Series::new(plots::CONTROL, watched),
+            impulse: 0.0,
+            last: None,
+            start_s: 0.0,
+            metrics: None,
+        }
+    }
+
+    fn push(&mut self, s: &crate::sim::Sample) {
+        match self.last {
+            Some((t0, f0)) => self.impulse += 0.5 * (f0 + s.f_n_n) * (s.t_s - t0),
+            None => self.start_s = s.t_s,
+        }
+        self.last = Some((s.t_s, s.f_n_n));
+        let span = s.t_s - self.start_s;
+        let stats = crate::sim::LiveStats {
+            mean_fn_n: if span > 0.0 {
+                self.impulse / span
+            } else {
+                s.f_n_n
+            },
+            rms_z_rel_um: 0.0,
+            beta: None,
+        };
+        self.series.push(s, &stats);
+    }
 }
 
 /// One run of the recording: its machine, its plotted series, and the motions whose
@@ -573,6 +701,20 @@ struct Lane {
     wheel_diameter_m: f64,
     /// The last sample's time (a pass's profile is logged at it).
     last_t_s: f64,
+    /// The grit kinematics, where they apply (not on a reciprocating table).
+    grits: Option<grit::GritLog>,
+}
+
+impl Lane {
+    /// Sends what the lane has buffered.
+    fn flush(&mut self, rec: &RecordingStream) -> Result<(), VizError> {
+        self.series.flush(rec).map_err(log_error)?;
+        self.machine.flush(rec).map_err(log_error)?;
+        if let Some(g) = self.grits.as_mut() {
+            g.flush(rec).map_err(log_error)?;
+        }
+        Ok(())
+    }
 }
 
 /// The frequencies of the motions the 3D views draw: the wheel's turning, the

@@ -80,12 +80,22 @@ pub const DIFFERENCES: [(&str, &str); 2] = [
 
 /// Entity path of a plotted series of one run.
 pub fn path(name: &str, mode: Mode) -> String {
-    format!("plots/{name}/{}", mode.name())
+    run_path(name, mode.name())
+}
+
+/// The leaf of the control run's series, beside the modes'.
+pub const CONTROL: &str = "control";
+
+/// Entity path of a plotted series of a run by its leaf: a mode's name, or
+/// [`CONTROL`].
+pub fn run_path(name: &str, run: &str) -> String {
+    format!("plots/{name}/{run}")
 }
 
 /// Buffered series of one run.
 pub struct Series {
-    mode: Mode,
+    /// The run's leaf in the series' paths: its mode's name, or [`CONTROL`].
+    run: &'static str,
     times: Vec<f64>,
     values: Vec<Vec<f64>>,
     mean: Vec<f64>,
@@ -101,9 +111,9 @@ pub struct Series {
 }
 
 impl Series {
-    pub fn new(mode: Mode, watched: bool) -> Self {
+    pub fn new(run: &'static str, watched: bool) -> Self {
         Self {
-            mode,
+            run,
             times: Vec::with_capacity(BATCH),
             values: QUANTITIES
                 .iter()
@@ -151,14 +161,14 @@ impl Series {
             let time = || TimeColumn::new_duration_secs("sim_time", self.times.iter().copied());
             for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
                 let column = Scalars::new(std::mem::take(v)).columns_of_unit_batches()?;
-                rec.send_columns(path(q.name, self.mode), [time()], column)?;
+                rec.send_columns(run_path(q.name, self.run), [time()], column)?;
             }
             for (name, values) in [
                 (MEAN_FN, &mut self.mean),
                 (DYNAMIC_Z_REL, &mut self.dynamic),
             ] {
                 let column = Scalars::new(std::mem::take(values)).columns_of_unit_batches()?;
-                rec.send_columns(path(name, self.mode), [time()], column)?;
+                rec.send_columns(run_path(name, self.run), [time()], column)?;
             }
             self.times.clear();
         }

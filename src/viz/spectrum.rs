@@ -353,9 +353,18 @@ fn pass_note(mode: Mode, p: &PassMetrics, analysis: Option<&RootFigures>) -> Str
         String::new()
     };
     format!(
-        "{}: pass {} {rang}{predicted}{lost}; {}",
+        "{}: pass {} ({}) {rang}{predicted}{lost}; {}",
         mode.name(),
         p.pass,
+        pass_figures(p),
         verdict(p, analysis)
+    )
+}
+
+/// A pass's figures a reader compares with its control's.
+pub fn pass_figures(p: &PassMetrics) -> String {
+    format!(
+        "RMS z_rel {:.3} µm, mean F_n {:.2} N",
+        p.rms_z_rel_um, p.mean_fn_n
     )
 }
