@@ -503,7 +503,7 @@ fn fig5(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         let Some(chip) = chip else { continue };
         let points = profile(chip);
         for (x, h) in &points {
-            put!(csv, "{label},{x},{h}");
+            put!(csv, "\"{label}\",{x},{h}");
         }
         lines.push(Line {
             label,
@@ -579,7 +579,7 @@ fn grit_section(md: &mut String, r: &Reproduction) {
     );
     put!(
         md,
-        "| profile line against n (°) | {} | {} | {} | 90 − √(a/d_s) |",
+        "| profile line against n (°) | {} | {} | {} | 90° − √(a/d_s) rad |",
         angle(c.profile_angle_deg),
         angle(v.profile_angle_deg),
         range("profile_angle_deg")
@@ -587,7 +587,7 @@ fn grit_section(md: &mut String, r: &Reproduction) {
     let share = v.share_of_exciter_period.map_or(0.0, |s| s.without_chip);
     put!(
         md,
-        "\nn is the {:.1} Hz mode, {:.1}° from the vertical. What the model says about the paper's argument: the vibration does modulate the chip, in step with the work speed (h_max ∝ v_w) and the depth, but it hardly turns its profile line: the angle is set by the contact angle √(a/d_s), a tenth of a degree at these depths, and moves by hundredths of a degree over the period. {:.0} % of the vibratory run's grits cut nothing over the period; at low work speeds a grit finds no material wherever the wheel rises faster than 2·v_w·√(a/d_s) (`scenes/lesson-grain-path.toml`).\n",
+        "\nn is the {:.1} Hz mode, {:.1}° from the vertical. What the model says about the paper's argument: the vibration does modulate the chip, in step with the work speed (h_max ∝ v_w) and the depth, but it hardly turns its profile line: the chord of the grit's arc is tilted √(a/d_s) rad from the horizontal (half the contact angle), a tenth of a degree at these depths, and moves by hundredths of a degree over the period. Chips of 10–20 nm are thinner than a grain's cutting edge is round: such grits rub and plough as much as they cut. {:.0} % of the vibratory run's grits cut nothing over the period; at low work speeds a grit finds no material wherever the wheel rises faster than 2·v_w·√(a/d_s) (`scenes/lesson-grain-path.toml`).\n",
         c.main_mode_hz,
         c.main_mode_angle_deg,
         100.0 * share

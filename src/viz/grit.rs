@@ -305,8 +305,8 @@ impl GritLog {
         rec.log(
             format!("{root}/grits_before"),
             &LineStrips2D::new(befores)
-                .with_colors([[mode_color[0], mode_color[1], mode_color[2], 110]])
-                .with_radii([0.002]),
+                .with_colors([[mode_color[0], mode_color[1], mode_color[2], 60]])
+                .with_radii([0.001]),
         )?;
         rec.log(
             format!("{root}/path"),
@@ -328,7 +328,7 @@ impl GritLog {
         let angle = chip.profile_angle_deg(self.n);
         let chip_line = match angle {
             Some(a) => format!(
-                "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (white) at {a:.3}° to n",
+                "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (green) at {a:.3}° to n (the drawing's angles are not true)",
                 chip.contact_length_m * 1e3,
                 chip.max_thickness_m * 1e6,
                 chip.mean_thickness_m * 1e6
@@ -336,7 +336,7 @@ impl GritLog {
             None => "no chip: this grit finds no material".to_string(),
         };
         let label = format!(
-            "{} at {:.2} m/min: the grit's path (bold), the {GRITS_BEFORE} before it, the work (white)\n{chip_line}\ngrey: the chips over the last {:.1} ms",
+            "{}, {:.2} m/min: grit path (bold), {GRITS_BEFORE} before (faint), work (white)\n{chip_line}\npale: the chips over the last {:.1} ms",
             self.mode.name(),
             g.speed_along_m_per_s * 60.0,
             self.cycle_s * 1e3,
@@ -370,7 +370,7 @@ impl GritLog {
                     .filter(|c| c.2 > 0.0)
                     .map(|(_, o, _)| o.clone()),
             )
-            .with_colors([[200, 200, 200, 90]])
+            .with_colors([[235, 205, 130, 110]])
             .with_radii([0.0015]),
         )?;
         // The profile line and n, where there is a chip.
@@ -380,7 +380,7 @@ impl GritLog {
                 rec.log(
                     format!("{root}/profile_line"),
                     &LineStrips2D::new([[[x(a), y(g.height_m(a))], [x(b), y(g.height_m(b))]]])
-                        .with_colors([[255, 255, 255]])
+                        .with_colors([[120, 220, 120]])
                         .with_radii([0.0012]),
                 )?;
                 let length = 0.2 * self.scale.length_mm as f32;
@@ -390,7 +390,7 @@ impl GritLog {
                         -(self.n[0] as f32) * length,
                         -(self.n[1] as f32) * length,
                     ]])
-                    .with_origins([[x(a), y(g.height_m(a))]])
+                    .with_origins([[x(b), y(g.height_m(b))]])
                     .with_colors([[255, 210, 60]])
                     .with_radii([0.003])
                     .with_labels([format!("n ({:.0} Hz mode)", self.n_hz)]),
