@@ -553,7 +553,7 @@ pub fn at_with_chips(
     let mut sim = Simulation::new(&run, mode)?;
     let mut grits = Grits::new(&run)?;
     let (from_s, to_s) = (t_s - half_period_s, t_s + half_period_s);
-    let n = main_mode(&run, mode).1;
+    let (main_mode_hz, n) = main_mode(&run, mode);
     let mut chosen: Option<Chip> = None;
     let mut ranges: BTreeMap<&'static str, Range> = BTreeMap::new();
     let (mut chips, mut without) = (0usize, 0usize);
@@ -614,7 +614,6 @@ pub fn at_with_chips(
     if window.is_empty() {
         window.push(chip.clone());
     }
-    let (main_mode_hz, n) = main_mode(&run, mode);
     let g = &chip.grit;
     let d_s = run.wheel.diameter_mm * 1e-3;
     let spacing = run.wheel.grit_spacing_mm * 1e-3;

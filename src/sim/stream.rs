@@ -83,7 +83,10 @@ pub enum Frame {
 pub enum ControlFrame {
     /// The control run starts, in this mode.
     Begin(Mode),
-    Sample(Sample),
+    Sample {
+        sample: Sample,
+        stats: LiveStats,
+    },
     Pass(Box<PassMetrics>),
     End(Box<RunMetrics>),
 }
@@ -579,12 +582,6 @@ fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> 
     let sample = lane.sim.sample();
     lane.metrics.add(&sample);
     let mut open = send_completed_pass(lane, tx);
-    if lane.control {
-        return open
-            && tx
-                .send(Frame::Control(ControlFrame::Sample(sample)))
-                .is_ok();
-    }
     if lane.announce && sample.t_s > sample.pass_start_s {
         lane.announce = false;
         open &= announce_pass(lane, &sample, tx);
@@ -606,7 +603,12 @@ fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> 
     let length_m = lane.sim.model().workpiece_length_m();
     let over_work = (0.0..=length_m).contains(&sample.along_m);
     // Once per pass: the pass's end gives how often and for how long.
-    if lane.in_contact && !touching && over_work && lane.contact_warned != Some(sample.pass) {
+    if lane.in_contact
+        && !touching
+        && over_work
+        && !lane.control
+        && lane.contact_warned != Some(sample.pass)
+    {
         lane.contact_warned = Some(sample.pass);
         open &= tx
             .send(Frame::Event {
@@ -630,13 +632,16 @@ fn emit(lane: &mut Lane, conventional_mean: Option<f64>, tx: &Sender<Frame>) -> 
             .filter(|_| lane.mode == Mode::Vibratory)
             .and_then(|c| dynamic_relief(mean_fn_n, c)),
     };
-    open && tx
-        .send(Frame::Sample {
+    let frame = if lane.control {
+        Frame::Control(ControlFrame::Sample { sample, stats })
+    } else {
+        Frame::Sample {
             mode: lane.mode,
             sample,
             stats,
-        })
-        .is_ok()
+        }
+    };
+    open && tx.send(frame).is_ok()
 }
 
 /// Sends the pass the metrics have just completed, if any. Returns whether the

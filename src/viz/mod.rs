@@ -544,11 +544,11 @@ pub fn log_session(recording: &Recording, frames: &Receiver<Frame>) -> Result<()
                 crate::sim::ControlFrame::Begin(mode) => {
                     control = Some(ControlRun::new(mode, next_flush_s.is_none()));
                 }
-                crate::sim::ControlFrame::Sample(mut sample) => {
+                crate::sim::ControlFrame::Sample { mut sample, stats } => {
                     sample.t_s += offset;
                     sample.pass_start_s += offset;
                     if let Some(run) = control.as_mut() {
-                        run.push(&sample);
+                        run.series.push(&sample, &stats);
                         if run.series.due() {
                             run.series.flush(rec).map_err(log_error)?;
                         }
@@ -653,10 +653,6 @@ fn log_summary(
 struct ControlRun {
     mode: Mode,
     series: plots::Series,
-    /// ∫F_n dt and the last sample's (t, F_n), for the running mean.
-    impulse: f64,
-    last: Option<(f64, f64)>,
-    start_s: f64,
     metrics: Option<crate::sim::RunMetrics>,
 }
 
@@ -665,30 +661,8 @@ impl ControlRun {
         Self {
             mode,
             series: plots::Series::new(plots::CONTROL, watched),
-            impulse: 0.0,
-            last: None,
-            start_s: 0.0,
             metrics: None,
         }
-    }
-
-    fn push(&mut self, s: &crate::sim::Sample) {
-        match self.last {
-            Some((t0, f0)) => self.impulse += 0.5 * (f0 + s.f_n_n) * (s.t_s - t0),
-            None => self.start_s = s.t_s,
-        }
-        self.last = Some((s.t_s, s.f_n_n));
-        let span = s.t_s - self.start_s;
-        let stats = crate::sim::LiveStats {
-            mean_fn_n: if span > 0.0 {
-                self.impulse / span
-            } else {
-                s.f_n_n
-            },
-            rms_z_rel_um: 0.0,
-            beta: None,
-        };
-        self.series.push(s, &stats);
     }
 }
 
