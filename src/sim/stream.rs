@@ -127,16 +127,21 @@ impl Default for Exaggeration {
 }
 
 impl Exaggeration {
+    /// The exciter's imposed motion's factor in words: "true to scale" or "×20".
+    pub fn imposed_motion_words(&self) -> String {
+        if self.imposed_motion == 1.0 {
+            "true to scale".to_string()
+        } else {
+            format!("×{}", shown_factor(self.imposed_motion))
+        }
+    }
+
     /// The factors in words, as the views' titles and the events give them.
     pub fn describe(&self) -> String {
         format!(
             "deflections ×{}, exciter motion {}, relief ×{}",
             shown_factor(self.deflections),
-            if self.imposed_motion == 1.0 {
-                "true to scale".to_string()
-            } else {
-                format!("×{}", shown_factor(self.imposed_motion))
-            },
+            self.imposed_motion_words(),
             shown_factor(self.relief)
         )
     }

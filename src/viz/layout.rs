@@ -231,11 +231,7 @@ fn machine_title(x: &Exaggeration) -> String {
     format!(
         "machine: deflections ×{}, exciter motion {}, forces {} mm/N",
         shown_factor(x.deflections),
-        if x.imposed_motion == 1.0 {
-            "true to scale".to_string()
-        } else {
-            format!("×{}", shown_factor(x.imposed_motion))
-        },
+        x.imposed_motion_words(),
         shown_factor(MACHINE_FORCE_SCALE_M_PER_N * 1e3)
     )
 }
