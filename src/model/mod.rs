@@ -25,7 +25,7 @@ mod system;
 pub use check::{MAX_STEP_TIMES_OMEGA, MAX_STEPS_PER_RUN, MIN_STEPS_PER_PASS, check};
 pub use filter::contact_window_s;
 pub use force::{ContactSolution, GrindingLaw, Guess};
-pub use passes::{PassClock, Phase, PreviousPass, Segment, Stroke, StrokePhase};
+pub use passes::{PassClock, Phase, PreviousPass, Segment, StagePhases, Stroke, StrokePhase};
 pub use profile::Profile;
 pub use structure::{COORDINATE_WORDS, NaturalMode, Structure};
 pub use system::{Axis, Forces, Model, TestForce, Waviness};

@@ -34,6 +34,83 @@ impl Phase {
     }
 }
 
+/// The sine and cosine of two phases (the wheel's and the exciter's) at the stages of
+/// the step being taken, so that a right-hand side needs no `sin_cos` of its own.
+///
+/// PERF: `sin` and `sin_cos` were a tenth of a run (three calls per evaluation). At
+/// the step's start both phases are computed exactly, and each stage's value comes
+/// from them by the rotation `sin(φ + δ) = sin φ·cos δ + cos φ·sin δ` through the
+/// stage's offset `δ = rate·c·h`; the rotations are computed again only when the step
+/// changes. Re-anchored at every step, rounding cannot drift: a stage's value differs
+/// from a direct `sin_cos` by rounding only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StagePhases {
+    /// The step and the nodes the rotations are for (NaN: none yet).
+    h: f64,
+    nodes: [f64; STAGE_NODES],
+    rotations: [[(f64, f64); STAGE_NODES]; 2],
+    /// The step's start and its stage times, and (sin, cos) of both phases there.
+    times: [f64; STAGE_NODES + 1],
+    values: [[(f64, f64); STAGE_NODES + 1]; 2],
+}
+
+/// Stage nodes remembered beyond the start (Dormand–Prince has five distinct ones).
+const STAGE_NODES: usize = 8;
+
+impl Default for StagePhases {
+    fn default() -> Self {
+        Self {
+            h: f64::NAN,
+            nodes: [f64::NAN; STAGE_NODES],
+            rotations: [[(0.0, 1.0); STAGE_NODES]; 2],
+            times: [f64::NAN; STAGE_NODES + 1],
+            values: [[(0.0, 1.0); STAGE_NODES + 1]; 2],
+        }
+    }
+}
+
+impl StagePhases {
+    /// A step of size `h` from `t` begins, with its stages at `t + c·h` for the
+    /// `nodes` c (as the solver computes those times).
+    pub fn step_begins(&mut self, phases: [&Phase; 2], t: f64, h: f64, nodes: &[f64]) {
+        let nodes = &nodes[..nodes.len().min(STAGE_NODES)];
+        if h != self.h || self.nodes[..nodes.len()] != *nodes {
+            self.h = h;
+            self.nodes = [f64::NAN; STAGE_NODES];
+            self.nodes[..nodes.len()].copy_from_slice(nodes);
+            for (rotations, phase) in self.rotations.iter_mut().zip(phases) {
+                for (r, &c) in rotations.iter_mut().zip(nodes) {
+                    let (sin, cos) = (phase.rate_rad_per_s * c * h).sin_cos();
+                    *r = (sin, cos);
+                }
+            }
+        }
+        self.times = [f64::NAN; STAGE_NODES + 1];
+        self.times[0] = t;
+        for (time, &c) in self.times[1..].iter_mut().zip(nodes) {
+            *time = t + c * h;
+        }
+        for ((values, rotations), phase) in self.values.iter_mut().zip(&self.rotations).zip(phases)
+        {
+            let (sin, cos) = phase.at(t).sin_cos();
+            values[0] = (sin, cos);
+            for (v, &(s_d, c_d)) in values[1..].iter_mut().zip(rotations) {
+                *v = (sin * c_d + cos * s_d, cos * c_d - sin * s_d);
+            }
+        }
+    }
+
+    /// (sin, cos) of phase `k` (0 or 1, in the order given to
+    /// [`StagePhases::step_begins`]) at `t`: from the stages when `t` is one of them,
+    /// else computed.
+    pub fn sin_cos(&self, k: usize, phase: &Phase, t: f64) -> (f64, f64) {
+        match self.times.iter().position(|&s| s == t) {
+            Some(i) => self.values[k][i],
+            None => phase.at(t).sin_cos(),
+        }
+    }
+}
+
 /// Where the passes are: the current one started at `start_s` with `feed`; the one
 /// before it, if any, at `previous`. With the feed constant within a pass, the point
 /// under the wheel at `t` was under it in the previous pass at
@@ -252,6 +329,31 @@ pub(super) fn drive_load(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The stages' sines and cosines agree with direct ones to rounding, for phases of
+    /// hundreds of radians; another time is computed directly; a new step size gets
+    /// rotations of its own.
+    #[test]
+    fn stage_phases_rotate_from_the_step_start_to_rounding() {
+        let wheel = Phase::new(300.0).continued(0.2, 310.0);
+        let exciter = Phase::new(2.0 * std::f64::consts::PI * 140.0);
+        let nodes = [0.2, 0.3, 0.8, 8.0 / 9.0, 1.0];
+        let mut stages = StagePhases::default();
+        for (t, h) in [(0.7, 1e-4), (0.7001, 1e-4), (0.7002, 3.7e-5)] {
+            stages.step_begins([&wheel, &exciter], t, h, &nodes);
+            for (k, phase) in [&wheel, &exciter].into_iter().enumerate() {
+                for time in std::iter::once(t).chain(nodes.iter().map(|&c| t + c * h)) {
+                    let (sin, cos) = stages.sin_cos(k, phase, time);
+                    let (want_sin, want_cos) = phase.at(time).sin_cos();
+                    // The phase itself (~1e3 rad) is rounded to ~1e-13 rad.
+                    assert!((sin - want_sin).abs() < 1e-12, "{t} {k} {time}");
+                    assert!((cos - want_cos).abs() < 1e-12, "{t} {k} {time}");
+                }
+                let other = t + 0.5 * h;
+                assert_eq!(stages.sin_cos(k, phase, other), phase.at(other).sin_cos());
+            }
+        }
+    }
 
     const V0: f64 = 10.0 / 60.0;
     const L: f64 = 0.025;

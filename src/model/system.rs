@@ -6,14 +6,13 @@
 use std::cell::Cell;
 use std::f64::consts::PI;
 
-use nalgebra::SMatrix;
-
 use super::filter::{contact_window_s, filtered};
 use super::passes::drive_load;
 use super::structure::unit;
 use super::{
     AUX_JUMP_TOLERANCE_M, ContactSolution, GrindingLaw, Guess, NQ, NY, PassClock, Phase, Profile,
-    Structure, Vec8, aux, dof, wheel_delay_s, wheel_speed_rad_per_s, workpiece_delay_s,
+    StagePhases, Structure, Vec8, aux, dof, wheel_delay_s, wheel_speed_rad_per_s,
+    workpiece_delay_s,
 };
 use crate::scene::{ContactFilter, Mode, PassPattern, Scene, SurfaceIndex};
 use crate::solver::{Delay, DelaySystem, Past, Reads};
@@ -57,14 +56,6 @@ pub struct Forces {
     pub wheel_wear_m: f64,
 }
 
-impl Forces {
-    /// The aux values the history keeps ([`aux`]).
-    fn write_aux(&self, out: &mut [f64]) {
-        out[aux::SURFACE] = self.surface_m;
-        out[aux::WHEEL_WEAR] = self.wheel_wear_m;
-    }
-}
-
 /// A sinusoidal height of the stock surface over time, `A·sin(2πf·t)` for t < 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Waviness {
@@ -87,14 +78,99 @@ struct Engagement {
     free_depth_m: f64,
 }
 
+/// The inputs of the right-hand side besides the state: the forces and the drive's
+/// motion, each acting through its column of [`Columns::loads`].
+mod input {
+    /// F_n, with F_t = μ·F_n beside it (eq. 13 and the force ratio).
+    pub const F_N: usize = 0;
+    /// The force on the wheel's periphery along x and along z (the unbalance of
+    /// eq. 11, and a test force).
+    pub const WHEEL_X: usize = 1;
+    pub const WHEEL_Z: usize = 2;
+    /// F_w2 (eq. 12).
+    pub const EXCITER: usize = 3;
+    /// The drive's speed (the guideway friction on the grinder table) and its
+    /// acceleration (the tables' inertia in the deviation coordinates).
+    pub const DRIVE_SPEED: usize = 4;
+    pub const DRIVE_ACCELERATION: usize = 5;
+    pub const COUNT: usize = 6;
+}
+
+/// The structure's right-hand side as columns of plain arrays,
+/// `q̈ = Σ_k loads[k]·u_k − Σ_j stiffness[j]·y_j`: `stiffness = M⁻¹·[K | C + G]`, and
+/// `loads[k] = M⁻¹·Q_k`, the generalised force of a unit input `u_k` ([`input`]).
+///
+/// PERF: with fixed-size columns both sums vectorise; the same products through
+/// nalgebra and generalised-force vectors built per call took a fifth of a run.
+#[derive(Debug, Clone)]
+struct Columns {
+    stiffness: [[f64; NQ]; NY],
+    loads: [[f64; NQ]; input::COUNT],
+}
+
+impl Columns {
+    fn new(
+        s: &Structure,
+        exciter_load: &Vec8,
+        force_ratio: f64,
+        friction_ns_per_m: f64,
+        (m1, m2): (f64, f64),
+    ) -> Self {
+        let scaled = |load: &Vec8| -> [f64; NQ] { std::array::from_fn(|i| load[i] / s.m[i]) };
+        let stiffness = std::array::from_fn(|j| {
+            std::array::from_fn(|i| {
+                let entry = if j < NQ {
+                    s.k[(i, j)]
+                } else {
+                    s.c[(i, j - NQ)] + s.g[(i, j - NQ)]
+                };
+                entry / s.m[i]
+            })
+        });
+        let mut loads = [[0.0; NQ]; input::COUNT];
+        // The grinding forces push the wheel up (+z) and along +x (up-grinding), and
+        // the workpiece the opposite way (eqs. 2–8).
+        loads[input::F_N] =
+            scaled(&((s.wheel_z - s.work_z) + (s.wheel_x - s.work_x) * force_ratio));
+        loads[input::WHEEL_X] = scaled(&s.wheel_x);
+        loads[input::WHEEL_Z] = scaled(&s.wheel_z);
+        loads[input::EXCITER] = scaled(exciter_load);
+        // The drive's loads, as [`drive_load`] writes them.
+        loads[input::DRIVE_SPEED] = scaled(&unit(&[(dof::U1, -friction_ns_per_m)]));
+        loads[input::DRIVE_ACCELERATION] = scaled(&unit(&[(dof::U1, -m1), (dof::U2, -m2)]));
+        Self { stiffness, loads }
+    }
+
+    /// `dydt = [q̇, q̈]` for the inputs `u`.
+    fn accelerate(&self, y: &[f64], u: &[f64; input::COUNT], dydt: &mut [f64]) {
+        let mut acceleration = [0.0; NQ];
+        for (column, &u_k) in self.loads.iter().zip(u) {
+            for (a, &c) in acceleration.iter_mut().zip(column) {
+                *a += c * u_k;
+            }
+        }
+        for (column, &y_j) in self.stiffness.iter().zip(y) {
+            for (a, &c) in acceleration.iter_mut().zip(column) {
+                *a -= c * y_j;
+            }
+        }
+        dydt[..NQ].copy_from_slice(&y[NQ..NY]);
+        dydt[NQ..NY].copy_from_slice(&acceleration);
+    }
+}
+
 /// The grinder with its process, ready for the solver.
 #[derive(Debug, Clone)]
 pub struct Model {
     structure: Structure,
     mode: Mode,
-    m_inv: Vec8,
-    /// `M⁻¹·[K | C + G]`, so that `q̈ = M⁻¹Q − stiffness_damping·y`.
-    stiffness_damping: SMatrix<f64, NQ, NY>,
+    /// `M⁻¹·[K | C + G]` and `M⁻¹` times the loads of [`input`], as columns.
+    columns: Columns,
+    /// The workpiece's surface less the wheel's periphery along x, `work_x − wheel_x`
+    /// (its rate is eq. 13's v_w less the drive's), and the wheel's periphery less
+    /// the workpiece's surface along z, `wheel_z − work_z` (the approach).
+    relative_x: Vec8,
+    approach_z: Vec8,
     /// The guideway friction force per unit of drive speed on the grinder table
     /// (N·s/m), and the masses the drive's acceleration loads (in the deviations
     /// `u = x − drive`, the tables feel −m·a).
@@ -129,6 +205,8 @@ pub struct Model {
     exciter_n: f64,
     exciter_phase: Phase,
     wheel_phase: Phase,
+    /// Both phases at the stages of the step being taken (wheel first).
+    stage_phases: StagePhases,
     test_force: Option<TestForce>,
     /// A waviness of the stock surface before the first pass (the initial function
     /// of ζ); flat when `None`.
@@ -198,15 +276,15 @@ impl Model {
             },
         };
         Self {
-            m_inv: structure.m.map(|m| 1.0 / m),
-            stiffness_damping: SMatrix::<f64, NQ, NY>::from_fn(|i, j| {
-                let entry = if j < NQ {
-                    structure.k[(i, j)]
-                } else {
-                    structure.c[(i, j - NQ)] + structure.g[(i, j - NQ)]
-                };
-                entry / structure.m[i]
-            }),
+            columns: Columns::new(
+                &structure,
+                &exciter_load,
+                scene.process.force_ratio,
+                friction_ns_per_m,
+                drive_masses_kg,
+            ),
+            relative_x: structure.work_x - structure.wheel_x,
+            approach_z: structure.wheel_z - structure.work_z,
             friction_ns_per_m,
             drive_masses_kg,
             ends_diameter_m: reciprocating.then_some(scene.wheel.diameter_mm * 1e-3),
@@ -228,6 +306,7 @@ impl Model {
             exciter_n,
             exciter_phase: Phase::new(2.0 * PI * scene.exciter.frequency_hz),
             wheel_phase: Phase::new(omega0),
+            stage_phases: StagePhases::default(),
             test_force: None,
             stock_waviness: None,
             stock_height_m: 0.0,
@@ -385,8 +464,7 @@ impl Model {
     /// workpiece's displacement relative to the wheel along the feed, whose rate is
     /// eq. (13)'s v_w.
     fn position_on_workpiece_m(&self, t: f64, q: &Vec8) -> f64 {
-        let s = &self.structure;
-        self.passes.drive_position(t) + s.work_x.dot(q) - s.wheel_x.dot(q)
+        self.passes.drive_position(t) + self.relative_x.dot(q)
     }
 
     /// The machine with neither unbalance nor exciter, driven by a harmonic test force
@@ -436,8 +514,8 @@ impl Model {
     /// contact (one revolution back, eq. 15) and the free depth a rigid, unworn wheel
     /// would cut. Its sign decides contact.
     fn engagement(&self, t: f64, q: &Vec8, v: &Vec8, past: &Past<'_, Self>) -> Engagement {
-        let s = &self.structure;
-        let v_w = self.passes.drive_velocity(t) + s.work_x.dot(v) - s.wheel_x.dot(v);
+        let v_w = self.passes.drive_velocity(t) + self.relative_x.dot(v);
+        let approach = self.approach_z.dot(q);
         let length = self.passes.length_m;
         let previous_surface = if let Some(profile) = &self.profile {
             let xi = self.position_on_workpiece_m(t, q);
@@ -465,7 +543,7 @@ impl Model {
             Some(d_s) if self.in_contact && self.workpiece_regeneration => {
                 // The geometric contact length of the rigid wheel's interference,
                 // l_c = √(a·d_s), the mean of the surface met over it (§9.1).
-                let free = reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q));
+                let free = reach - previous_wear - approach;
                 let start = self.passes.previous_time(t);
                 // The arc beyond the workpiece's end meets no surface: the window stops
                 // where the previous pass ended (the current pass's start), instead of
@@ -485,7 +563,7 @@ impl Model {
             inside_m: 0.0,
             reach_m: reach,
             previous_wear_m: previous_wear,
-            free_depth_m: reach - previous_wear - (s.wheel_z.dot(q) - s.work_z.dot(q)),
+            free_depth_m: reach - previous_wear - approach,
         };
         if let Some(d_s) = self.ends_diameter_m {
             e.cut_speed_m_per_s = self.passes.direction() * v_w;
@@ -505,27 +583,41 @@ impl Model {
         e
     }
 
-    /// Evaluates every force at `(t, y)`, solving the contact point.
-    pub fn evaluate(&self, t: f64, y: &[f64], past: &Past<'_, Self>) -> Forces {
-        let s = &self.structure;
+    /// The engagement at `(t, y)` and its contact solution (eqs. 6, 13–15): all that a
+    /// right-hand side needs besides the periodic forces.
+    fn cut(&self, t: f64, y: &[f64], past: &Past<'_, Self>) -> (Engagement, ContactSolution) {
         let q = Vec8::from_column_slice(&y[..NQ]);
         let v = Vec8::from_column_slice(&y[NQ..]);
         let e = self.engagement(t, &q, &v, past);
-        let v_w = e.v_w_m_per_s;
+        if !self.in_contact {
+            return (e, ContactSolution::default());
+        }
+        let (contact, warm) = self
+            .law
+            .solve(e.free_depth_m, e.cut_speed_m_per_s, self.warm.get());
+        self.warm.set(warm);
+        self.newton_iterations
+            .set(self.newton_iterations.get() + u64::from(contact.newton_iterations));
+        (e, contact)
+    }
 
-        let (contact, surface_m, wheel_wear_m) = if self.in_contact {
-            let (sol, warm) = self
-                .law
-                .solve(e.free_depth_m, e.cut_speed_m_per_s, self.warm.get());
-            self.warm.set(warm);
-            self.newton_iterations
-                .set(self.newton_iterations.get() + u64::from(sol.newton_iterations));
-            (sol, e.reach_m - sol.depth_m, e.previous_wear_m + sol.wear_m)
+    /// The aux values ζ and W ([`aux`]) of a cut: the surface left (the reach less
+    /// the depth cut) and the wheel's wear now in contact.
+    fn aux_values(&self, e: &Engagement, contact: &ContactSolution) -> (f64, f64) {
+        if self.in_contact {
+            (
+                e.reach_m - contact.depth_m,
+                e.previous_wear_m + contact.wear_m,
+            )
         } else {
-            (ContactSolution::default(), 0.0, 0.0)
-        };
+            (0.0, 0.0)
+        }
+    }
 
-        let (unbalance_sin, unbalance_cos) = self.wheel_phase.at(t).sin_cos();
+    /// The unbalance F_w1x, F_w1z (eq. 11, the z component shifted by π/2), the
+    /// exciter force F_w2 (eq. 12) and the test force at `t`.
+    fn periodic_forces(&self, t: f64) -> (f64, f64, f64, f64) {
+        let (unbalance_sin, unbalance_cos) = self.stage_phases.sin_cos(0, &self.wheel_phase, t);
         let test_n = self.test_force.map_or(0.0, |f| {
             f.amplitude_n
                 * if f.frequency_hz == 0.0 {
@@ -534,16 +626,30 @@ impl Model {
                     (2.0 * PI * f.frequency_hz * t).sin()
                 }
         });
+        (
+            self.unbalance_n * unbalance_sin,
+            self.unbalance_n * unbalance_cos,
+            self.exciter_n * self.stage_phases.sin_cos(1, &self.exciter_phase, t).0,
+            test_n,
+        )
+    }
+
+    /// Evaluates every force at `(t, y)`, solving the contact point.
+    pub fn evaluate(&self, t: f64, y: &[f64], past: &Past<'_, Self>) -> Forces {
+        let s = &self.structure;
+        let v = Vec8::from_column_slice(&y[NQ..]);
+        let (e, contact) = self.cut(t, y, past);
+        let (surface_m, wheel_wear_m) = self.aux_values(&e, &contact);
+        let (f_w1x_n, f_w1z_n, f_w2_n, test_n) = self.periodic_forces(t);
         Forces {
             contact,
             f_t_n: self.force_ratio * contact.f_n_n,
-            v_w_m_per_s: v_w,
+            v_w_m_per_s: e.v_w_m_per_s,
             free_depth_m: e.free_depth_m,
             inside_m: e.inside_m,
-            // Eq. (11), with the z component shifted by π/2.
-            f_w1x_n: self.unbalance_n * unbalance_sin,
-            f_w1z_n: self.unbalance_n * unbalance_cos,
-            f_w2_n: self.exciter_n * self.exciter_phase.at(t).sin(),
+            f_w1x_n,
+            f_w1z_n,
+            f_w2_n,
             f_gx_n: s.gyro_x.0 * s.gyro_x.1.dot(&v),
             f_gz_n: s.gyro_z.0 * s.gyro_z.1.dot(&v),
             test_n,
@@ -562,40 +668,22 @@ impl Model {
         )
     }
 
-    /// Generalised forces of everything but the structure itself at `t`.
-    fn generalised_forces(&self, t: f64, f: &Forces) -> Vec8 {
-        let s = &self.structure;
+    /// `dydt = [q̇, M⁻¹(Q − (C+G)q̇ − Kq)]` at `t` for the normal force `f_n`.
+    fn accelerate(&self, t: f64, y: &[f64], f_n: f64, dydt: &mut [f64]) {
+        let (f_w1x, f_w1z, f_w2, test) = self.periodic_forces(t);
         let (test_x, test_z) = match self.test_force.map(|t| t.axis) {
-            Some(Axis::X) => (f.test_n, 0.0),
-            Some(Axis::Z) => (0.0, f.test_n),
+            Some(Axis::X) => (test, 0.0),
+            Some(Axis::Z) => (0.0, test),
             None => (0.0, 0.0),
         };
-        // The grinding forces push the wheel up (+z) and along +x (up-grinding), and
-        // the workpiece the opposite way (eqs. 2–8).
-        self.drive_load(t)
-            + (s.wheel_x - s.work_x) * f.f_t_n
-            + (s.wheel_z - s.work_z) * f.contact.f_n_n
-            + s.wheel_x * (f.f_w1x_n + test_x)
-            + s.wheel_z * (f.f_w1z_n + test_z)
-            + self.exciter_load * f.f_w2_n
-    }
-
-    /// `dydt = [q̇, M⁻¹(Q − (C+G)q̇ − Kq)]` for the forces `f`.
-    fn accelerate(&self, t: f64, y: &[f64], f: &Forces, dydt: &mut [f64]) {
-        let forced = self.generalised_forces(t, f).component_mul(&self.m_inv);
-        // `stiffness_damping·y` column by column on plain slices, which the compiler
-        // vectorises: nalgebra's product, the same sums in the same order, took a
-        // fifth of a run's time.
-        let mut product = [0.0; NQ];
-        for (column, &y_j) in self.stiffness_damping.as_slice().chunks_exact(NQ).zip(y) {
-            for (p, &k) in product.iter_mut().zip(column) {
-                *p += k * y_j;
-            }
-        }
-        dydt[..NQ].copy_from_slice(&y[NQ..]);
-        for ((a, f), p) in dydt[NQ..].iter_mut().zip(forced.iter()).zip(product) {
-            *a = f - p;
-        }
+        let mut u = [0.0; input::COUNT];
+        u[input::F_N] = f_n;
+        u[input::WHEEL_X] = f_w1x + test_x;
+        u[input::WHEEL_Z] = f_w1z + test_z;
+        u[input::EXCITER] = f_w2;
+        u[input::DRIVE_SPEED] = self.passes.drive_velocity(t);
+        u[input::DRIVE_ACCELERATION] = self.passes.drive_acceleration();
+        self.columns.accelerate(y, &u, dydt);
     }
 
     /// Position of the contact point (x3, z3) relative to its nominal place, from the
@@ -696,14 +784,20 @@ impl DelaySystem for Model {
         2
     }
 
+    fn step_begins(&mut self, t: f64, h: f64, nodes: &[f64]) {
+        self.stage_phases
+            .step_begins([&self.wheel_phase, &self.exciter_phase], t, h, nodes);
+    }
+
     /// `q̈ = M⁻¹(Q − (C+G)q̇ − Kq)`.
     fn rhs(&self, t: f64, y: &[f64], past: &Past<'_, Self>, dydt: &mut [f64]) {
-        let f = self.evaluate(t, y, past);
-        self.accelerate(t, y, &f, dydt);
+        let (_, contact) = self.cut(t, y, past);
+        self.accelerate(t, y, contact.f_n_n, dydt);
     }
 
     fn aux(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
-        self.evaluate(t, y, past).write_aux(out);
+        let (e, contact) = self.cut(t, y, past);
+        (out[aux::SURFACE], out[aux::WHEEL_WEAR]) = self.aux_values(&e, &contact);
     }
 
     fn rhs_and_aux(
@@ -715,11 +809,10 @@ impl DelaySystem for Model {
         out: &mut [f64],
         events: &mut [f64],
     ) {
-        let f = self.evaluate(t, y, past);
-        self.accelerate(t, y, &f, dydt);
-        f.write_aux(out);
-        let cut_speed = self.passes.direction() * f.v_w_m_per_s;
-        write_events(f.free_depth_m, cut_speed, f.inside_m, events);
+        let (e, contact) = self.cut(t, y, past);
+        self.accelerate(t, y, contact.f_n_n, dydt);
+        (out[aux::SURFACE], out[aux::WHEEL_WEAR]) = self.aux_values(&e, &contact);
+        write_events(e.free_depth_m, e.cut_speed_m_per_s, e.inside_m, events);
     }
 
     /// The machine at rest in equilibrium before the wheel meets the workpiece.

@@ -66,6 +66,10 @@ pub struct History {
     /// Recent interpolants. The stage reads of a step fall in the same interval of
     /// the past, whose samples no longer change, so each is built once.
     interpolants: RefCell<[Option<Interpolant>; INTERPOLANT_CACHE]>,
+    /// The slot of the interpolant each component read last: the stage reads of a
+    /// step, in increasing time, mostly fall strictly inside its interval, and are
+    /// answered from it without locating a sample.
+    last_slot: Vec<Cell<usize>>,
     /// `dropped + index` of the last sample located for each component.
     hints: Vec<Cell<u64>>,
     /// Delayed reads (state components and aux values) so far, for `bench`.
@@ -79,6 +83,13 @@ struct Interpolant {
     /// `dropped + index` of the interval's left sample.
     key: u64,
     component: usize,
+    /// Reads strictly between these times lie inside the interval and on none of its
+    /// samples (see [`HIT_TOLERANCE`]).
+    inside: (f64, f64),
+    /// The right-hand sample's time and value, when no jump pair sits there: a read
+    /// on it (as `t + h − τ` lands on a sample when τ is a whole number of steps)
+    /// takes its value.
+    right_sample: Option<(f64, f64)>,
     count: usize,
     nodes: [f64; STENCIL],
     coefficients: [f64; STENCIL],
@@ -127,6 +138,7 @@ impl History {
             aux_start: 0,
             dropped: 0,
             interpolants: Default::default(),
+            last_slot: vec![Cell::new(0); m],
             hints: vec![Cell::new(0); m],
             reads: Cell::new(0),
         }
@@ -239,6 +251,19 @@ impl History {
 
     /// Aux value `j` at `t`, or `None` before anything was recorded.
     fn aux(&self, t: f64, j: usize, side: Side) -> Option<f64> {
+        if let Some(slot) = self.last_slot.get(j)
+            && let Some(p) = &self.interpolants.borrow()[slot.get()]
+            && p.component == j
+        {
+            if t > p.inside.0 && t < p.inside.1 {
+                return Some(p.at(t));
+            }
+            if let Some((at, value)) = p.right_sample
+                && (t - at).abs() <= HIT_TOLERANCE * t.abs().max(1.0)
+            {
+                return Some(value);
+            }
+        }
         let ts = &self.aux_t[self.aux_start..];
         let vs = &self.aux_v[self.aux_start * self.m..];
         let len = ts.len();
@@ -300,12 +325,24 @@ impl History {
             && p.key == key
             && p.component == j
         {
+            self.last_slot[j].set(slot);
             return p.at(t);
         }
         let (nodes, count) = Self::stencil(ts, left, right);
+        // Twice the widest hit tolerance of a read between the two samples.
+        let margin = 2.0 * HIT_TOLERANCE * ts[left].abs().max(ts[right].abs()).max(1.0);
         let mut p = Interpolant {
             key,
             component: j,
+            inside: if right > left {
+                (ts[left] + margin, ts[right] - margin)
+            } else {
+                (f64::INFINITY, f64::NEG_INFINITY)
+            },
+            right_sample: (right > left
+                && ts[right - 1] != ts[right]
+                && ts.get(right + 1).is_none_or(|&next| next != ts[right]))
+            .then(|| (ts[right], vs[right * self.m + j])),
             count,
             nodes: [0.0; STENCIL],
             coefficients: [0.0; STENCIL],
@@ -331,6 +368,7 @@ impl History {
         // One near the newest samples may still change as samples are added.
         if right + 2 * STENCIL_SCAN < ts.len() {
             self.interpolants.borrow_mut()[slot] = Some(p);
+            self.last_slot[j].set(slot);
         }
         value
     }
@@ -501,6 +539,24 @@ mod tests {
             let got = h.aux(t, 0, Side::Right).unwrap();
             let want = piecewise(t, Side::Right);
             assert!((got - want).abs() < 1e-11, "t = {t}: {got} vs {want}");
+        }
+    }
+
+    /// Reads in increasing time, as a step's stages make them, are answered from the
+    /// last interpolant; each gives the same bits as the same read on a history that
+    /// has answered nothing yet, on samples and between them.
+    #[test]
+    fn the_last_interpolant_answers_as_a_full_lookup_would() {
+        let h = history();
+        let mut times: Vec<f64> = (0..400).map(|k| 0.3 + f64::from(k) * 0.0031).collect();
+        times.extend([0.55, 0.75, 1.5]);
+        times.sort_by(f64::total_cmp);
+        for t in times {
+            for side in [Side::Left, Side::Right] {
+                let answered = h.aux(t, 0, side).unwrap();
+                let fresh = history().aux(t, 0, side).unwrap();
+                assert_eq!(answered.to_bits(), fresh.to_bits(), "t = {t}, {side:?}");
+            }
         }
     }
 

@@ -102,6 +102,10 @@ pub trait DelaySystem {
     }
     /// The event functions at `(t, y)`.
     fn events(&self, _t: f64, _y: &[f64], _past: &Past<'_, Self>, _out: &mut [f64]) {}
+    /// Called before the stages of a step of size `h` from `t`, which are evaluated at
+    /// `t + c·h` for each of `nodes` (computed so): a system may prepare what depends
+    /// on time alone for those times (the phases of periodic forces).
+    fn step_begins(&mut self, _t: f64, _h: f64, _nodes: &[f64]) {}
     /// Called after each accepted step with its end point and aux values, and at each
     /// restart with the right-hand values: a system with a memory of its own (a
     /// surface profile) updates it here, so that every stage of a step reads the
@@ -822,6 +826,7 @@ impl<S: DelaySystem> Dopri5<S> {
     /// step's own dense output, iterated to a fixed point.
     fn attempt(&mut self, h: f64) -> Result<(), SolverError> {
         let iterate = self.sys.reads_delayed_state() && h > self.min_delay;
+        self.sys.step_begins(self.t, h, &STAGE_NODES);
         let mut provisional: Option<history::Segment> = None;
         for _ in 0..MAX_DELAY_ITERATIONS {
             self.stages(h, provisional.as_ref());

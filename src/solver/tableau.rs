@@ -7,6 +7,11 @@ pub(super) const C2: f64 = 1.0 / 5.0;
 pub(super) const C3: f64 = 3.0 / 10.0;
 pub(super) const C4: f64 = 4.0 / 5.0;
 pub(super) const C5: f64 = 8.0 / 9.0;
+/// The distinct nodes after the first, as [`DelaySystem::step_begins`] gets them: the
+/// stages run at `t + C2·h`, …, `t + C5·h` and the last two at `t + h`.
+///
+/// [`DelaySystem::step_begins`]: super::DelaySystem::step_begins
+pub(super) const STAGE_NODES: [f64; 5] = [C2, C3, C4, C5, 1.0];
 pub(super) const A21: f64 = 1.0 / 5.0;
 pub(super) const A31: f64 = 3.0 / 40.0;
 pub(super) const A32: f64 = 9.0 / 40.0;
