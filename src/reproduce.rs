@@ -21,7 +21,8 @@ use crate::sweep::study::{self, RESULT_COLUMNS};
 
 use crate::analysis::stability::chart::{self as stability_chart, Chart, ChartAxis, Parameter};
 use crate::analysis::stability::twin::{self, TwinRun};
-use crate::analysis::stability::{self, PassStability, Stability, StabilityError};
+use crate::analysis::stability::{self, Stability, StabilityError};
+use crate::session::report::{PassAnalysis, PassStability};
 
 #[derive(Debug, Error)]
 pub enum ReproduceError {
@@ -209,9 +210,9 @@ pub struct Reproduction {
     ); 2],
     /// The stability analysis at each pass's own depth: the paper runs and the long
     /// run, conventional and vibratory.
-    pub pass_stability_conventional: Vec<stability::PassStability>,
-    pub pass_stability_vibratory: Vec<stability::PassStability>,
-    pub pass_stability_long: Vec<stability::PassStability>,
+    pub pass_stability_conventional: Vec<PassStability>,
+    pub pass_stability_vibratory: Vec<PassStability>,
+    pub pass_stability_long: Vec<PassStability>,
     /// Wall time per case, summed over its jobs (s).
     pub timings: Vec<(String, f64)>,
     pub wall_s: f64,
@@ -681,61 +682,28 @@ fn assemble(
     wall_s: f64,
 ) -> Result<Reproduction, ReproduceError> {
     let mut timings: Vec<(String, f64)> = Vec::new();
-    let mut frfs = (None, None);
-    let mut runs = (None, None);
-    let mut gyro = (None, None);
-    let mut life = (None, None);
-    let mut what_if = (None, None);
-    let mut reference = None;
-    let mut half_period = None;
-    let mut long = None;
-    let nd = plan.depths_um.len();
-    let nf = plan.sweep_freqs_hz.len();
-    let mut sweep_conv: Vec<Option<RunMetrics>> = vec![None; nd];
-    let mut sweep_vib: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nd]; nf];
-    let mut refined_conv: Vec<Option<RunMetrics>> = vec![None; nd];
-    let mut refined_vib: Vec<Vec<Option<RunMetrics>>> = vec![vec![None; nd]; nf];
+    let mut c = Collected::new(plan.depths_um.len(), plan.sweep_freqs_hz.len());
     for (job, finished) in jobs.iter().zip(results) {
         match timings.iter_mut().find(|(c, _)| c == job.case()) {
             Some((_, t)) => *t += finished.wall_s,
             None => timings.push((job.case().to_string(), finished.wall_s)),
         }
-        match (job, finished.result?) {
-            (Job::Frf(Axis::X), Done::Frf(f)) => frfs.0 = Some(f),
-            (Job::Frf(Axis::Z), Done::Frf(f)) => frfs.1 = Some(f),
-            (Job::Paper(Mode::Conventional), Done::Run(r)) => runs.0 = Some(r),
-            (Job::Paper(Mode::Vibratory), Done::Run(r)) => runs.1 = Some(r),
-            (Job::GyroOff(Mode::Conventional), Done::Metrics(m)) => gyro.0 = Some(m),
-            (Job::GyroOff(Mode::Vibratory), Done::Metrics(m)) => gyro.1 = Some(m),
-            (Job::WheelLife(Mode::Conventional), Done::Metrics(m)) => life.0 = Some(m),
-            (Job::WheelLife(Mode::Vibratory), Done::Metrics(m)) => life.1 = Some(m),
-            (
-                Job::Depth {
-                    mode,
-                    freq,
-                    depth,
-                    refined,
-                },
-                Done::Metrics(m),
-            ) => {
-                let (conv, vib) = if *refined {
-                    (&mut refined_conv, &mut refined_vib)
-                } else {
-                    (&mut sweep_conv, &mut sweep_vib)
-                };
-                match mode {
-                    Mode::Conventional => conv[*depth] = Some(m),
-                    Mode::Vibratory => vib[*freq][*depth] = Some(m),
-                }
-            }
-            (Job::LongRun, Done::Metrics(m)) => long = Some(m),
-            (Job::MapReference, Done::Metrics(m)) => reference = Some(m),
-            (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => what_if.0 = Some(m),
-            (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => what_if.1 = Some(m),
-            (Job::HalfPeriod, Done::Metrics(m)) => half_period = Some(m),
-            (job, _) => return Err(ReproduceError::Mismatch { case: job.case() }),
-        }
+        c.take(job, finished.result?)?;
     }
+    let Collected {
+        frfs,
+        runs,
+        gyro,
+        life,
+        what_if,
+        reference,
+        half_period,
+        long,
+        sweep_conv,
+        sweep_vib,
+        refined_conv,
+        refined_vib,
+    } = c;
     let missing = || ReproduceError::Incomplete;
     let all = |v: Vec<Option<RunMetrics>>| {
         v.into_iter()
@@ -749,48 +717,20 @@ fn assemble(
     if let Some((_, t)) = timings.iter_mut().find(|(c, _)| c == "beta map") {
         *t += map_rows.iter().map(|r| r.wall_s).sum::<f64>();
     }
-    let column = |name: &str| -> Vec<Vec<f64>> {
-        let k = RESULT_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
-        map_rows
-            .chunks(plan.map_freqs_hz.len().max(1))
-            .map(|row| {
-                row.iter()
-                    .map(|r| r.results[k].unwrap_or(f64::NAN))
-                    .collect()
-            })
-            .collect()
-    };
     let conventional: Run = runs.0.ok_or_else(missing)?;
     let vibratory: Run = runs.1.ok_or_else(missing)?;
     let long_conventional = long.ok_or_else(missing)?;
-    let per_pass = |mode: Mode, m: &RunMetrics| {
-        let scene = plan.base.with_mode(mode);
-        stability::per_pass(&scene, mode, &m.passes)
-    };
-    let pass_stability_conventional = per_pass(Mode::Conventional, &conventional.metrics)?;
-    let pass_stability_vibratory = per_pass(Mode::Vibratory, &vibratory.metrics)?;
-    let pass_stability_long = per_pass(Mode::Conventional, &long_conventional)?;
-    let beta_map = BetaMap {
-        frequencies_hz: plan.map_freqs_hz.clone(),
-        amplitudes_um: plan.map_amps_um.clone(),
-        beta: column("beta"),
-        final_rms_z_um: column("final_pass_rms_z_um"),
-        conventional_final_rms_z_um: reference.final_rms_z_um(),
-    };
+    let pass_stability_conventional = per_pass(plan, Mode::Conventional, &conventional.metrics);
+    let pass_stability_vibratory = per_pass(plan, Mode::Vibratory, &vibratory.metrics);
+    let pass_stability_long = per_pass(plan, Mode::Conventional, &long_conventional);
+    let beta_map = beta_map(plan, map_rows, &reference);
     // The grit kinematics take a tenth of a second: run here, not as jobs.
     let t_grit_s = 0.5 * crate::model::workpiece_delay_s(&plan.base);
-    let grit = [
-        crate::analysis::kinematics::at_with_chips(
-            &plan.base.with_mode(Mode::Conventional),
-            Mode::Conventional,
-            t_grit_s,
-        )?,
-        crate::analysis::kinematics::at_with_chips(
-            &plan.base.with_mode(Mode::Vibratory),
-            Mode::Vibratory,
-            t_grit_s,
-        )?,
-    ];
+    let grit = [Mode::Conventional, Mode::Vibratory].map(|mode| {
+        crate::analysis::kinematics::at_with_chips(&plan.base.with_mode(mode), mode, t_grit_s)
+    });
+    let [c, v] = grit;
+    let grit = [c?, v?];
     let mut rep = Reproduction {
         quick: plan.quick,
         grit,
@@ -832,6 +772,115 @@ fn assemble(
     };
     rep.claims = claims(&rep);
     Ok(rep)
+}
+
+/// The jobs' results as they come, each in its place.
+struct Collected {
+    frfs: (Option<Frf>, Option<Frf>),
+    runs: (Option<Run>, Option<Run>),
+    gyro: (Option<RunMetrics>, Option<RunMetrics>),
+    life: (Option<RunMetrics>, Option<RunMetrics>),
+    what_if: (Option<RunMetrics>, Option<RunMetrics>),
+    reference: Option<RunMetrics>,
+    half_period: Option<RunMetrics>,
+    long: Option<RunMetrics>,
+    /// `[depth]` and `[frequency][depth]`, at the sweep's step and at half of it.
+    sweep_conv: Vec<Option<RunMetrics>>,
+    sweep_vib: Vec<Vec<Option<RunMetrics>>>,
+    refined_conv: Vec<Option<RunMetrics>>,
+    refined_vib: Vec<Vec<Option<RunMetrics>>>,
+}
+
+impl Collected {
+    fn new(nd: usize, nf: usize) -> Self {
+        Self {
+            frfs: (None, None),
+            runs: (None, None),
+            gyro: (None, None),
+            life: (None, None),
+            what_if: (None, None),
+            reference: None,
+            half_period: None,
+            long: None,
+            sweep_conv: vec![None; nd],
+            sweep_vib: vec![vec![None; nd]; nf],
+            refined_conv: vec![None; nd],
+            refined_vib: vec![vec![None; nd]; nf],
+        }
+    }
+
+    /// Puts the result of `job` in its place.
+    fn take(&mut self, job: &Job, done: Done) -> Result<(), ReproduceError> {
+        match (job, done) {
+            (Job::Frf(Axis::X), Done::Frf(f)) => self.frfs.0 = Some(f),
+            (Job::Frf(Axis::Z), Done::Frf(f)) => self.frfs.1 = Some(f),
+            (Job::Paper(Mode::Conventional), Done::Run(r)) => self.runs.0 = Some(r),
+            (Job::Paper(Mode::Vibratory), Done::Run(r)) => self.runs.1 = Some(r),
+            (Job::GyroOff(Mode::Conventional), Done::Metrics(m)) => self.gyro.0 = Some(m),
+            (Job::GyroOff(Mode::Vibratory), Done::Metrics(m)) => self.gyro.1 = Some(m),
+            (Job::WheelLife(Mode::Conventional), Done::Metrics(m)) => self.life.0 = Some(m),
+            (Job::WheelLife(Mode::Vibratory), Done::Metrics(m)) => self.life.1 = Some(m),
+            (
+                Job::Depth {
+                    mode,
+                    freq,
+                    depth,
+                    refined,
+                },
+                Done::Metrics(m),
+            ) => {
+                let (conv, vib) = if *refined {
+                    (&mut self.refined_conv, &mut self.refined_vib)
+                } else {
+                    (&mut self.sweep_conv, &mut self.sweep_vib)
+                };
+                match mode {
+                    Mode::Conventional => conv[*depth] = Some(m),
+                    Mode::Vibratory => vib[*freq][*depth] = Some(m),
+                }
+            }
+            (Job::LongRun, Done::Metrics(m)) => self.long = Some(m),
+            (Job::MapReference, Done::Metrics(m)) => self.reference = Some(m),
+            (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => self.what_if.0 = Some(m),
+            (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => self.what_if.1 = Some(m),
+            (Job::HalfPeriod, Done::Metrics(m)) => self.half_period = Some(m),
+            (job, _) => return Err(ReproduceError::Mismatch { case: job.case() }),
+        }
+        Ok(())
+    }
+}
+
+/// Each pass of a run of the base scene at its own depth, as a session reports it
+/// (the base scene has no changes, so its parameters are in force in every pass).
+fn per_pass(plan: &Plan, mode: Mode, m: &RunMetrics) -> Vec<PassStability> {
+    use rayon::prelude::*;
+    let scene = plan.base.with_mode(mode);
+    m.passes
+        .par_iter()
+        .map(|p| PassStability::new(p, &PassAnalysis::of(&scene, mode, p.mean_depth_um)))
+        .collect()
+}
+
+/// The β map from the sweep engine's rows, beside the conventional reference run.
+fn beta_map(plan: &Plan, map_rows: &[study::Row], reference: &RunMetrics) -> BetaMap {
+    let column = |name: &str| -> Vec<Vec<f64>> {
+        let k = RESULT_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+        map_rows
+            .chunks(plan.map_freqs_hz.len().max(1))
+            .map(|row| {
+                row.iter()
+                    .map(|r| r.results[k].unwrap_or(f64::NAN))
+                    .collect()
+            })
+            .collect()
+    };
+    BetaMap {
+        frequencies_hz: plan.map_freqs_hz.clone(),
+        amplitudes_um: plan.map_amps_um.clone(),
+        beta: column("beta"),
+        final_rms_z_um: column("final_pass_rms_z_um"),
+        conventional_final_rms_z_um: reference.final_rms_z_um(),
+    }
 }
 
 /// The lowest and highest gain per pass of the rightmost root over a run's passes
@@ -965,10 +1014,22 @@ fn spindle_figures(scene: &Scene) -> SpindleFigures {
     }
 }
 
+/// Every claim of the paper beside what the model gives, one function per figure.
 fn claims(r: &Reproduction) -> Vec<Claim> {
-    let mut out = Vec::new();
+    let mut out = frf_claims(r);
+    out.push(conventional_claim(r));
+    out.push(vibratory_claim(r));
+    out.push(gyroscopic_claim(r));
+    out.push(beta_claim(r));
+    out.extend(removal_claims(r));
+    out.push(g_ratio_claim(r));
+    out
+}
+
+/// The idle spindle's resonances (Fig. 7).
+fn frf_claims(r: &Reproduction) -> Vec<Claim> {
     let base = spindle_figures(&r.base_scene);
-    let weak = spindle_figures(&r.what_if_scene);
+    let mut out = Vec::new();
     for (axis, frf, paper_hz) in [
         ("x", &r.frf_x, paper::RESONANCE_X_HZ),
         ("z", &r.frf_z, paper::RESONANCE_Z_HZ),
@@ -995,19 +1056,23 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             ),
         });
     }
+    out
+}
+
+/// The conventional process's waviness (Figs. 9a, 11a). One rule for it and the
+/// vibratory row: a waviness grows pass by pass where the rightmost root at the
+/// pass's own depth has a gain above 1.
+fn conventional_claim(r: &Reproduction) -> Claim {
+    let weak = spindle_figures(&r.what_if_scene);
     let (gc, gv) = (
         growth(&r.conventional.metrics),
         growth(&r.vibratory.metrics),
     );
     let wc = growth(&r.what_if_conventional);
     let st = &r.stability;
-    let case = |i: usize| &st.cases[i];
     let per_pass = |c: &StabilityCase| c.analysis.gain_per_pass;
-    let (pc, pv, wc_case, wv_case, half) = (case(0), case(1), case(2), case(3), case(4));
-    // One rule for both rows: a waviness grows pass by pass where the rightmost root
-    // at the pass's own depth has a gain above 1.
+    let (pc, wc_case) = (&st.cases[0], &st.cases[2]);
     let (conv_lo, conv_hi, conv_hz) = gain_range(&r.pass_stability_conventional);
-    let (vib_lo, vib_hi, vib_hz) = gain_range(&r.pass_stability_vibratory);
     let depth_range = |ps: &[PassStability]| {
         ps.iter()
             .filter_map(|p| p.analysis.map(|a| a.depth_um))
@@ -1034,13 +1099,14 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
          nanometres by the entry into the cut, grows ×{conv_lo:.2}–×{conv_hi:.2} per pass, \
          so over the six spark-out passes of a 1 s run it reaches {:.3} µm (the run's \
          dominant line in {} of them), below the unbalance line at the wheel's rotation \
-         (47.7 Hz, {:.3}–{:.3} µm) of which the RMS of the total motion is made. Run for 3 s \
+         ({:.1} Hz, {:.3}–{:.3} µm) of which the RMS of the total motion is made. Run for 3 s \
          (20 passes), the same process rings at {:.1}–{:.1} Hz from pass {} on, at most \
          {offset:.1} Hz from the root at each pass's depth (the roots lie 1/τ_p apart, so a \
          pass resolves them to {half_spacing:.1} Hz), and that line grows from {:.3} to \
          {:.3} µm, ×{:.3} per pass (docs/model.md §8.8).",
         short.last_amplitude_um,
         short.passes,
+        crate::model::wheel_frequency_hz(&r.base_scene),
         short.wheel_lo_um,
         short.wheel_hi_um,
         long.lo_hz,
@@ -1050,7 +1116,7 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         long.last_amplitude_um,
         long.growth_per_pass,
     );
-    out.push(Claim {
+    Claim {
         claim: "conventional: the relative z vibration grows pass by pass (Figs. 9a, 11a)",
         paper: "grows, with beating".into(),
         model: format!(
@@ -1082,7 +1148,23 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             wc_case.analysis.chatter_frequency_hz,
             wc_case.twin.gain_per_pass,
         ),
-    });
+    }
+}
+
+/// The vibratory process's waviness (Figs. 9b, 11b), by the conventional row's rule.
+fn vibratory_claim(r: &Reproduction) -> Claim {
+    let gv = growth(&r.vibratory.metrics);
+    let st = &r.stability;
+    let per_pass = |c: &StabilityCase| c.analysis.gain_per_pass;
+    let (pc, pv, wc_case, wv_case, half) = (
+        &st.cases[0],
+        &st.cases[1],
+        &st.cases[2],
+        &st.cases[3],
+        &st.cases[4],
+    );
+    let (conv_lo, conv_hi, _) = gain_range(&r.pass_stability_conventional);
+    let (vib_lo, vib_hi, vib_hz) = gain_range(&r.pass_stability_vibratory);
     // How much the vibration can change the gain: the largest relative change from
     // zero amplitude in the work-speed chart.
     let ws = &st.work_speed_chart;
@@ -1116,7 +1198,7 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
     let spectral_conv = pv.analysis.harmonic.as_ref().map_or(f64::NAN, |h| {
         h.max_spectral_radius.value - pc.analysis.max_pass_transfer.value
     });
-    out.push(Claim {
+    Claim {
         claim: "vibratory: relative z vibration stays at the same level (Figs. 9b, 11b)",
         paper: "bounded, lower than conventional".into(),
         model: format!(
@@ -1156,7 +1238,10 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             against_conventional,
             spectral_conv,
             100.0 * pv.analysis.harmonic.as_ref().map_or(0.0, |h| h.speed_ratio),
-            pv.analysis.harmonic.as_ref().map_or(0.0, |h| h.forced_waviness_um),
+            pv.analysis
+                .harmonic
+                .as_ref()
+                .map_or(0.0, |h| h.forced_waviness_um),
             pv.analysis.build_up,
             half.analysis.build_up,
             100.0 * best_change,
@@ -1165,7 +1250,12 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             per_pass(wv_case),
             per_pass(wc_case),
         ),
-    });
+    }
+}
+
+/// The gyroscopic term's effect.
+fn gyroscopic_claim(r: &Reproduction) -> Claim {
+    let base = spindle_figures(&r.base_scene);
     let gyro = [
         change(
             r.conventional.metrics.final_rms_z_um(),
@@ -1177,7 +1267,7 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         ),
     ];
     let worst = gyro.iter().map(|g| g.abs()).fold(0.0, f64::max);
-    out.push(Claim {
+    Claim {
         claim: "the gyroscopic effect is not significant",
         paper: "no significant effect".into(),
         model: format!(
@@ -1185,7 +1275,11 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             100.0 * gyro[0],
             100.0 * gyro[1]
         ),
-        verdict: if worst < GYRO_NEGLIGIBLE { Verdict::Agrees } else { Verdict::Disagrees },
+        verdict: if worst < GYRO_NEGLIGIBLE {
+            Verdict::Agrees
+        } else {
+            Verdict::Disagrees
+        },
         reason: format!(
             "J·ω0/l4² = {:.0} N·s/m, small against {:.0}–{:.0} N·s/m of bearing damping: it \
              hardly moves the forces or the removal, but the spark-out RMS it is judged by is \
@@ -1197,7 +1291,11 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             r.conventional.metrics.final_rms_z_um(),
             100.0 * GYRO_NEGLIGIBLE
         ),
-    });
+    }
+}
+
+/// The dynamic relief over the depth sweep (Fig. 13).
+fn beta_claim(r: &Reproduction) -> Claim {
     let sweep = &r.depth_sweep;
     let betas: Vec<f64> = sweep
         .vibratory
@@ -1210,7 +1308,14 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         .collect();
     let beta_mean = betas.iter().sum::<f64>() / betas.len().max(1) as f64;
     let beta_min = betas.iter().copied().fold(f64::INFINITY, f64::min);
-    out.push(Claim {
+    // The largest speed ratio of the sweep's oscillation, 2πfA/v0, and the exponent of
+    // the speed in eq. (13).
+    let amplitude = sweep.amplitude_um;
+    let f_max = sweep.frequencies_hz.iter().copied().fold(0.0, f64::max);
+    let v0 = r.base_scene.process.feed_m_per_min;
+    let delta = std::f64::consts::TAU * f_max * amplitude * 1e-6 / (v0 / 60.0);
+    let p = 2.0 * r.base_scene.process.epsilon - 1.0;
+    Claim {
         claim: "dynamic relief β ≈ 0.5 over the depths of cut (Fig. 13)",
         paper: format!("β ≈ {}", paper::BETA),
         model: format!(
@@ -1223,19 +1328,48 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
         } else {
             Verdict::Disagrees
         },
-        reason: "Eq. (13) depends on the speed only through (v_w/v_s)^(2ε−1) = (v_w/v_s)^0.6; a \
-                 15 µm oscillation changes v_w by at most ±17 % (300 Hz, v0 = 10 m/min), and the \
-                 mean of (1 + δ sin)^0.6 falls only by ~0.06·δ². At high frequency the exciter's \
-                 moment about the tilt axis (eq. 8, F_w2·l2) drives the oscillating table's tilt \
-                 mode (630 Hz) and moves the contact vertically by micrometres, which raises the \
-                 mean force (β > 1 in the map). The measured relief comes from what the lumped \
-                 model does not contain: chip formation, wheel loading and self-sharpening. No \
-                 parameter of the published model gives β ≈ 0.5 short of an oscillation faster \
-                 than the feed (intermittent cutting)."
-            .into(),
-    });
-    // The actual depth, per regime: where the vibratory runs keep contact, and where
-    // they cut intermittently; each with the refinement error of its change.
+        reason: format!(
+            "Eq. (13) depends on the speed only through (v_w/v_s)^(2ε−1) = (v_w/v_s)^{p:.1}; a \
+             {amplitude} µm oscillation changes v_w by at most ±{:.0} % ({f_max} Hz, v0 = {v0} \
+             m/min), and the mean of (1 + δ sin)^{p:.1} falls only by ~{:.2}·δ². At high \
+             frequency the exciter's moment about the tilt axis (eq. 8, F_w2·l2) drives the \
+             oscillating table's tilt mode ({:.0} Hz) and moves the contact vertically by \
+             micrometres, which raises the mean force (β > 1 in the map). The measured relief \
+             comes from what the lumped model does not contain: chip formation, wheel loading \
+             and self-sharpening. No parameter of the published model gives β ≈ 0.5 short of \
+             an oscillation faster than the feed (intermittent cutting).",
+            100.0 * delta,
+            // The mean of (1 + δ sin φ)^p is 1 + p(p − 1)δ²/4 + O(δ⁴).
+            -p * (p - 1.0) / 4.0,
+            tilt_mode_hz(&r.base_scene),
+        ),
+    }
+}
+
+/// The oscillating table's tilt mode on its guideways: the vibratory machine's mode
+/// with the most of its energy in α2y (Hz).
+fn tilt_mode_hz(scene: &Scene) -> f64 {
+    crate::model::Structure::new(scene, Mode::Vibratory)
+        .modes()
+        .into_iter()
+        .max_by(|a, b| share(a).total_cmp(&share(b)))
+        .map_or(f64::NAN, |m| m.frequency_hz)
+}
+
+/// A mode's share of energy in the oscillating table's tilt.
+fn share(mode: &crate::model::NaturalMode) -> f64 {
+    mode.shares
+        .iter()
+        .find(|(i, _)| *i == crate::model::dof::A2Y)
+        .map_or(0.0, |s| s.1)
+}
+
+/// The actual depth and the material removed (Figs. 14, 15), per regime: where the
+/// vibratory runs keep contact, and where they cut intermittently; each with the
+/// refinement error of its change.
+fn removal_claims(r: &Reproduction) -> Vec<Claim> {
+    let sweep = &r.depth_sweep;
+    let mut out = Vec::new();
     let paper_change = change(
         r.conventional.metrics.actual_depth_um,
         r.vibratory.metrics.actual_depth_um,
@@ -1310,17 +1444,21 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
                 per_frequency.join("; "),
                 100.0 * SIGNIFICANT,
                 if intermittent {
-                    "Where the wheel leaves the work for part of each period, the exciter's \
-                     moment about the tilt axis (eq. 8, F_w2·l2) drives the oscillating \
-                     table's tilt mode (630 Hz) and moves the contact vertically by \
-                     micrometres; the wavier cut removes more of the stock the deflected \
-                     machine left. The contact law is weakly singular at each loss of \
-                     contact, so these figures converge slowly (the error shown). "
+                    format!(
+                        "Where the wheel leaves the work for part of each period, the exciter's \
+                         moment about the tilt axis (eq. 8, F_w2·l2) drives the oscillating \
+                         table's tilt mode ({:.0} Hz) and moves the contact vertically by \
+                         micrometres; the wavier cut removes more of the stock the deflected \
+                         machine left. The contact law is weakly singular at each loss of \
+                         contact, so these figures converge slowly (the error shown). ",
+                        tilt_mode_hz(&r.base_scene)
+                    )
                 } else {
                     "Where the wheel keeps contact the force, and with it the deflection and \
                      the depth, hardly changes (β ≈ 1), so vibration removes no more. The \
                      paper attributes its higher removal to cleaner, sharper grits, which the \
                      lumped model does not contain. "
+                        .to_string()
                 },
                 r.vibratory.metrics.actual_depth_um,
                 r.conventional.metrics.actual_depth_um,
@@ -1328,10 +1466,15 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             ),
         });
     }
+    out
+}
+
+/// The G-ratio over a wheel's life (Fig. 16).
+fn g_ratio_claim(r: &Reproduction) -> Claim {
     let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
     let g = |m: &RunMetrics| m.g_ratio.unwrap_or(f64::NAN);
     let g_gain = change(g(lc), g(lv));
-    out.push(Claim {
+    Claim {
         claim: "vibration gives a better G-ratio (Fig. 16)",
         paper: "higher G-ratio with vibration".into(),
         model: format!(
@@ -1353,6 +1496,5 @@ fn claims(r: &Reproduction) -> Vec<Claim> {
             100.0 * g_gain,
             100.0 * SIGNIFICANT
         ),
-    });
-    out
+    }
 }

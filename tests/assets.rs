@@ -9,7 +9,7 @@ mod common;
 
 use common::root;
 
-use vibrogrind::parts::{self, nominal};
+use vibrogrind::parts;
 
 #[test]
 fn the_committed_parts_are_what_the_generator_writes() {
@@ -78,14 +78,18 @@ fn the_wheel_and_the_workpiece_are_drawn_at_the_papers_dimensions() {
         let p = parts::parts().into_iter().find(|p| p.name == name).unwrap();
         gltf::Gltf::from_slice(&p.glb().unwrap()).unwrap()
     };
-    // The abrasive ring: d_s = 200 mm across, b_D = 20 mm wide along the spindle
-    // (glTF's z), bored at 31.75 mm for its flanges.
+    // The abrasive ring: the paper's d_s across and b_D wide along the spindle
+    // (glTF's z), as the paper's scene gives them (200 mm and 20 mm), not as the
+    // generator's own constants say.
+    let paper = common::scene("paper-conventional.toml");
+    let (d_s, b_d) = (paper.wheel.diameter_mm * 1e-3, paper.wheel.width_mm * 1e-3);
+    assert_eq!((d_s, b_d), (0.2, 0.02), "the paper's wheel is 200 × 20 mm");
     let wheel = part("wheel");
     let (lo, hi) = bounds(&wheel, "abrasive");
     let tol = 1e-6;
-    assert!((hi[0] - lo[0] - nominal::WHEEL_DIAMETER_M).abs() < tol);
-    assert!((hi[1] - lo[1] - nominal::WHEEL_DIAMETER_M).abs() < tol);
-    assert!((hi[2] - lo[2] - nominal::WHEEL_WIDTH_M).abs() < tol);
+    assert!((hi[0] - lo[0] - d_s).abs() < tol, "{lo:?} {hi:?}");
+    assert!((hi[1] - lo[1] - d_s).abs() < tol, "{lo:?} {hi:?}");
+    assert!((hi[2] - lo[2] - b_d).abs() < tol, "{lo:?} {hi:?}");
     // The workpiece is a unit block the viewer scales to the scene's L × b × h, its
     // origin on its top face (where the relief lies).
     let work = part("workpiece");

@@ -8,15 +8,13 @@ mod common;
 
 use common::scene;
 
-use std::sync::Arc;
 use std::thread;
 use std::time::Duration;
 
 use crossbeam_channel::{Receiver, Sender, bounded, unbounded};
 use vibrogrind::scene::{Control, Mode, Scene, recorded_scene};
-use vibrogrind::sim::{
-    Command, Frame, Pace, Sample, Simulation, Status, StreamOptions, Streamed, stream,
-};
+use vibrogrind::session::{Command, Frame, Pace, Status, StreamOptions, Streamed, stream};
+use vibrogrind::sim::{Sample, Simulation};
 
 /// A live run: its command sender, its status receiver, and a handle that yields the
 /// result and every sample.
@@ -32,11 +30,9 @@ fn live(scene: Scene, pace: Pace) -> Live {
     let (status_tx, status_rx) = bounded(1);
     let handle = thread::spawn(move || {
         let opts = StreamOptions {
-            modes: vec![scene.mode],
             pace,
-            stop: Arc::default(),
-            progress: None,
             commands: Some((command_rx, status_tx)),
+            ..StreamOptions::new(vec![scene.mode])
         };
         let (tx, rx) = bounded(1 << 20);
         let streamed = stream(&scene, &opts, &tx).unwrap();
@@ -217,13 +213,7 @@ fn the_lesson_scene_switches_the_vibration_on_in_its_recording() {
         &vibrogrind::viz::Shown::new(&s, &[Mode::Conventional]),
     )
     .unwrap();
-    let opts = StreamOptions {
-        modes: vec![Mode::Conventional],
-        pace: Pace::Max,
-        stop: Arc::default(),
-        progress: None,
-        commands: None,
-    };
+    let opts = StreamOptions::new(vec![Mode::Conventional]);
     let streamed = vibrogrind::session::run(&s, &opts, |frames| {
         vibrogrind::viz::log_session(&rec, frames)
     })
@@ -318,11 +308,9 @@ fn after_a_restart_the_live_figures_start_again_with_the_run() {
     let (status_tx, status_rx) = status_rx;
     let handle = thread::spawn(move || {
         let opts = StreamOptions {
-            modes: vec![s.mode],
             pace: Pace::Speed(0.5),
-            stop: Arc::default(),
-            progress: None,
             commands: Some((command_rx, status_tx)),
+            ..StreamOptions::new(vec![s.mode])
         };
         let (tx, rx) = bounded(1 << 20);
         stream(&s, &opts, &tx).unwrap();
@@ -482,14 +470,8 @@ fn loss_of_contact_is_said_once_per_pass() {
 }
 
 /// Every frame of a headless stream of `s` in `modes`, with its results.
-fn streamed_frames(s: &Scene, modes: Vec<Mode>) -> (vibrogrind::sim::Streamed, Vec<Frame>) {
-    let opts = StreamOptions {
-        modes,
-        pace: Pace::Max,
-        stop: Arc::default(),
-        progress: None,
-        commands: None,
-    };
+fn streamed_frames(s: &Scene, modes: Vec<Mode>) -> (vibrogrind::session::Streamed, Vec<Frame>) {
+    let opts = StreamOptions::new(modes);
     let (tx, rx) = bounded(1 << 22);
     let streamed = stream(s, &opts, &tx).unwrap();
     drop(tx);

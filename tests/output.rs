@@ -52,10 +52,11 @@ fn a_closed_pipe_ends_the_output_quietly() {
 
 #[test]
 fn a_full_standard_output_is_one_line_naming_the_cause() {
-    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
-        eprintln!("skipped: no /dev/full here");
-        return;
-    };
+    // Linux's /dev/full: every write fails with ENOSPC.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full");
     for args in [
         vec!["check", "scenes/paper-conventional.toml"],
         vec!["summary", "scenes/paper-conventional.toml", "--json"],
@@ -79,9 +80,10 @@ fn a_full_standard_output_is_one_line_naming_the_cause() {
 
 /// A recording onto a disk that fills up: the run still ends with its metrics, the
 /// error names the file and the cause, and the part written is kept as `.partial`.
-/// Needs a small tmpfs (root); skipped with a message where none can be mounted.
+/// Needs a small tmpfs, which only root can mount.
 #[cfg(feature = "viewer")]
 #[test]
+#[ignore = "needs root to mount a 256 KiB tmpfs (.ci/run runs it); run with --ignored"]
 fn a_full_disk_under_a_recording_names_the_file_and_keeps_the_part() {
     let dir = std::env::temp_dir().join(format!("vibrogrind-full-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -91,11 +93,11 @@ fn a_full_disk_under_a_recording_names_the_file_and_keeps_the_part() {
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
-    if !mounted {
-        eprintln!("skipped: cannot mount a small tmpfs here (needs root)");
-        let _ = std::fs::remove_dir(&dir);
-        return;
-    }
+    assert!(
+        mounted,
+        "cannot mount a small tmpfs on {} (needs root)",
+        dir.display()
+    );
     let file = dir.join("run.rrd");
     let out = vibrogrind()
         .args(["run", "scenes/paper-compare.toml", "--save"])

@@ -18,7 +18,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use rerun::{ChunkStore, ChunkStoreConfig, Scalars};
 use vibrogrind::parts;
 use vibrogrind::scene::{Mode, Scene};
-use vibrogrind::sim::{self, Pace, StreamOptions, Streamed};
+use vibrogrind::session::{Pace, StreamOptions, Streamed};
+use vibrogrind::sim;
 use vibrogrind::viz::{self, relief};
 
 fn scene(name: &str, t_end_s: f64) -> Scene {
@@ -35,11 +36,9 @@ fn temp(name: &str) -> PathBuf {
 
 fn options(modes: Vec<Mode>, stop: Arc<AtomicBool>, pace: Pace) -> StreamOptions {
     StreamOptions {
-        modes,
         pace,
         stop,
-        progress: None,
-        commands: None,
+        ..StreamOptions::new(modes)
     }
 }
 
@@ -217,7 +216,7 @@ fn the_relief_after_a_pass_is_the_models_profile() {
     assert!(deepest > 1e-7, "pass 0 cut {deepest} m");
 
     let store = load(&file);
-    let factor = vibrogrind::sim::Exaggeration::default().relief;
+    let factor = vibrogrind::session::Exaggeration::default().relief;
     let positions_c = rerun::Mesh3D::descriptor_vertex_positions().component;
     let colors_c = rerun::Mesh3D::descriptor_vertex_colors().component;
     let mut seen = 0;
@@ -265,7 +264,7 @@ fn the_machine_is_its_parts_and_its_moving_parts_are_sampled_fast_enough() {
     let store = load(&file);
     let blob_c = rerun::Asset3D::descriptor_blob().component;
     let scale_c = rerun::Transform3D::descriptor_scale().component;
-    let layout = viz::pose::Layout::new(&sc, Mode::Conventional);
+    let layout = viz::pose::Layout::new(&sc);
     assert!(layout.placements.len() >= 17);
     for p in &layout.placements {
         let entity = format!("machine/conventional/{}", p.path);
@@ -451,21 +450,37 @@ fn rerun_cli() -> Option<PathBuf> {
         .map(|_| "rerun".into())
 }
 
-/// `rerun rrd verify` passes, or no CLI is installed.
+/// `rerun rrd verify` of the pinned CLI passes on `file`.
+fn cli_verifies(cli: &Path, file: &Path) -> bool {
+    Command::new(cli)
+        .args(["rrd", "verify"])
+        .arg(file)
+        .env("RERUN_ANALYTICS", "off")
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// The recording reads back whole: its header, its footer and every message, by the
+/// check `vibrogrind view` makes; and by the pinned CLI's `rrd verify` too where it is
+/// installed (the test below needs it, and CI runs it).
 fn verify(file: &Path) -> bool {
-    match rerun_cli() {
-        None => true,
-        Some(cli) => Command::new(cli)
-            .args(["rrd", "verify"])
-            .arg(file)
-            .env("RERUN_ANALYTICS", "off")
-            .status()
-            .is_ok_and(|s| s.success()),
-    }
+    let ours = viz::Saved::read(file).is_ok();
+    ours && rerun_cli().is_none_or(|cli| cli_verifies(&cli, file))
 }
 
 #[test]
+#[ignore = "needs the pinned rerun CLI (rerun-sdk==0.36.3 in .venv, which .ci/run installs); run with --ignored"]
 fn the_pinned_rerun_cli_verifies_a_compare_recording() {
+    let cli = rerun_cli().expect(
+        "the pinned rerun CLI: python3 -m venv .venv && .venv/bin/pip install rerun-sdk==0.36.3",
+    );
+    let version = Command::new(&cli).arg("--version").output().unwrap();
+    let version = String::from_utf8_lossy(&version.stdout);
+    assert!(
+        version.contains("0.36.3"),
+        "{} is not the pinned 0.36.3: {version}",
+        cli.display()
+    );
     let sc = scene("paper-compare.toml", 0.05);
     let file = temp("verify.rrd");
     record(
@@ -477,13 +492,18 @@ fn the_pinned_rerun_cli_verifies_a_compare_recording() {
         ),
         &file,
     );
-    if rerun_cli().is_none() {
-        eprintln!("rerun CLI not installed; `rerun rrd verify` skipped");
-    }
     assert!(
-        verify(&file),
+        cli_verifies(&cli, &file),
         "rerun rrd verify failed on {}",
         file.display()
+    );
+    // A file cut short is refused: the check can fail.
+    let bytes = std::fs::read(&file).unwrap();
+    let cut = temp("verify-cut.rrd");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    assert!(
+        !cli_verifies(&cli, &cut),
+        "a recording cut in half verified"
     );
 }
 

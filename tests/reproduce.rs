@@ -130,7 +130,7 @@ fn every_claim_has_a_computed_verdict_and_a_reason_when_it_disagrees() {
     assert_eq!(depth_claims, 2);
     assert_eq!(rep.claims.len(), 9);
     // Both growth rows follow one rule: the rightmost root at the passes' own depths.
-    let grows = |ps: &[vibrogrind::analysis::stability::PassStability]| {
+    let grows = |ps: &[vibrogrind::session::PassStability]| {
         ps.iter()
             .filter_map(|p| p.analysis)
             .any(|a| a.gain_per_pass > 1.0)

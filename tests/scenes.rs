@@ -176,10 +176,7 @@ fn an_extends_to_a_fifo_does_not_block() {
     let (dir, path) = temporary("fifo", "");
     let fifo = dir.0.join("pipe.toml");
     let made = Command::new("mkfifo").arg(&fifo).status();
-    if !made.is_ok_and(|s| s.success()) {
-        eprintln!("skipped: mkfifo is not available here");
-        return;
-    }
+    assert!(made.is_ok_and(|s| s.success()), "mkfifo {}", fifo.display());
     std::fs::write(&path, "extends = \"pipe.toml\"\n").unwrap();
     let err = vibrogrind::sim::load(&path).unwrap_err().to_string();
     assert!(

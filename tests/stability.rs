@@ -574,8 +574,16 @@ fn a_run_rings_at_the_rightmost_root_of_its_passes_depths() {
         let mut sc = scene(name).with_mode(Mode::Conventional);
         sc.compare = false;
         sc.t_end_s = t_end_s;
-        let run = sim::run(&sc, sc.mode, usize::MAX, |_| {}).unwrap();
-        let per_pass = stability::per_pass(&sc, sc.mode, &run.passes).unwrap();
+        let reports = vibrogrind::session::reports(&sc, &[sc.mode], false, None, |_, _| {})
+            .unwrap()
+            .runs
+            .remove(0);
+        let run = &reports.metrics;
+        let per_pass: Vec<_> = reports
+            .passes
+            .iter()
+            .map(vibrogrind::session::PassReport::stability)
+            .collect();
         let half_spacing = 0.5 / vibrogrind::model::workpiece_delay_s(&sc);
         let mut checked = 0;
         for (k, (p, s)) in run.passes.iter().zip(&per_pass).enumerate().skip(1) {

@@ -334,20 +334,93 @@ impl Grits {
     }
 
     /// The chip of `grit`, one of the grits since the ring's last cut (call it
-    /// before the next [`Grits::push`]).
+    /// before the next [`Grits::push`]), with the nodes the "one grit" view draws.
     pub fn chip(&self, grit: &GritPath) -> Chip {
+        self.chip_over(grit, self.span(grit), true)
+    }
+
+    /// The same chip's figures, without its nodes: only the nodes where `grit` runs
+    /// below the grit before it are scanned (elsewhere the material, at most that
+    /// path, leaves it nothing), which halves the work and gives the same sums in the
+    /// same order, so the same figures to the bit.
+    pub fn chip_figures(&self, grit: &GritPath) -> Chip {
+        let span = self.span(grit);
+        let before = self.recent.iter().take_while(|g| g.t_s < grit.t_s).last();
+        let span = match before {
+            Some(b) => self.below(span, grit, b),
+            None => span,
+        };
+        self.chip_over(grit, span, false)
+    }
+
+    /// The nodes of `span` where `grit` can be below `before`, with a node either side
+    /// for the crossing; all of `span` where that set is not one interval.
+    fn below(
+        &self,
+        span: std::ops::RangeInclusive<i64>,
+        grit: &GritPath,
+        before: &GritPath,
+    ) -> std::ops::RangeInclusive<i64> {
         let node = self.node_m();
-        let nodes: Vec<[f64; 3]> = self
-            .span(grit)
-            .map(|i| {
-                let s = i as f64 * node;
-                [
-                    s,
-                    self.material_m(grit, s, self.ring_at(i)),
-                    grit.height_m(s),
-                ]
-            })
+        // before(s) − grit(s) = a·u² + b·u + c in u = s − grit.along.
+        let u0 = before.along_m - grit.along_m;
+        let (c0, c1) = (grit.curvature_per_m, before.curvature_per_m);
+        let a = 0.5 * (c1 - c0);
+        let b = before.tilt - grit.tilt - c1 * u0;
+        let c = before.bottom_m - grit.bottom_m - before.tilt * u0 + 0.5 * c1 * u0 * u0;
+        let (lo, hi) = (*span.start(), *span.end());
+        let to_u = |i: i64| i as f64 * node - grit.along_m;
+        let (u_lo, u_hi) = (to_u(lo), to_u(hi));
+        let positive = |u: f64| (a * u + b) * u + c > 0.0;
+        // The roots of the quadratic (or of the line, when the curvatures agree).
+        let roots: Vec<f64> = if a.abs() * (u_hi - u_lo).abs() < 1e-9 * b.abs() {
+            if b == 0.0 { vec![] } else { vec![-c / b] }
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc < 0.0 {
+                vec![]
+            } else {
+                let q = -0.5 * (b + b.signum() * disc.sqrt());
+                let mut r = vec![q / a, if q != 0.0 { c / q } else { q / a }];
+                r.sort_by(f64::total_cmp);
+                r
+            }
+        };
+        let inside: Vec<f64> = roots
+            .into_iter()
+            .filter(|r| *r > u_lo && *r < u_hi)
             .collect();
+        let node_of = |u: f64| (u + grit.along_m) / node;
+        let (from, to) = match (inside.as_slice(), positive(u_lo), positive(u_hi)) {
+            ([], true, _) => return span,
+            ([], false, _) => return std::ops::RangeInclusive::new(0, -1),
+            ([r], true, false) => (u_lo, *r),
+            ([r], false, true) => (*r, u_hi),
+            ([r0, r1], false, false) => (*r0, *r1),
+            // Positive on both ends around a negative middle, or a root on a node.
+            _ => return span,
+        };
+        let first = (node_of(from).floor() as i64 - 1).max(lo);
+        let last = (node_of(to).ceil() as i64 + 1).min(hi);
+        first..=last
+    }
+
+    /// The chip of `grit` over the nodes of `span`, keeping them if asked.
+    fn chip_over(
+        &self,
+        grit: &GritPath,
+        span: std::ops::RangeInclusive<i64>,
+        keep_nodes: bool,
+    ) -> Chip {
+        let node = self.node_m();
+        let at = |i: i64| {
+            let s = i as f64 * node;
+            [
+                s,
+                self.material_m(grit, s, self.ring_at(i)),
+                grit.height_m(s),
+            ]
+        };
         let mut chip = Chip {
             grit: *grit,
             contact_length_m: 0.0,
@@ -357,11 +430,19 @@ impl Grits {
             entry_m: f64::NAN,
             exit_m: f64::NAN,
             thickest_m: f64::NAN,
-            nodes,
+            nodes: Vec::new(),
         };
         let mut thickest = None;
-        for pair in chip.nodes.windows(2) {
-            let ([s0, m0, p0], [s1, m1, p1]) = (pair[0], pair[1]);
+        let mut previous: Option<[f64; 3]> = None;
+        for i in span {
+            let here = at(i);
+            if keep_nodes {
+                chip.nodes.push(here);
+            }
+            let Some([s0, m0, p0]) = previous.replace(here) else {
+                continue;
+            };
+            let [s1, m1, p1] = here;
             let (h0, h1) = (m0 - p0, m1 - p1);
             if h0 <= 0.0 && h1 <= 0.0 {
                 continue;
@@ -377,7 +458,7 @@ impl Grits {
             }
             chip.exit_m = b;
             let slope = grit.slope(0.5 * (a + b));
-            chip.contact_length_m += (b - a) * slope.hypot(1.0);
+            chip.contact_length_m += (b - a) * (1.0 + slope * slope).sqrt();
             chip.area_m2 += 0.5 * (b - a) * (h0.max(0.0) + h1.max(0.0));
             for (s, h) in [(s0, h0), (s1, h1)] {
                 if h > chip.max_thickness_m {
@@ -471,19 +552,111 @@ pub struct Kinematics {
     pub share_of_exciter_period: Option<Shares>,
 }
 
-/// The figures of one chip, by the keys of [`Kinematics`].
-fn figures(chip: &Chip, n: [f64; 2]) -> [(&'static str, Option<f64>); 6] {
-    [
-        ("depth_um", Some(chip.grit.depth_m * 1e6)),
-        (
-            "work_speed_m_per_min",
-            Some(chip.grit.speed_along_m_per_s * 60.0),
-        ),
-        ("contact_length_mm", Some(chip.contact_length_m * 1e3)),
-        ("max_chip_thickness_um", Some(chip.max_thickness_m * 1e6)),
-        ("mean_chip_thickness_um", Some(chip.mean_thickness_m * 1e6)),
-        ("profile_angle_deg", chip.profile_angle_deg(n)),
-    ]
+/// The figures of one grit's chip, by the keys of [`Kinematics`]: what every summary
+/// of many chips is made of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChipRow {
+    /// When the grit passed the wheel's lowest point (s).
+    pub t_s: f64,
+    pub exists: bool,
+    pub figures: [(&'static str, Option<f64>); 6],
+}
+
+impl ChipRow {
+    /// The row of `chip`, its profile line measured against `n`.
+    pub fn of(chip: &Chip, n: [f64; 2]) -> Self {
+        Self {
+            t_s: chip.grit.t_s,
+            exists: chip.exists(),
+            figures: [
+                ("depth_um", Some(chip.grit.depth_m * 1e6)),
+                (
+                    "work_speed_m_per_min",
+                    Some(chip.grit.speed_along_m_per_s * 60.0),
+                ),
+                ("contact_length_mm", Some(chip.contact_length_m * 1e3)),
+                ("max_chip_thickness_um", Some(chip.max_thickness_m * 1e6)),
+                ("mean_chip_thickness_um", Some(chip.mean_thickness_m * 1e6)),
+                ("profile_angle_deg", chip.profile_angle_deg(n)),
+            ],
+        }
+    }
+}
+
+/// Many grits' chips summed up: each figure's least, mean and largest value, and how
+/// many grits found no material. One accumulator for `kinematics`' exciter period,
+/// a run's passes and the captions' periods, so that they cannot disagree.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ChipStats {
+    pub grits: usize,
+    pub without_chip: usize,
+    pub ranges: BTreeMap<&'static str, Range>,
+    sums: BTreeMap<&'static str, (f64, usize)>,
+}
+
+impl ChipStats {
+    pub fn add(&mut self, row: &ChipRow) {
+        self.grits += 1;
+        if !row.exists {
+            self.without_chip += 1;
+        }
+        for (key, value) in row.figures {
+            let Some(v) = value else { continue };
+            let r = self.ranges.entry(key).or_insert(Range { min: v, max: v });
+            r.min = r.min.min(v);
+            r.max = r.max.max(v);
+            let sum = self.sums.entry(key).or_insert((0.0, 0));
+            sum.0 += v;
+            sum.1 += 1;
+        }
+    }
+
+    /// The share of the grits that found no material (none without grits).
+    pub fn without_chip_share(&self) -> Option<f64> {
+        (self.grits > 0).then(|| self.without_chip as f64 / self.grits as f64)
+    }
+
+    /// The largest value of a figure.
+    pub fn max(&self, key: &str) -> Option<f64> {
+        self.ranges.get(key).map(|r| r.max)
+    }
+
+    /// The mean of a figure over the grits that have it.
+    pub fn mean(&self, key: &str) -> Option<f64> {
+        self.sums
+            .get(key)
+            .filter(|s| s.1 > 0)
+            .map(|s| s.0 / s.1 as f64)
+    }
+}
+
+/// A [`ChipStats`] as a summary reports it: the count, the share without a chip, and
+/// each figure's least, mean and largest value.
+impl Serialize for ChipStats {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        #[derive(Serialize)]
+        struct Figure {
+            min: f64,
+            mean: f64,
+            max: f64,
+        }
+        let mut map = serializer.serialize_map(None)?;
+        map.serialize_entry("grits", &self.grits)?;
+        map.serialize_entry("without_chip_share", &self.without_chip_share())?;
+        for (key, r) in &self.ranges {
+            let mean = self.mean(key).unwrap_or(f64::NAN);
+            map.serialize_entry(
+                key,
+                &Figure {
+                    min: r.min,
+                    mean,
+                    max: r.max,
+                },
+            )?;
+        }
+        map.end()
+    }
 }
 
 /// The main mode's direction n of `scene` in `mode` (docs/model.md §11).
@@ -555,8 +728,7 @@ pub fn at_with_chips(
     let (from_s, to_s) = (t_s - half_period_s, t_s + half_period_s);
     let (main_mode_hz, n) = main_mode(&run, mode);
     let mut chosen: Option<Chip> = None;
-    let mut ranges: BTreeMap<&'static str, Range> = BTreeMap::new();
-    let (mut chips, mut without) = (0usize, 0usize);
+    let mut stats = ChipStats::default();
     let mut window: Vec<Chip> = Vec::new();
     let (mut backwards_s, mut previous): (f64, Option<Sample>) = (0.0, None);
     loop {
@@ -586,16 +758,7 @@ pub fn at_with_chips(
             }
             let chip = grits.chip(&grit);
             if in_window && vibrating {
-                chips += 1;
-                if !chip.exists() {
-                    without += 1;
-                }
-                for (key, value) in figures(&chip, n) {
-                    let Some(v) = value else { continue };
-                    let r = ranges.entry(key).or_insert(Range { min: v, max: v });
-                    r.min = r.min.min(v);
-                    r.max = r.max.max(v);
-                }
+                stats.add(&ChipRow::of(&chip, n));
             }
             if is_chosen {
                 chosen = Some(chip.clone());
@@ -638,11 +801,13 @@ pub fn at_with_chips(
             g.speed_along_m_per_s,
             g.wheel_speed_m_per_s,
         ),
-        over_exciter_period: vibrating.then_some(ranges),
-        share_of_exciter_period: (vibrating && chips > 0).then(|| Shares {
-            running_backwards: backwards_s / (to_s - from_s),
-            without_chip: without as f64 / chips as f64,
-        }),
+        share_of_exciter_period: stats.without_chip_share().filter(|_| vibrating).map(
+            |without_chip| Shares {
+                running_backwards: backwards_s / (to_s - from_s),
+                without_chip,
+            },
+        ),
+        over_exciter_period: vibrating.then_some(stats.ranges),
     };
     Ok((kinematics, window))
 }

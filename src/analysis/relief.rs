@@ -60,16 +60,23 @@ pub fn compare(scene: &Scene, progress: Option<&Progress>) -> Result<Comparison,
         Ok(result) => result?,
         Err(panic) => std::panic::resume_unwind(panic),
     };
-    let ratio = |v: f64, c: f64| dynamic_relief(v, c).unwrap_or(f64::NAN);
-    Ok(Comparison {
-        beta: ratio(vibratory.mean_fn_n, conventional.mean_fn_n),
-        beta_per_pass: conventional
-            .passes
-            .iter()
-            .zip(&vibratory.passes)
-            .map(|(c, v)| ratio(v.mean_fn_n, c.mean_fn_n))
-            .collect(),
-        conventional,
-        vibratory,
-    })
+    Ok(Comparison::of(conventional, vibratory))
+}
+
+impl Comparison {
+    /// β over the whole run and pass by pass, of two runs of one scene.
+    pub fn of(conventional: RunMetrics, vibratory: RunMetrics) -> Self {
+        let ratio = |v: f64, c: f64| dynamic_relief(v, c).unwrap_or(f64::NAN);
+        Self {
+            beta: ratio(vibratory.mean_fn_n, conventional.mean_fn_n),
+            beta_per_pass: conventional
+                .passes
+                .iter()
+                .zip(&vibratory.passes)
+                .map(|(c, v)| ratio(v.mean_fn_n, c.mean_fn_n))
+                .collect(),
+            conventional,
+            vibratory,
+        }
+    }
 }

@@ -235,7 +235,7 @@ struct RecordingBench {
 #[cfg(feature = "viewer")]
 fn bench_recording(scene: &vibrogrind::scene::Scene, repeat: u32, json: bool) -> Result<()> {
     use anyhow::Context;
-    use vibrogrind::sim::{Pace, StreamOptions};
+    use vibrogrind::session::StreamOptions;
     use vibrogrind::viz;
 
     let modes = if scene.compare {
@@ -251,13 +251,7 @@ fn bench_recording(scene: &vibrogrind::scene::Scene, repeat: u32, json: bool) ->
             &viz::Target::Save(file.clone()),
             &viz::Shown::new(scene, &modes),
         )?;
-        let opts = StreamOptions {
-            modes: modes.clone(),
-            pace: Pace::Max,
-            stop: std::sync::Arc::default(),
-            progress: None,
-            commands: None,
-        };
+        let opts = StreamOptions::new(modes.clone());
         vibrogrind::session::run(scene, &opts, |frames| viz::log_session(&rec, frames))?;
         drop(rec);
         walls.push(start.elapsed().as_secs_f64());
@@ -268,10 +262,7 @@ fn bench_recording(scene: &vibrogrind::scene::Scene, repeat: u32, json: bool) ->
     // The file is the benchmark's own scratch copy.
     let _ = std::fs::remove_file(&file);
     walls.sort_by(f64::total_cmp);
-    let assets_bytes = modes
-        .iter()
-        .map(|&m| viz::parts_bytes(scene, m))
-        .sum::<usize>();
+    let assets_bytes = modes.iter().map(|_| viz::parts_bytes(scene)).sum::<usize>();
     let b = RecordingBench {
         modes,
         sim_time_s: scene.t_end_s,

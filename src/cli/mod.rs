@@ -43,7 +43,8 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use vibrogrind::scene::Scene;
-use vibrogrind::sim::{self, Pace};
+use vibrogrind::session::Pace;
+use vibrogrind::sim;
 
 /// A progress bar on stderr for a library job that reports `(done, total)`: hidden
 /// until the job has run for a second, then what is done, the share and the time

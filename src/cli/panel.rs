@@ -8,13 +8,19 @@ use std::time::Duration;
 use crossbeam_channel::{Receiver, Sender};
 use crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 use crossterm::{cursor, execute, terminal};
-use vibrogrind::scene::{Control, PARAMETERS};
-use vibrogrind::sim::{Command, Exaggeration, Pace, Status};
+use vibrogrind::scene::{CONTROLS, ControlRow};
+use vibrogrind::session::{Command, Exaggeration, Pace, Status};
 
-const HELP: &str = "space pause/resume   v vibration on/off   f/F frequency -/+10 Hz   a/A amplitude -/+1 um\r\n\
-                    d/D depth -/+1 um   e/E feed -/+1 m/min   w/W wheel speed -/+1 m/s\r\n\
-                    x/X deflections /2 x2   o/O exciter motion /2 x2   z/Z relief /2 x2\r\n\
-                    -/+ playback speed /2 x2   r restart   q quit";
+/// The keys of the panel itself, beside those of the controls (`CONTROLS`).
+const PANEL_KEYS: &str = "x/X deflections /2 x2   o/O exciter motion /2 x2   z/Z relief /2 x2\r\n\
+                          -/+ playback speed /2 x2   space pause/resume   r restart   q quit";
+
+/// What every key does: the controls' keys, three to a line, then the panel's own.
+fn help() -> String {
+    let controls: Vec<String> = CONTROLS.iter().map(ControlRow::help).collect();
+    let lines: Vec<String> = controls.chunks(3).map(|c| c.join("   ")).collect();
+    format!("{}\r\n{PANEL_KEYS}", lines.join("\r\n"))
+}
 
 /// Restores the terminal however the panel ends.
 struct RawMode;
@@ -81,15 +87,7 @@ pub fn run(
                 },
                 (KeyCode::Char(c), Some(s)) => {
                     s.runs.first().map(|r| r.controls).and_then(|state| {
-                        let control = if c == 'v' {
-                            Control::Vibration(!state.vibration)
-                        } else {
-                            let (p, up) = PARAMETERS.iter().find_map(|p| {
-                                (c == p.keys.0 || c == p.keys.1).then_some((p, c == p.keys.1))
-                            })?;
-                            let step = if up { p.step } else { -p.step };
-                            (p.set)((p.get)(&state) + step)
-                        };
+                        let control = CONTROLS.iter().find_map(|r| r.on_key(c, &state))?;
                         match control.check() {
                             Ok(()) => {
                                 note = control.describe();
@@ -146,21 +144,18 @@ fn draw(s: &Status, note: &str, exaggeration: &Exaggeration) -> std::io::Result<
         exaggeration.describe()
     )?;
     for run in &s.runs {
-        let (mode, c, rms, mean_fn) = (run.mode, &run.controls, run.rms_z_rel_um, run.mean_fn_n);
+        let values: Vec<String> = CONTROLS
+            .iter()
+            .map(|r| format!("{} {}", r.label, r.shown(&run.controls)))
+            .collect();
         write!(
             out,
-            "{:<13} vibration {:<3}  {:>6.1} Hz  {:>5.1} um   depth {:.4} mm   feed {:.1} m/min   wheel {:.1} m/s\r\n\
-             {:<13} RMS z_rel (last 3 rev) {:.4} um   mean F_n {:.3} N\r\n",
-            mode.name(),
-            if c.vibration { "on" } else { "off" },
-            c.exciter_frequency_hz,
-            c.exciter_amplitude_um,
-            c.depth_of_cut_mm,
-            c.feed_m_per_min,
-            c.wheel_speed_m_per_s,
+            "{:<13} {}\r\n{:<13} RMS z_rel (last 3 rev) {:.4} um   mean F_n {:.3} N\r\n",
+            run.mode.name(),
+            values.join("   "),
             "",
-            rms,
-            mean_fn
+            run.rms_z_rel_um,
+            run.mean_fn_n
         )?;
     }
     if let Some(beta) = s.beta {
@@ -169,8 +164,9 @@ fn draw(s: &Status, note: &str, exaggeration: &Exaggeration) -> std::io::Result<
     let message = s.message.as_deref().map(|m| format!("refused: {m}"));
     write!(
         out,
-        "\r\n{}\r\n\r\n{HELP}\r\n",
-        message.as_deref().unwrap_or(note)
+        "\r\n{}\r\n\r\n{}\r\n",
+        message.as_deref().unwrap_or(note),
+        help()
     )?;
     out.flush()
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::ValueEnum;
 
-use vibrogrind::sim::{Exaggeration, Pace};
+use vibrogrind::session::{Exaggeration, Pace};
 
 use super::{FLAGSHIP_SCENE, WebArgs, parse_speed};
 
@@ -30,8 +30,9 @@ pub(super) struct RunArgs {
     #[arg(long, default_value_t = Exaggeration::default().relief)]
     exaggerate_relief: f64,
     /// The tab the main area opens on: the machine in 3D, the contact close-up, the
-    /// ground surface from above, or the spectra of the relative motion (each pass's,
-    /// with the wheel's, the exciter's and the predicted chatter frequency marked).
+    /// ground surface from above, one grit's path and chip, or the spectra of the
+    /// relative motion (each pass's, with the wheel's, the exciter's and the predicted
+    /// chatter frequency marked).
     #[arg(long, value_enum, default_value = "machine")]
     view: ViewArg,
     /// Spawn a viewer, or use one already listening (the default).
@@ -103,7 +104,8 @@ mod live {
 
     use vibrogrind::scene::{self, Mode};
     use vibrogrind::session;
-    use vibrogrind::sim::{Exaggeration, Pace, StreamOptions};
+    use vibrogrind::session::{Exaggeration, Pace, StreamOptions};
+    use vibrogrind::sim::audio::ForceTrace;
     use vibrogrind::viz::{self, Shown, Target};
 
     use super::{ModeArg, RunArgs, ViewArg};
@@ -111,20 +113,7 @@ mod live {
 
     pub(super) fn run(args: &RunArgs) -> Result<()> {
         let scene = load(&args.scene)?;
-        let exaggeration = Exaggeration {
-            deflections: args.exaggerate,
-            imposed_motion: args.exaggerate_motion,
-            relief: args.exaggerate_relief,
-        };
-        for (flag, factor) in [
-            ("--exaggerate", args.exaggerate),
-            ("--exaggerate-motion", args.exaggerate_motion),
-            ("--exaggerate-relief", args.exaggerate_relief),
-        ] {
-            if !(factor.is_finite() && factor > 0.0) {
-                anyhow::bail!("{flag} must be a positive number, got {factor}");
-            }
-        }
+        let exaggeration = exaggeration(args)?;
         let modes = match args.mode {
             Some(ModeArg::Conventional) => vec![Mode::Conventional],
             Some(ModeArg::Vibratory) => vec![Mode::Vibratory],
@@ -132,42 +121,7 @@ mod live {
             None if scene.compare => vec![Mode::Conventional, Mode::Vibratory],
             None => vec![scene.mode],
         };
-        let stem = args
-            .scene
-            .file_stem()
-            .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
-        // A run without --save keeps its copy in a file of its own, never over an
-        // earlier run's (recordings/<scene>-latest.rrd links to the newest).
-        let copy = || {
-            let dir = Path::new("recordings");
-            viz::next_recording(dir, &stem)
-                .with_context(|| format!("cannot create a recording in {}", dir.display()))
-        };
-        let target = match (&args.save, &args.connect, args.stdout, args.headless) {
-            (Some(file), ..) => Target::Save(file.clone()),
-            (None, _, _, true) => Target::Save(copy()?),
-            (None, _, true, _) => Target::Stdout,
-            (None, Some(url), ..) => Target::Connect {
-                url: url.clone(),
-                copy: copy()?,
-            },
-            #[cfg(feature = "web")]
-            (None, None, false, false) if args.web.web => Target::Web {
-                web: crate::cli::web_options(&args.web),
-                copy: copy()?,
-            },
-            (None, None, false, false) => Target::Spawn {
-                copy: copy()?,
-                #[cfg(feature = "web")]
-                web: crate::cli::web_options(&args.web),
-            },
-        };
-        #[cfg(not(feature = "web"))]
-        if args.web.web {
-            anyhow::bail!(
-                "this vibrogrind was built without the `web` feature, which `--web` needs; build it with the default features"
-            );
-        }
+        let target = target(args)?;
         let first = match args.view {
             ViewArg::Machine => viz::FirstView::Machine,
             ViewArg::Contact => viz::FirstView::Contact,
@@ -188,62 +142,9 @@ mod live {
             Target::Save(_) | Target::Stdout => false,
             _ => recording.fallback.is_none() || served(&recording).is_some(),
         };
-        match (served(&recording), &recording.fallback, &recording.file) {
-            (Some(url), None, Some(file)) => eprintln!(
-                "vibrogrind: watch at {url} (any number of browsers; after the run it goes on serving until Ctrl-C); copy in {}",
-                file.display()
-            ),
-            (Some(url), Some(reason), Some(file)) => eprintln!(
-                "vibrogrind: {reason}; watch in a browser at {url} (served until Ctrl-C after the run), or `pip install rerun-sdk==0.36.3` for the native viewer; copy in {}",
-                file.display()
-            ),
-            (None, Some(reason), Some(file)) => eprintln!(
-                "vibrogrind: {reason}; {}; saving the run to {} instead",
-                viz::VIEWER_HINT,
-                file.display()
-            ),
-            _ => {}
-        }
+        announce(&recording);
         let pace = if watched { args.speed } else { Pace::Max };
-        let stop = crate::cli::interrupt_flag();
-        use std::io::IsTerminal;
-        let panel =
-            !args.no_controls && std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
-        let (command_tx, command_rx) = crossbeam_channel::unbounded();
-        let (status_tx, status_rx) = crossbeam_channel::bounded(1);
-        let bar = Bar::new(Unit::SimulatedSeconds);
-        let opts = StreamOptions {
-            modes,
-            pace,
-            stop,
-            progress: (!panel && !watched).then(|| bar.progress()),
-            commands: panel.then_some((command_rx, status_tx)),
-        };
-        let panel_thread = panel.then(|| {
-            std::thread::spawn(move || {
-                crate::cli::panel::run(&command_tx, &status_rx, exaggeration)
-            })
-        });
-        let mut traces = Vec::new();
-        let streamed = session::run(&scene, &opts, |frames| {
-            if args.audio.is_none() {
-                return viz::log_session(&recording, frames);
-            }
-            let (logged, kept) =
-                session::with_force_traces(frames, |frames| viz::log_session(&recording, frames));
-            traces = kept;
-            logged
-        });
-        bar.finish();
-        // The panel ends when the stream's status channel closes.
-        drop(opts);
-        if let Some(handle) = panel_thread {
-            match handle.join() {
-                Ok(Err(e)) => eprintln!("vibrogrind: the control panel stopped: {e}"),
-                Ok(Ok(())) => {}
-                Err(panic) => std::panic::resume_unwind(panic),
-            }
-        }
+        let (streamed, traces) = stream(args, &scene, modes, pace, watched, &recording);
         // A failed recording does not lose the run: the simulation went on to its end.
         let (streamed, sink_error) = match streamed {
             Ok(streamed) => (streamed, None),
@@ -264,19 +165,7 @@ mod live {
             }
         };
         if let Some(file) = &args.record_controls {
-            let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
-            let text =
-                scene::recorded_scene(&base, file, &streamed.applied).with_context(|| {
-                    format!("cannot write the recorded controls to {}", file.display())
-                })?;
-            std::fs::write(file, text)
-                .with_context(|| format!("cannot write {}", file.display()))?;
-            eprintln!(
-                "{} changes recorded in {} (replay: vibrogrind run {})",
-                streamed.applied.len(),
-                file.display(),
-                file.display()
-            );
+            record_controls(args, file, &streamed)?;
         }
         let viewer_dropped = recording.viewer_dropped();
         // The file's footer is written here; the web viewer's servers stay up.
@@ -288,20 +177,7 @@ mod live {
         }
         let sink_failure =
             sink_error.and_then(|e| sink_failure(&target, recording.file.as_deref(), &e));
-        for m in &streamed.metrics {
-            eprintln!(
-                "{}: mean F_n {:.3} N, removed {:.3} of {:.3} um, {} steps in {:.2} s",
-                m.mode, m.mean_fn_n, m.actual_depth_um, m.set_depth_um, m.steps, m.wall_s
-            );
-        }
-        if let [c, v] = streamed.metrics.as_slice() {
-            eprintln!("dynamic relief beta = {:.5}", v.beta_against(c));
-        }
-        eprintln!(
-            "queue peak {} of {} frames",
-            streamed.queue_peak,
-            session::QUEUE_FRAMES
-        );
+        print_results(&streamed);
         if let Some(failure) = sink_failure {
             return Err(failure);
         }
@@ -331,6 +207,175 @@ mod live {
             crate::cli::serve_until_interrupted(server);
         }
         Ok(())
+    }
+
+    /// The 3D views' factors, each refused unless positive.
+    fn exaggeration(args: &RunArgs) -> Result<Exaggeration> {
+        for (flag, factor) in [
+            ("--exaggerate", args.exaggerate),
+            ("--exaggerate-motion", args.exaggerate_motion),
+            ("--exaggerate-relief", args.exaggerate_relief),
+        ] {
+            if !(factor.is_finite() && factor > 0.0) {
+                anyhow::bail!("{flag} must be a positive number, got {factor}");
+            }
+        }
+        Ok(Exaggeration {
+            deflections: args.exaggerate,
+            imposed_motion: args.exaggerate_motion,
+            relief: args.exaggerate_relief,
+        })
+    }
+
+    /// Where the recording goes. A run without --save keeps its copy in a file of its
+    /// own, never over an earlier run's (recordings/<scene>-latest.rrd links to the
+    /// newest).
+    fn target(args: &RunArgs) -> Result<Target> {
+        let stem = args
+            .scene
+            .file_stem()
+            .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+        let copy = || {
+            let dir = Path::new("recordings");
+            viz::next_recording(dir, &stem)
+                .with_context(|| format!("cannot create a recording in {}", dir.display()))
+        };
+        #[cfg(not(feature = "web"))]
+        if args.web.web {
+            anyhow::bail!(
+                "this vibrogrind was built without the `web` feature, which `--web` needs; build it with the default features"
+            );
+        }
+        Ok(
+            match (&args.save, &args.connect, args.stdout, args.headless) {
+                (Some(file), ..) => Target::Save(file.clone()),
+                (None, _, _, true) => Target::Save(copy()?),
+                (None, _, true, _) => Target::Stdout,
+                (None, Some(url), ..) => Target::Connect {
+                    url: url.clone(),
+                    copy: copy()?,
+                },
+                #[cfg(feature = "web")]
+                (None, None, false, false) if args.web.web => Target::Web {
+                    web: crate::cli::web_options(&args.web),
+                    copy: copy()?,
+                },
+                (None, None, false, false) => Target::Spawn {
+                    copy: copy()?,
+                    #[cfg(feature = "web")]
+                    web: crate::cli::web_options(&args.web),
+                },
+            },
+        )
+    }
+
+    /// Says where to watch, and what was done instead of a viewer that could not be
+    /// reached.
+    fn announce(recording: &viz::Recording) {
+        match (served(recording), &recording.fallback, &recording.file) {
+            (Some(url), None, Some(file)) => eprintln!(
+                "vibrogrind: watch at {url} (any number of browsers; after the run it goes on serving until Ctrl-C); copy in {}",
+                file.display()
+            ),
+            (Some(url), Some(reason), Some(file)) => eprintln!(
+                "vibrogrind: {reason}; watch in a browser at {url} (served until Ctrl-C after the run), or `pip install rerun-sdk==0.36.3` for the native viewer; copy in {}",
+                file.display()
+            ),
+            (None, Some(reason), Some(file)) => eprintln!(
+                "vibrogrind: {reason}; {}; saving the run to {} instead",
+                viz::VIEWER_HINT,
+                file.display()
+            ),
+            _ => {}
+        }
+    }
+
+    /// What a session gave: the run, or why the recording failed (with the run).
+    type Streamed = Result<session::Streamed, session::SessionError<viz::VizError>>;
+
+    /// The session: the simulation thread, the logger, and the control panel where
+    /// there is a terminal; with the force traces for `--audio`.
+    fn stream(
+        args: &RunArgs,
+        scene: &vibrogrind::scene::Scene,
+        modes: Vec<Mode>,
+        pace: Pace,
+        watched: bool,
+        recording: &viz::Recording,
+    ) -> (Streamed, Vec<(Mode, ForceTrace)>) {
+        use std::io::IsTerminal;
+        let panel =
+            !args.no_controls && std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+        let (command_tx, command_rx) = crossbeam_channel::unbounded();
+        let (status_tx, status_rx) = crossbeam_channel::bounded(1);
+        let bar = Bar::new(Unit::SimulatedSeconds);
+        let opts = StreamOptions {
+            pace,
+            stop: crate::cli::interrupt_flag(),
+            progress: (!panel && !watched).then(|| bar.progress()),
+            commands: panel.then_some((command_rx, status_tx)),
+            ..StreamOptions::new(modes)
+        };
+        let exaggeration = recording.shown.exaggeration;
+        let panel_thread = panel.then(|| {
+            std::thread::spawn(move || {
+                crate::cli::panel::run(&command_tx, &status_rx, exaggeration)
+            })
+        });
+        let mut traces = Vec::new();
+        let streamed = session::run(scene, &opts, |frames| {
+            if args.audio.is_none() {
+                return viz::log_session(recording, frames);
+            }
+            let (logged, kept) =
+                session::with_force_traces(frames, |frames| viz::log_session(recording, frames));
+            traces = kept;
+            logged
+        });
+        bar.finish();
+        // The panel ends when the stream's status channel closes.
+        drop(opts);
+        if let Some(handle) = panel_thread {
+            match handle.join() {
+                Ok(Err(e)) => eprintln!("vibrogrind: the control panel stopped: {e}"),
+                Ok(Ok(())) => {}
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+        (streamed, traces)
+    }
+
+    /// Writes the run's changes as a scene that replays it.
+    fn record_controls(args: &RunArgs, file: &Path, streamed: &session::Streamed) -> Result<()> {
+        let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
+        let text = scene::recorded_scene(&base, file, &streamed.applied)
+            .with_context(|| format!("cannot write the recorded controls to {}", file.display()))?;
+        std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
+        eprintln!(
+            "{} changes recorded in {} (replay: vibrogrind run {})",
+            streamed.applied.len(),
+            file.display(),
+            file.display()
+        );
+        Ok(())
+    }
+
+    /// Each run's figures in a line, and β of a comparison.
+    fn print_results(streamed: &session::Streamed) {
+        for m in &streamed.metrics {
+            eprintln!(
+                "{}: mean F_n {:.3} N, removed {:.3} of {:.3} um, {} steps in {:.2} s",
+                m.mode, m.mean_fn_n, m.actual_depth_um, m.set_depth_um, m.steps, m.wall_s
+            );
+        }
+        if let [c, v] = streamed.metrics.as_slice() {
+            eprintln!("dynamic relief beta = {:.5}", v.beta_against(c));
+        }
+        eprintln!(
+            "queue peak {} of {} frames",
+            streamed.queue_peak,
+            session::QUEUE_FRAMES
+        );
     }
 
     /// The URL of the web viewer, if the recording is served to browsers.

@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use vibrogrind::analysis::stability::chart::{self, ChartAxis};
 use vibrogrind::analysis::stability::{self, Stability, twin};
 use vibrogrind::report;
+use vibrogrind::session::{self, PassReport, PassStability};
 
 use super::{Bar, Unit, load};
 
@@ -50,19 +51,23 @@ fn stability(args: &StabilityArgs) -> Result<()> {
         depth_m: args.depth_um.map(|d| d * 1e-6),
     };
     let result = stability::analyse(&scene, &opts)?;
-    // The scene's own passes, each analysed at its own mean depth: the spark-out
-    // passes cut far less than the set depth, and ring at another frequency.
+    // The scene's own passes, each analysed at its own mean depth with the
+    // parameters in force in it, as the recording shows them: the spark-out passes
+    // cut far less than the set depth, and ring at another frequency.
     let bar = Bar::new(Unit::SimulatedSeconds);
-    let run = vibrogrind::sim::run_with_progress(
+    let run = session::reports(
         &scene,
-        scene.mode,
-        usize::MAX,
-        Some(&bar.progress()),
-        |_| {},
+        &[scene.mode],
+        false,
+        Some(bar.progress()),
+        |_, _| {},
     );
     bar.finish();
-    let run = run?;
-    let passes = stability::per_pass(&scene, scene.mode, &run.passes)?;
+    let passes: Vec<PassStability> = run?
+        .runs
+        .iter()
+        .flat_map(|r| r.passes.iter().map(PassReport::stability))
+        .collect();
     if let Some(path) = args.csv.as_deref() {
         let mut text = String::from("frequency_hz,gain_per_pass,re,im\n");
         for p in &result.spectrum {
@@ -75,45 +80,11 @@ fn stability(args: &StabilityArgs) -> Result<()> {
         std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
     let twins = if args.twin {
-        // Seeded at the fastest roots of the operating point analysed (the
-        // vibratory process's Floquet root first).
-        let mut freqs = vec![result.chatter_frequency_hz];
-        freqs.extend(
-            result
-                .roots
-                .iter()
-                .map(|r| r.frequency_hz)
-                .filter(|f| (f - result.chatter_frequency_hz).abs() > 0.5)
-                .take(2),
-        );
-        let bar = Bar::new(Unit::Items("twin runs"));
-        let runs = twin::measure(
-            &scene,
-            scene.mode,
-            &freqs,
-            &twin::TwinOptions {
-                depth_m: opts.depth_m,
-                ..twin::TwinOptions::default()
-            },
-            Some(&bar.progress()),
-        );
-        bar.finish();
-        runs?
+        twin_runs(&scene, &result, &opts)?
     } else {
         Vec::new()
     };
-    let chart = match args.charts.as_slice() {
-        [] => None,
-        [x, y] => {
-            let bar = Bar::new(Unit::Items("points"));
-            let c = chart::chart(&scene, x, y, Some(&bar.progress()));
-            bar.finish();
-            Some(c?)
-        }
-        _ => bail!(
-            "--chart: give two axes, as in --chart depth_um=1:20:50 --chart work_speed_m_per_min=1:20:50"
-        ),
-    };
+    let chart = chart_of(args, &scene)?;
     // Files go to --out, or with a chart to stability/<scene>.
     let out: Option<PathBuf> = args.out.clone().or_else(|| {
         chart.as_ref().map(|_| {
@@ -143,7 +114,67 @@ fn stability(args: &StabilityArgs) -> Result<()> {
     }
     print_text(&args.scene, &result)?;
     print_passes(&passes)?;
-    for t in &twins {
+    print_studies(&result, &twins, chart.as_ref(), out.as_deref())
+}
+
+/// Twin runs of the simulator at the operating point analysed, seeded at its fastest
+/// roots (the vibratory process's Floquet root first).
+fn twin_runs(
+    scene: &vibrogrind::scene::Scene,
+    result: &Stability,
+    opts: &stability::Options,
+) -> Result<Vec<twin::TwinRun>> {
+    let mut freqs = vec![result.chatter_frequency_hz];
+    freqs.extend(
+        result
+            .roots
+            .iter()
+            .map(|r| r.frequency_hz)
+            .filter(|f| (f - result.chatter_frequency_hz).abs() > 0.5)
+            .take(2),
+    );
+    let bar = Bar::new(Unit::Items("twin runs"));
+    let runs = twin::measure(
+        scene,
+        scene.mode,
+        &freqs,
+        &twin::TwinOptions {
+            depth_m: opts.depth_m,
+            ..twin::TwinOptions::default()
+        },
+        Some(&bar.progress()),
+    );
+    bar.finish();
+    Ok(runs?)
+}
+
+/// The chart the two `--chart` axes ask for, if any.
+fn chart_of(
+    args: &StabilityArgs,
+    scene: &vibrogrind::scene::Scene,
+) -> Result<Option<chart::Chart>> {
+    match args.charts.as_slice() {
+        [] => Ok(None),
+        [x, y] => {
+            let bar = Bar::new(Unit::Items("points"));
+            let c = chart::chart(scene, x, y, Some(&bar.progress()));
+            bar.finish();
+            Ok(Some(c?))
+        }
+        _ => bail!(
+            "--chart: give two axes, as in --chart depth_um=1:20:50 --chart work_speed_m_per_min=1:20:50"
+        ),
+    }
+}
+
+/// The twin runs, the chart and where the files went, in words.
+fn print_studies(
+    result: &Stability,
+    twins: &[twin::TwinRun],
+    chart: Option<&chart::Chart>,
+    out: Option<&Path>,
+) -> Result<()> {
+    for t in twins {
         say!(
             "twin runs at a0 = {:.4} µm seeded at {:.3} Hz: mode at {:.3} Hz, gain per pass {:.5} (the analysis' root there: ×{:.5} at {:.3} Hz)",
             result.operating_depth_um,
@@ -154,7 +185,7 @@ fn stability(args: &StabilityArgs) -> Result<()> {
             t.analysis_frequency_hz
         )?;
     }
-    if let Some(c) = &chart {
+    if let Some(c) = chart {
         let (lo, hi) = c.points.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
             (a.min(p.gain_per_pass), b.max(p.gain_per_pass))
         });
@@ -166,7 +197,7 @@ fn stability(args: &StabilityArgs) -> Result<()> {
             c.wall_s
         )?;
     }
-    if let Some(dir) = &out {
+    if let Some(dir) = out {
         say!(
             "saved the spectrum, Nyquist plot{} and stability.rrd in {}",
             if chart.is_some() { ", chart" } else { "" },
@@ -184,8 +215,12 @@ fn save_recording(
     dir: &Path,
 ) -> Result<()> {
     let file = dir.join("stability.rrd");
-    vibrogrind::viz::save_stability(r, chart, &report::summary_markdown(r, chart, twins), &file)
-        .with_context(|| format!("cannot save {}", file.display()))
+    vibrogrind::viz::save_stability(
+        &report::stability::Figures::new(r, chart),
+        &report::summary_markdown(r, chart, twins),
+        &file,
+    )
+    .with_context(|| format!("cannot save {}", file.display()))
 }
 
 #[cfg(not(feature = "viewer"))]
@@ -300,38 +335,34 @@ fn print_text(path: &Path, r: &Stability) -> Result<()> {
     Ok(())
 }
 
-/// The scene's own passes beside the analysis at each one's depth.
-fn print_passes(passes: &[stability::PassStability]) -> Result<()> {
+/// The scene's own passes beside the analysis at each one's depth, and their verdicts.
+fn print_passes(passes: &[PassStability]) -> Result<()> {
     say!("the scene's passes, each analysed at its own mean depth of cut:")?;
     say!(
-        "pass  depth_um  gain_per_pass  chatter_hz  growth_per_s  run_dominant_hz  out_of_contact"
+        "pass  depth_um  gain_per_pass  chatter_hz  growth_per_s  run_dominant_hz  out_of_contact  verdict"
     )?;
     for p in passes {
         let run = p
             .run_dominant_frequency_hz
             .map_or_else(|| "–".into(), |f| format!("{f:.2}"));
-        match &p.analysis {
-            Some(a) => say!(
-                "{:>4}  {:>8.4}  {:>13.5}  {:>10.3}  {:>+12.4}  {:>15}  {:>13.1} %",
-                p.pass,
-                a.depth_um,
-                a.gain_per_pass,
-                a.chatter_frequency_hz,
-                a.growth_rate_per_s,
-                run,
-                100.0 * p.run_out_of_contact_share
-            ),
-            None => say!(
-                "{:>4}  {:>8}  {:>13}  {:>10}  {:>12}  {:>15}  {:>13.1} %",
-                p.pass,
-                "0",
-                "–",
-                "–",
-                "–",
-                run,
-                100.0 * p.run_out_of_contact_share
-            ),
-        }?;
+        let [depth, gain, chatter, growth] = match &p.analysis {
+            Some(a) => [
+                format!("{:.4}", a.depth_um),
+                format!("{:.5}", a.gain_per_pass),
+                format!("{:.3}", a.chatter_frequency_hz),
+                format!("{:+.4}", a.growth_rate_per_s),
+            ],
+            None => ["–".to_string(), "–".into(), "–".into(), "–".into()],
+        };
+        say!(
+            "{:>4}  {depth:>8}  {gain:>13}  {chatter:>10}  {growth:>12}  {run:>15}  {:>12.1} %  {}",
+            p.pass,
+            100.0 * p.run_out_of_contact_share,
+            p.verdict
+        )?;
+        if let Some(why) = &p.refused {
+            say!("      no analysis: {why}")?;
+        }
     }
     Ok(())
 }

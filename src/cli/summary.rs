@@ -2,12 +2,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
 use vibrogrind::analysis::relief;
-use vibrogrind::scene::Mode;
+use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::session::{self, PassReport, Reports, RunReport};
+use vibrogrind::sim::SampleFile;
 use vibrogrind::sim::audio::ForceTrace;
-use vibrogrind::sim::{self, RunMetrics, SampleFile};
 
 use super::{Bar, Unit, load};
 
@@ -57,102 +58,123 @@ fn summary(args: &SummaryArgs) -> Result<()> {
             path.display()
         );
     }
-    let mode = match args.mode {
-        Some(ModeArg::Conventional) => Mode::Conventional,
-        Some(ModeArg::Vibratory) => Mode::Vibratory,
-        None => scene.mode,
+    let modes = match (compare, args.mode) {
+        (true, _) => vec![Mode::Conventional, Mode::Vibratory],
+        (false, Some(ModeArg::Conventional)) => vec![Mode::Conventional],
+        (false, Some(ModeArg::Vibratory)) => vec![Mode::Vibratory],
+        (false, None) => vec![scene.mode],
     };
-    if compare {
-        let bar = Bar::new(Unit::SimulatedSeconds);
-        let c = relief::compare(&scene, Some(&bar.progress()));
-        bar.finish();
-        let c = c?;
-        if json {
-            let own = match scene.mode {
-                Mode::Conventional => &c.conventional,
-                Mode::Vibratory => &c.vibratory,
-            };
-            let mut object = serde_json::to_value(own)?;
-            if let Some(map) = object.as_object_mut() {
-                map.insert(
-                    "conventional".into(),
-                    serde_json::to_value(&c.conventional)?,
-                );
-                map.insert("vibratory".into(), serde_json::to_value(&c.vibratory)?);
-                map.insert("beta".into(), serde_json::to_value(c.beta)?);
-                map.insert(
-                    "beta_per_pass".into(),
-                    serde_json::to_value(&c.beta_per_pass)?,
-                );
-                map.insert(
-                    "model_options".into(),
-                    serde_json::to_value(scene.model_options())?,
-                );
-            }
-            say!("{}", serde_json::to_string_pretty(&object)?)?;
-        } else {
-            print_metrics(&c.conventional)?;
-            say!()?;
-            print_metrics(&c.vibratory)?;
-            say!()?;
-            say!(
-                "dynamic relief beta = {:.6} (mean F_n vibratory / conventional)",
-                c.beta
-            )?;
-            let per_pass: Vec<String> = c.beta_per_pass.iter().map(|b| format!("{b:.4}")).collect();
-            say!("beta per pass: {}", per_pass.join(", "))?;
+    let mut out = samples.map(SampleFile::create).transpose()?;
+    let mut trace = ForceTrace::default();
+    let mut failure = None;
+    let bar = Bar::new(Unit::SimulatedSeconds);
+    // The same session a recording runs: the passes' reports, verdicts, chips and
+    // captions are the figures the recording shows.
+    let reports = session::reports(&scene, &modes, true, Some(bar.progress()), |_, s| {
+        if args.audio.is_some() {
+            trace.push(s.t_s, s.f_n_n);
         }
+        if let Some(out) = out.as_mut()
+            && failure.is_none()
+        {
+            failure = out.push(s).err();
+        }
+    });
+    bar.finish();
+    let reports = reports?;
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    if let Some(out) = out {
+        out.finish()?;
+    }
+    if let Some(file) = &args.audio {
+        super::write_audio(file, &scene, &[(modes[0], trace)])?;
+    }
+    if json {
+        say!(
+            "{}",
+            serde_json::to_string_pretty(&to_json(&scene, &reports)?)?
+        )?;
         return Ok(());
     }
-    let metrics = if samples.is_none() && args.audio.is_none() {
-        let bar = Bar::new(Unit::SimulatedSeconds);
-        let m = sim::run_with_progress(&scene, mode, usize::MAX, Some(&bar.progress()), |_| {});
-        bar.finish();
-        m?
-    } else {
-        let mut out = samples.map(SampleFile::create).transpose()?;
-        let mut trace = ForceTrace::default();
-        let mut failure = None;
-        let bar = Bar::new(Unit::SimulatedSeconds);
-        let metrics = sim::run_with_progress(&scene, mode, 1, Some(&bar.progress()), |s| {
-            if args.audio.is_some() {
-                trace.push(s.t_s, s.f_n_n);
-            }
-            if let Some(out) = out.as_mut()
-                && failure.is_none()
-            {
-                failure = out.push(s).err();
-            }
-        });
-        bar.finish();
-        let metrics = metrics?;
-        if let Some(e) = failure {
-            return Err(e.into());
+    for (k, run) in reports.runs.iter().enumerate() {
+        if k > 0 {
+            say!()?;
         }
-        if let Some(out) = out {
-            out.finish()?;
-        }
-        if let Some(file) = &args.audio {
-            super::write_audio(file, &scene, &[(mode, trace)])?;
-        }
-        metrics
-    };
-    if json {
-        let mut object = serde_json::to_value(&metrics)?;
-        if let Some(map) = object.as_object_mut() {
-            map.insert(
-                "model_options".into(),
-                serde_json::to_value(scene.model_options())?,
-            );
-        }
-        say!("{}", serde_json::to_string_pretty(&object)?)?;
-    } else {
-        print_metrics(&metrics)?;
+        print_run(run)?;
+    }
+    if let [c, v] = reports.runs.as_slice() {
+        let comparison = relief::Comparison::of(c.metrics.clone(), v.metrics.clone());
+        say!()?;
+        say!(
+            "dynamic relief beta = {:.6} (mean F_n vibratory / conventional)",
+            comparison.beta
+        )?;
+        let per_pass: Vec<String> = comparison
+            .beta_per_pass
+            .iter()
+            .map(|b| format!("{b:.4}"))
+            .collect();
+        say!("beta per pass: {}", per_pass.join(", "))?;
     }
     Ok(())
 }
 
-fn print_metrics(m: &RunMetrics) -> Result<()> {
+/// A run's metrics with its passes' reports in place of their bare metrics.
+fn run_json(run: &RunReport) -> Result<serde_json::Value> {
+    let mut object = serde_json::to_value(&run.metrics)?;
+    if let Some(map) = object.as_object_mut() {
+        map.insert(
+            "passes".into(),
+            serde_json::Value::Array(run.passes.iter().map(PassReport::to_json).collect()),
+        );
+    }
+    Ok(object)
+}
+
+/// The summary as one JSON object: the scene's own run (both runs, β and β per pass
+/// beside it in a comparison), the control run of a scene with changes, the
+/// captions with their times and the model options.
+fn to_json(scene: &Scene, reports: &Reports) -> Result<serde_json::Value> {
+    let own = reports
+        .run(scene.mode)
+        .or(reports.runs.first())
+        .context("the session ran no mode")?;
+    let mut object = run_json(own)?;
+    let Some(map) = object.as_object_mut() else {
+        return Ok(object);
+    };
+    if let [c, v] = reports.runs.as_slice() {
+        let comparison = relief::Comparison::of(c.metrics.clone(), v.metrics.clone());
+        map.insert("conventional".into(), run_json(c)?);
+        map.insert("vibratory".into(), run_json(v)?);
+        map.insert("beta".into(), serde_json::to_value(comparison.beta)?);
+        map.insert(
+            "beta_per_pass".into(),
+            serde_json::to_value(&comparison.beta_per_pass)?,
+        );
+    }
+    if let Some(control) = &reports.control {
+        map.insert("control".into(), run_json(control)?);
+    }
+    if !reports.captions.is_empty() {
+        let captions: Vec<serde_json::Value> = reports
+            .captions
+            .iter()
+            .map(|(t_s, text)| serde_json::json!({ "t_s": t_s, "text": text }))
+            .collect();
+        map.insert("captions".into(), serde_json::Value::Array(captions));
+    }
+    map.insert(
+        "model_options".into(),
+        serde_json::to_value(scene.model_options())?,
+    );
+    Ok(object)
+}
+
+fn print_run(run: &RunReport) -> Result<()> {
+    let m = &run.metrics;
     say!(
         "{} run: {:.3} s simulated in {} steps, {:.3} s wall",
         m.mode,
@@ -161,14 +183,15 @@ fn print_metrics(m: &RunMetrics) -> Result<()> {
         m.wall_s
     )?;
     say!(
-        "pass  set_um  actual_um  rms_z_rel_um  p2p_z_rel_um  mean_fn_n  mean_ft_n  dominant_hz  out_of_contact"
+        "pass  set_um  actual_um  rms_z_rel_um  p2p_z_rel_um  mean_fn_n  mean_ft_n  dominant_hz  out_of_contact  verdict"
     )?;
-    for p in &m.passes {
+    for r in &run.passes {
+        let p = &r.metrics;
         let dominant = p
             .dominant_frequency_hz
             .map_or_else(|| "–".into(), |f| format!("{f:.2}"));
         say!(
-            "{:>4}  {:>6.3}  {:>9.4}  {:>12.5}  {:>12.5}  {:>9.3}  {:>9.3}  {:>11}  {:>12.1} %",
+            "{:>4}  {:>6.3}  {:>9.4}  {:>12.5}  {:>12.5}  {:>9.3}  {:>9.3}  {:>11}  {:>12.1} %  {}",
             p.pass,
             p.set_depth_um,
             p.actual_depth_um,
@@ -177,7 +200,8 @@ fn print_metrics(m: &RunMetrics) -> Result<()> {
             p.mean_fn_n,
             p.mean_ft_n,
             dominant,
-            100.0 * p.out_of_contact_share
+            100.0 * p.out_of_contact_share,
+            r.verdict.text()
         )?;
     }
     say!(

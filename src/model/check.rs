@@ -27,10 +27,21 @@ pub const MIN_SPEED_RATIO: f64 = 10.0;
 /// delay (aux values are sampled at step ends), the machine's fastest mode, the
 /// exciter and a pass; and a run must not take more than [`MAX_STEPS_PER_RUN`] steps.
 pub fn check(scene: &Scene) -> Result<(), Issue> {
-    let issue = |key: &str, message: String| Issue {
+    options_agree(scene)?;
+    run_and_wheel(scene)?;
+    let f_max = natural_frequencies(scene)?;
+    step_resolves(scene, f_max)
+}
+
+fn issue(key: &str, message: String) -> Issue {
+    Issue {
         key: key.into(),
         message,
-    };
+    }
+}
+
+/// The model options that need each other.
+fn options_agree(scene: &Scene) -> Result<(), Issue> {
     if scene.process.surface == SurfaceIndex::Position
         && scene.contact.filter != ContactFilter::None
     {
@@ -47,6 +58,11 @@ pub fn check(scene: &Scene) -> Result<(), Issue> {
             "a reciprocating table meets the last pass at the same place, not after one pass period; set process.surface = \"position\"".into(),
         ));
     }
+    Ok(())
+}
+
+/// A run of at least one step, and a wheel in contact that outruns the work.
+fn run_and_wheel(scene: &Scene) -> Result<(), Issue> {
     let step_s = scene.solver.step_s;
     let shown = crate::scene::limits::shown;
     if scene.t_end_s < step_s {
@@ -85,16 +101,12 @@ pub fn check(scene: &Scene) -> Result<(), Issue> {
             ));
         }
     }
-    let tau_s = wheel_delay_s(scene);
-    if scene.process.in_contact && step_s > tau_s {
-        return Err(issue(
-            "solver.step_s",
-            format!(
-                "{} s is longer than the wheel delay τ_s = {tau_s:.6} s",
-                shown(step_s)
-            ),
-        ));
-    }
+    Ok(())
+}
+
+/// The machine's natural frequencies in both modes, each positive and finite; the
+/// fastest.
+fn natural_frequencies(scene: &Scene) -> Result<f64, Issue> {
     let mut f_max: f64 = 0.0;
     for mode in [Mode::Conventional, Mode::Vibratory] {
         let structure = Structure::new(scene, mode);
@@ -116,6 +128,24 @@ pub fn check(scene: &Scene) -> Result<(), Issue> {
             ));
         }
         f_max = freqs.into_iter().fold(f_max, f64::max);
+    }
+    Ok(f_max)
+}
+
+/// The step resolves the wheel delay, the fastest mode `f_max` (Hz), the exciter and
+/// a pass, and a run takes at most [`MAX_STEPS_PER_RUN`] steps.
+fn step_resolves(scene: &Scene, f_max: f64) -> Result<(), Issue> {
+    let step_s = scene.solver.step_s;
+    let shown = crate::scene::limits::shown;
+    let tau_s = wheel_delay_s(scene);
+    if scene.process.in_contact && step_s > tau_s {
+        return Err(issue(
+            "solver.step_s",
+            format!(
+                "{} s is longer than the wheel delay τ_s = {tau_s:.6} s",
+                shown(step_s)
+            ),
+        ));
     }
     let h_max = MAX_STEP_TIMES_OMEGA / (2.0 * PI * f_max);
     if step_s > h_max {

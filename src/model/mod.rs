@@ -82,6 +82,11 @@ pub fn wheel_speed_rad_per_s(scene: &Scene) -> f64 {
     2.0 * scene.wheel.speed_m_per_s / (scene.wheel.diameter_mm * 1e-3)
 }
 
+/// The wheel's rotation frequency ω0/2π (Hz): its unbalance line and harmonics.
+pub fn wheel_frequency_hz(scene: &Scene) -> f64 {
+    wheel_speed_rad_per_s(scene) / (2.0 * PI)
+}
+
 /// τ_s = π·d_s / v_s, one wheel revolution (eq. 15).
 pub fn wheel_delay_s(scene: &Scene) -> f64 {
     PI * scene.wheel.diameter_mm * 1e-3 / scene.wheel.speed_m_per_s
@@ -90,4 +95,19 @@ pub fn wheel_delay_s(scene: &Scene) -> f64 {
 /// τ_p = L / v0, the time between two passes over the same point (eq. 14).
 pub fn workpiece_delay_s(scene: &Scene) -> f64 {
     scene.process.workpiece_length_mm * 1e-3 / (scene.process.feed_m_per_min / 60.0)
+}
+
+/// One way of a reciprocating table, `(L + 3o)/v0`: cruising over the work and half
+/// of each overrun, and reversing over the outer halves at `a = v0²/o`
+/// (docs/model.md §9.5); `None` for continuous passes.
+pub fn stroke_s(scene: &Scene) -> Option<f64> {
+    let p = &scene.process;
+    match (p.passes, p.overrun_mm) {
+        (crate::scene::PassPattern::Reciprocating, Some(o)) => Some(passes::one_way_s(
+            p.feed_m_per_min / 60.0,
+            p.workpiece_length_mm * 1e-3,
+            o * 1e-3,
+        )),
+        _ => None,
+    }
 }

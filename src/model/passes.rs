@@ -169,6 +169,30 @@ pub enum StrokePhase {
     Decelerate,
 }
 
+impl StrokePhase {
+    /// How long the phase lasts at feed `v0` over a workpiece of length `l` with
+    /// overrun `o`: half an overrun at `a = v0²/o` from or to rest takes `o/v0`; the
+    /// cruise runs over the work and half of each overrun.
+    fn duration_s(self, v0: f64, l: f64, o: f64) -> f64 {
+        match self {
+            StrokePhase::Accelerate | StrokePhase::Decelerate => o / v0,
+            StrokePhase::Cruise => (l + o) / v0,
+        }
+    }
+}
+
+/// One way of a stroke: its three phases.
+pub(super) fn one_way_s(v0: f64, l: f64, o: f64) -> f64 {
+    [
+        StrokePhase::Accelerate,
+        StrokePhase::Cruise,
+        StrokePhase::Decelerate,
+    ]
+    .map(|p| p.duration_s(v0, l, o))
+    .iter()
+    .sum()
+}
+
 impl Stroke {
     /// The piece of the motion of this phase, starting at `t` at feed `v0` over a
     /// workpiece of length `l`.
@@ -176,11 +200,12 @@ impl Stroke {
         let (d, o) = (self.direction, self.overrun_m);
         let turn = if d > 0.0 { -o } else { l + o };
         let a = v0 * v0 / o;
-        let (x0, v, acc, duration) = match self.phase {
-            StrokePhase::Accelerate => (turn, 0.0, d * a, o / v0),
-            StrokePhase::Cruise => (turn + 0.5 * d * o, d * v0, 0.0, (l + o) / v0),
-            StrokePhase::Decelerate => (turn + d * (l + 1.5 * o), d * v0, -d * a, o / v0),
+        let (x0, v, acc) = match self.phase {
+            StrokePhase::Accelerate => (turn, 0.0, d * a),
+            StrokePhase::Cruise => (turn + 0.5 * d * o, d * v0, 0.0),
+            StrokePhase::Decelerate => (turn + d * (l + 1.5 * o), d * v0, -d * a),
         };
+        let duration = self.phase.duration_s(v0, l, o);
         Segment {
             t0_s: t,
             x0_m: x0,

@@ -80,6 +80,150 @@ pub fn write(part: &'static str, nodes: &[Node]) -> Result<Vec<u8>, GlbError> {
         },
         ..Default::default()
     };
+    let (bin, views, children) = buffers(nodes);
+    let byte_length = bin.len();
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64::from(byte_length),
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        uri: None,
+    });
+    let view_indices: Vec<_> = views
+        .iter()
+        .map(|&(offset, length, target)| {
+            root.push(json::buffer::View {
+                buffer,
+                byte_length: USize64::from(length),
+                byte_offset: Some(USize64::from(offset)),
+                byte_stride: None,
+                extensions: None,
+                extras: Default::default(),
+                name: None,
+                target: Some(Valid(target)),
+            })
+        })
+        .collect();
+    let node_indices: Vec<_> = children
+        .into_iter()
+        .map(|(node, [p, n, i], vertices, indices, bounds)| {
+            let mesh = push_mesh(
+                &mut root,
+                node,
+                [view_indices[p], view_indices[n], view_indices[i]],
+                (vertices, indices),
+                bounds,
+            );
+            root.push(json::Node {
+                mesh: Some(mesh),
+                name: Some(node.name.to_string()),
+                ..Default::default()
+            })
+        })
+        .collect();
+    let top = root.push(json::Node {
+        children: Some(node_indices),
+        name: Some(part.to_string()),
+        ..Default::default()
+    });
+    let scene = root.push(json::Scene {
+        extensions: None,
+        extras: Default::default(),
+        name: Some(part.to_string()),
+        nodes: vec![top],
+    });
+    root.scene = Some(scene);
+    let text = json::serialize::to_string(&root)?;
+    let length = u32::try_from(12 + 8 + text.len() + 8 + byte_length + 8)
+        .map_err(|_| GlbError::TooLarge(part))?;
+    let glb = gltf::binary::Glb {
+        header: gltf::binary::Header {
+            magic: *b"glTF",
+            version: 2,
+            length,
+        },
+        json: Cow::Owned(text.into_bytes()),
+        bin: Some(Cow::Owned(bin)),
+    };
+    Ok(glb.to_vec()?)
+}
+
+/// A node's mesh with its accessors (over the buffer views `views`: positions,
+/// normals, indices) and its material, pushed into `root`.
+fn push_mesh(
+    root: &mut json::Root,
+    node: &Node,
+    views: [json::Index<json::buffer::View>; 3],
+    (vertices, indices): (usize, usize),
+    bounds: ([f32; 3], [f32; 3]),
+) -> json::Index<json::Mesh> {
+    use json::accessor::{ComponentType, Type};
+    let positions = accessor(
+        root,
+        views[0],
+        vertices,
+        ComponentType::F32,
+        Type::Vec3,
+        Some(bounds),
+    );
+    let normals = accessor(
+        root,
+        views[1],
+        vertices,
+        ComponentType::F32,
+        Type::Vec3,
+        None,
+    );
+    let index = accessor(
+        root,
+        views[2],
+        indices,
+        ComponentType::U32,
+        Type::Scalar,
+        None,
+    );
+    let [r, g, b] = node.color.map(linear);
+    let material = root.push(json::Material {
+        name: Some(node.name.to_string()),
+        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+            base_color_factor: json::material::PbrBaseColorFactor([r, g, b, 1.0]),
+            metallic_factor: json::material::StrengthFactor(0.0),
+            roughness_factor: json::material::StrengthFactor(0.6),
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    let attributes = BTreeMap::from([
+        (Valid(json::mesh::Semantic::Positions), positions),
+        (Valid(json::mesh::Semantic::Normals), normals),
+    ]);
+    root.push(json::Mesh {
+        extensions: None,
+        extras: Default::default(),
+        name: Some(node.name.to_string()),
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: Default::default(),
+            indices: Some(index),
+            material: Some(material),
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: None,
+        }],
+        weights: None,
+    })
+}
+
+/// A buffer view: offset, length and target.
+type View = (usize, usize, json::buffer::Target);
+
+/// A node with its views (positions, normals, indices), its vertex and index counts,
+/// and its bounds.
+type NodeViews<'a> = (&'a Node, [usize; 3], usize, usize, ([f32; 3], [f32; 3]));
+
+/// What a part's nodes put in the binary buffer: the bytes, the buffer views laid out
+/// one after another, and each node's views.
+fn buffers(nodes: &[Node]) -> (Vec<u8>, Vec<View>, Vec<NodeViews<'_>>) {
     let mut bin: Vec<u8> = Vec::new();
     let mut views = Vec::new();
     // Buffer views are laid out one after another, each aligned to 4 bytes.
@@ -132,115 +276,5 @@ pub fn write(part: &'static str, nodes: &[Node]) -> Result<Vec<u8>, GlbError> {
             (lo, hi),
         ));
     }
-    let byte_length = bin.len();
-    let buffer = root.push(json::Buffer {
-        byte_length: USize64::from(byte_length),
-        extensions: None,
-        extras: Default::default(),
-        name: None,
-        uri: None,
-    });
-    let view_indices: Vec<_> = views
-        .iter()
-        .map(|&(offset, length, target)| {
-            root.push(json::buffer::View {
-                buffer,
-                byte_length: USize64::from(length),
-                byte_offset: Some(USize64::from(offset)),
-                byte_stride: None,
-                extensions: None,
-                extras: Default::default(),
-                name: None,
-                target: Some(Valid(target)),
-            })
-        })
-        .collect();
-    let mut node_indices = Vec::new();
-    for (node, [p, n, i], vertices, indices, bounds) in children {
-        use json::accessor::{ComponentType, Type};
-        let positions = accessor(
-            &mut root,
-            view_indices[p],
-            vertices,
-            ComponentType::F32,
-            Type::Vec3,
-            Some(bounds),
-        );
-        let normals = accessor(
-            &mut root,
-            view_indices[n],
-            vertices,
-            ComponentType::F32,
-            Type::Vec3,
-            None,
-        );
-        let index = accessor(
-            &mut root,
-            view_indices[i],
-            indices,
-            ComponentType::U32,
-            Type::Scalar,
-            None,
-        );
-        let [r, g, b] = node.color.map(linear);
-        let material = root.push(json::Material {
-            name: Some(node.name.to_string()),
-            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                base_color_factor: json::material::PbrBaseColorFactor([r, g, b, 1.0]),
-                metallic_factor: json::material::StrengthFactor(0.0),
-                roughness_factor: json::material::StrengthFactor(0.6),
-                ..Default::default()
-            },
-            ..Default::default()
-        });
-        let attributes = BTreeMap::from([
-            (Valid(json::mesh::Semantic::Positions), positions),
-            (Valid(json::mesh::Semantic::Normals), normals),
-        ]);
-        let mesh = root.push(json::Mesh {
-            extensions: None,
-            extras: Default::default(),
-            name: Some(node.name.to_string()),
-            primitives: vec![json::mesh::Primitive {
-                attributes,
-                extensions: None,
-                extras: Default::default(),
-                indices: Some(index),
-                material: Some(material),
-                mode: Valid(json::mesh::Mode::Triangles),
-                targets: None,
-            }],
-            weights: None,
-        });
-        node_indices.push(root.push(json::Node {
-            mesh: Some(mesh),
-            name: Some(node.name.to_string()),
-            ..Default::default()
-        }));
-    }
-    let top = root.push(json::Node {
-        children: Some(node_indices),
-        name: Some(part.to_string()),
-        ..Default::default()
-    });
-    let scene = root.push(json::Scene {
-        extensions: None,
-        extras: Default::default(),
-        name: Some(part.to_string()),
-        nodes: vec![top],
-    });
-    root.scene = Some(scene);
-    let text = json::serialize::to_string(&root)?;
-    let length = u32::try_from(12 + 8 + text.len() + 8 + byte_length + 8)
-        .map_err(|_| GlbError::TooLarge(part))?;
-    let glb = gltf::binary::Glb {
-        header: gltf::binary::Header {
-            magic: *b"glTF",
-            version: 2,
-            length,
-        },
-        json: Cow::Owned(text.into_bytes()),
-        bin: Some(Cow::Owned(bin)),
-    };
-    Ok(glb.to_vec()?)
+    (bin, views, children)
 }

@@ -12,7 +12,7 @@ macro_rules! put {
     }};
 }
 
-mod stability;
+pub mod stability;
 pub mod svg;
 
 pub use stability::{check_text, margin_text, summary_markdown, write_stability};
@@ -96,13 +96,21 @@ fn pass_rows(r: &Reproduction) -> Vec<(u32, [f64; 8])> {
         .collect()
 }
 
-/// Writes the report and its files into `out` (created if missing).
+/// Writes the report and its files into `out` (created if missing), figure by figure.
 pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
-
     fig5(r, out)?;
+    fig7(r, out)?;
+    paper_runs(r, out)?;
+    depth_sweep(r, out)?;
+    wheel_life(r, out)?;
+    beta_map(r, out)?;
+    let stability_md = stability::study_section(&r.stability, out)?;
+    write(out, "report.md", &markdown(r, &stability_md))
+}
 
-    // Fig. 7: frequency response.
+/// Fig. 7: the idle spindle's frequency response, by sweep and receptance.
+fn fig7(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     let mut csv = String::from(
         "freq_hz,amp_sweep_x_m_per_n,amp_modal_x_m_per_n,amp_sweep_z_m_per_n,amp_modal_z_m_per_n\n",
     );
@@ -179,8 +187,11 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         equal_aspect: false,
     };
     write(out, "frf.svg", &frf.to_svg())?;
+    Ok(())
+}
 
-    // Figs. 9–11: the paper's runs.
+/// Figs. 9–11: the paper's runs, their samples and their passes.
+fn paper_runs(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     time_plot(
         out,
         "fig9-wheel-z.svg",
@@ -233,8 +244,11 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         put!(passes, "{pass},{}", values.join(","));
     }
     write(out, "passes.csv", &passes)?;
+    Ok(())
+}
 
-    // Figs. 12–15: depth-of-cut sweep.
+/// Figs. 12–15: the depth-of-cut sweep at the experiment's settings.
+fn depth_sweep(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     let sw = &r.depth_sweep;
     let width_mm = r.width_mm;
     let mut csv = String::from(
@@ -342,8 +356,11 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         Some(&|c| c.material_removed_mm3),
         &|v, _| v.material_removed_mm3,
     )?;
+    Ok(())
+}
 
-    // Fig. 16: wheel life.
+/// Fig. 16: the wheel's life in both modes.
+fn wheel_life(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
     let mut csv = String::from(
         "mode,passes,set_depth_um,actual_depth_um,material_removed_mm3,wheel_wear_mm3,g_ratio\n",
@@ -362,8 +379,11 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         );
     }
     write(out, "wheel-life.csv", &csv)?;
+    Ok(())
+}
 
-    // β map.
+/// The β map over the exciter's frequency and amplitude, and the final RMS.
+fn beta_map(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     let bm = &r.beta_map;
     let mut csv = String::from("amplitude_um,frequency_hz,beta,final_rms_z_rel_um\n");
     for (a, (brow, rrow)) in bm
@@ -402,9 +422,7 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         "RMS (µm)",
         &bm.final_rms_z_um,
     )?;
-
-    let stability_md = stability::study_section(&r.stability, out)?;
-    write(out, "report.md", &markdown(r, &stability_md))
+    Ok(())
 }
 
 /// The claims table, in markdown: each claim of the paper, its value, the model's and
@@ -644,112 +662,12 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
 
     grit_section(&mut md, r);
 
-    put!(md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
-    put!(
-        md,
-        "Idle, non-rotating spindle, unit harmonic force at the contact point; time-domain sweep \
-         (steady-state amplitude of the full model) and receptance of the same M, C, K. Peaks: \
-         x {:.2} Hz (sweep {:.2} Hz), z {:.2} Hz (sweep {:.2} Hz); the paper: 140 Hz (x), 160 Hz (z).\n",
-        r.frf_x.peak_modal_hz,
-        r.frf_x.peak_sweep_hz,
-        r.frf_z.peak_modal_hz,
-        r.frf_z.peak_sweep_hz
-    );
-
-    put!(md, "## Conventional and vibratory runs (Figs. 9–11)\n");
-    put!(
-        md,
-        "A_0 = 10 µm, v0 = 10 m/min, a_n = 5 µm, d_s = 200 mm; vibratory: 9 µm at 140 Hz. One pass at full depth, then spark-out to t = 1 s.\n"
-    );
-    put!(
-        md,
-        "![Fig. 9](fig9-wheel-z.svg)\n\n![Fig. 10](fig10-workpiece-z.svg)\n\n![Fig. 11](fig11-relative-z.svg)\n"
-    );
-    put!(
-        md,
-        "| pass | RMS z_rel conv (µm) | p-p conv (µm) | RMS z_rel vib (µm) | p-p vib (µm) | RMS conv, gyro off | RMS vib, gyro off |\n|---|---|---|---|---|---|---|"
-    );
-    for (pass, row) in pass_rows(r) {
-        let values: Vec<String> = row[..6].iter().map(|v| format!("{v:.4}")).collect();
-        put!(md, "| {pass} | {} |", values.join(" | "));
-    }
-    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
-    put!(
-        md,
-        "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",
-        cm.mean_fn_n,
-        vm.mean_fn_n,
-        vm.beta_against(cm),
-        cm.actual_depth_um,
-        vm.actual_depth_um
-    );
-
-    let sw = &r.depth_sweep;
-    put!(
-        md,
-        "## Depth-of-cut sweep (Figs. 12–15)\n\nOne pass at each set depth, wheel {} m/s, vibration {} µm at {}.\n",
-        sw.wheel_speed_m_per_s,
-        sw.amplitude_um,
-        sw.frequencies_hz
-            .iter()
-            .map(|f| format!("{f:.0}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-            + " Hz"
-    );
-    put!(
-        md,
-        "![Fig. 12](fig12-specific-force.svg)\n\n![Fig. 13](fig13-beta.svg)\n\n![Fig. 14](fig14-actual-depth.svg)\n\n![Fig. 15](fig15-material.svg)\n"
-    );
-
-    let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
-    put!(
-        md,
-        "## Wheel life (Fig. 16)\n\n{} passes of 10 µm (35 m/s; vibratory 15 µm at 200 Hz), Archard wear law of `docs/model.md`.\n",
-        r.wheel_life_passes
-    );
-    put!(
-        md,
-        "| mode | set (µm) | removed (µm) | material (mm³) | wheel wear (mm³) | G-ratio |\n|---|---|---|---|---|---|"
-    );
-    for m in [lc, lv] {
-        put!(
-            md,
-            "| {} | {:.1} | {:.2} | {:.3} | {:.5} | {:.3} |",
-            m.mode,
-            m.set_depth_um,
-            m.actual_depth_um,
-            m.material_removed_mm3,
-            m.wheel_wear_mm3,
-            m.g_ratio.unwrap_or(f64::NAN)
-        );
-    }
-
-    let bm = &r.beta_map;
-    put!(
-        md,
-        "\n## β and final vibration over frequency × amplitude\n\nPaper process settings (1 s, one pass at 5 µm, spark-out), the points of the sweep plan `sweeps/beta-map.toml` run by the sweep engine (`vibrogrind sweep sweeps/beta-map.toml --out DIR` gives the same table). The conventional run's final RMS is {:.4} µm.\n\n![β map](beta-map.svg)\n\n![RMS map](rms-map.svg)\n",
-        bm.conventional_final_rms_z_um
-    );
-
-    let (wc, wv) = (&r.what_if_conventional, &r.what_if_vibratory);
-    put!(
-        md,
-        "## What if the bearings damped less?\n\n`scenes/{}`: bearing dampers of {} N·s/m instead of Table 1's {}/{} N·s/m (x/z).\n\n| pass | RMS z_rel conv (µm) | RMS z_rel vib (µm) |\n|---|---|---|",
-        reproduce::WHAT_IF_SCENE,
-        r.what_if_scene.spindle.c4x_ns_per_m,
-        r.base_scene.spindle.c4x_ns_per_m,
-        r.base_scene.spindle.c4z_ns_per_m
-    );
-    for (c, v) in wc.passes.iter().zip(&wv.passes) {
-        put!(
-            md,
-            "| {} | {:.4} | {:.4} |",
-            c.pass,
-            c.rms_z_rel_um,
-            v.rms_z_rel_um
-        );
-    }
+    frf_section(&mut md, r);
+    runs_section(&mut md, r);
+    sweep_section(&mut md, r);
+    life_section(&mut md, r);
+    map_section(&mut md, r);
+    what_if_section(&mut md, r);
     md.push('\n');
     md.push_str(stability_md);
     md.push('\n');
@@ -761,4 +679,129 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
         put!(md, "| {case} | {t:.2} |");
     }
     md
+}
+
+/// The idle spindle's frequency response (Fig. 7).
+fn frf_section(md: &mut String, r: &Reproduction) {
+    put!(*md, "## Frequency response (Fig. 7)\n\n![FRF](frf.svg)\n");
+    put!(
+        *md,
+        "Idle, non-rotating spindle, unit harmonic force at the contact point; time-domain sweep \
+         (steady-state amplitude of the full model) and receptance of the same M, C, K. Peaks: \
+         x {:.2} Hz (sweep {:.2} Hz), z {:.2} Hz (sweep {:.2} Hz); the paper: 140 Hz (x), 160 Hz (z).\n",
+        r.frf_x.peak_modal_hz,
+        r.frf_x.peak_sweep_hz,
+        r.frf_z.peak_modal_hz,
+        r.frf_z.peak_sweep_hz
+    );
+}
+
+/// The paper's two runs (Figs. 9–11) and their passes.
+fn runs_section(md: &mut String, r: &Reproduction) {
+    put!(*md, "## Conventional and vibratory runs (Figs. 9–11)\n");
+    put!(
+        *md,
+        "A_0 = 10 µm, v0 = 10 m/min, a_n = 5 µm, d_s = 200 mm; vibratory: 9 µm at 140 Hz. One pass at full depth, then spark-out to t = 1 s.\n"
+    );
+    put!(
+        *md,
+        "![Fig. 9](fig9-wheel-z.svg)\n\n![Fig. 10](fig10-workpiece-z.svg)\n\n![Fig. 11](fig11-relative-z.svg)\n"
+    );
+    put!(
+        *md,
+        "| pass | RMS z_rel conv (µm) | p-p conv (µm) | RMS z_rel vib (µm) | p-p vib (µm) | RMS conv, gyro off | RMS vib, gyro off |\n|---|---|---|---|---|---|---|"
+    );
+    for (pass, row) in pass_rows(r) {
+        let values: Vec<String> = row[..6].iter().map(|v| format!("{v:.4}")).collect();
+        put!(*md, "| {pass} | {} |", values.join(" | "));
+    }
+    let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
+    put!(
+        *md,
+        "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",
+        cm.mean_fn_n,
+        vm.mean_fn_n,
+        vm.beta_against(cm),
+        cm.actual_depth_um,
+        vm.actual_depth_um
+    );
+}
+
+/// The depth-of-cut sweep (Figs. 12–15).
+fn sweep_section(md: &mut String, r: &Reproduction) {
+    let sw = &r.depth_sweep;
+    put!(
+        *md,
+        "## Depth-of-cut sweep (Figs. 12–15)\n\nOne pass at each set depth, wheel {} m/s, vibration {} µm at {}.\n",
+        sw.wheel_speed_m_per_s,
+        sw.amplitude_um,
+        sw.frequencies_hz
+            .iter()
+            .map(|f| format!("{f:.0}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+            + " Hz"
+    );
+    put!(
+        *md,
+        "![Fig. 12](fig12-specific-force.svg)\n\n![Fig. 13](fig13-beta.svg)\n\n![Fig. 14](fig14-actual-depth.svg)\n\n![Fig. 15](fig15-material.svg)\n"
+    );
+}
+
+/// The wheel's life (Fig. 16).
+fn life_section(md: &mut String, r: &Reproduction) {
+    let (lc, lv) = (&r.wheel_life_conventional, &r.wheel_life_vibratory);
+    put!(
+        *md,
+        "## Wheel life (Fig. 16)\n\n{} passes of 10 µm (35 m/s; vibratory 15 µm at 200 Hz), Archard wear law of `docs/model.md`.\n",
+        r.wheel_life_passes
+    );
+    put!(
+        *md,
+        "| mode | set (µm) | removed (µm) | material (mm³) | wheel wear (mm³) | G-ratio |\n|---|---|---|---|---|---|"
+    );
+    for m in [lc, lv] {
+        put!(
+            *md,
+            "| {} | {:.1} | {:.2} | {:.3} | {:.5} | {:.3} |",
+            m.mode,
+            m.set_depth_um,
+            m.actual_depth_um,
+            m.material_removed_mm3,
+            m.wheel_wear_mm3,
+            m.g_ratio.unwrap_or(f64::NAN)
+        );
+    }
+}
+
+/// β and the final vibration over the exciter's frequency and amplitude.
+fn map_section(md: &mut String, r: &Reproduction) {
+    let bm = &r.beta_map;
+    put!(
+        *md,
+        "\n## β and final vibration over frequency × amplitude\n\nPaper process settings (1 s, one pass at 5 µm, spark-out), the points of the sweep plan `sweeps/beta-map.toml` run by the sweep engine (`vibrogrind sweep sweeps/beta-map.toml --out DIR` gives the same table). The conventional run's final RMS is {:.4} µm.\n\n![β map](beta-map.svg)\n\n![RMS map](rms-map.svg)\n",
+        bm.conventional_final_rms_z_um
+    );
+}
+
+/// The what-if of less bearing damping.
+fn what_if_section(md: &mut String, r: &Reproduction) {
+    let (wc, wv) = (&r.what_if_conventional, &r.what_if_vibratory);
+    put!(
+        *md,
+        "## What if the bearings damped less?\n\n`scenes/{}`: bearing dampers of {} N·s/m instead of Table 1's {}/{} N·s/m (x/z).\n\n| pass | RMS z_rel conv (µm) | RMS z_rel vib (µm) |\n|---|---|---|",
+        reproduce::WHAT_IF_SCENE,
+        r.what_if_scene.spindle.c4x_ns_per_m,
+        r.base_scene.spindle.c4x_ns_per_m,
+        r.base_scene.spindle.c4z_ns_per_m
+    );
+    for (c, v) in wc.passes.iter().zip(&wv.passes) {
+        put!(
+            *md,
+            "| {} | {:.4} | {:.4} |",
+            c.pass,
+            c.rms_z_rel_um,
+            v.rms_z_rel_um
+        );
+    }
 }

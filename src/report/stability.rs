@@ -10,6 +10,101 @@ use crate::analysis::stability::chart::Chart;
 use crate::analysis::stability::twin::TwinRun;
 use crate::reproduce::{StabilityCase, StabilityStudy};
 
+/// One point of the gain spectrum: the largest pass transfer |P(iω)| and P itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpectrumPoint {
+    pub frequency_hz: f64,
+    pub gain_per_pass: f64,
+    pub re: f64,
+    pub im: f64,
+}
+
+/// A chart's gain per pass over its two parameters, as both its SVG and the
+/// recording draw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChartFigure {
+    pub title: String,
+    pub x_key: &'static str,
+    pub x_label: &'static str,
+    pub y_key: &'static str,
+    pub y_label: &'static str,
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    /// `[row of y][column of x]`.
+    pub gains: Vec<Vec<f64>>,
+    /// The scene's own point.
+    pub scene: (f64, f64),
+}
+
+impl ChartFigure {
+    pub fn new(c: &Chart) -> Self {
+        let nx = c.x.values.len().max(1);
+        Self {
+            title: format!("gain per pass ({} process)", c.mode),
+            x_key: c.x.parameter.key(),
+            x_label: c.x.parameter.label(),
+            y_key: c.y.parameter.key(),
+            y_label: c.y.parameter.label(),
+            xs: c.x.values.clone(),
+            ys: c.y.values.clone(),
+            gains: c
+                .points
+                .chunks(nx)
+                .map(|row| row.iter().map(|p| p.gain_per_pass).collect())
+                .collect(),
+            scene: (c.scene_x, c.scene_y),
+        }
+    }
+
+    /// The chart as a heat map diverging around a gain of 1.
+    pub fn heat_map(&self) -> HeatMap<'_> {
+        HeatMap {
+            title: &self.title,
+            x_label: self.x_label,
+            y_label: self.y_label,
+            xs: self.xs.clone(),
+            ys: self.ys.clone(),
+            values: self.gains.clone(),
+            value_label: "gain per pass",
+            marker: Some(self.scene),
+            diverging_at: Some(1.0),
+        }
+    }
+}
+
+/// What one analysis draws, made once for its SVG files and its recording: the gain
+/// spectrum, the roots' gains per pass at their frequencies, and the chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figures {
+    pub spectrum: Vec<SpectrumPoint>,
+    /// Each root's frequency and its multiplier per pass `e^(Re s·τ_p)`.
+    pub roots: Vec<(f64, f64)>,
+    pub chart: Option<ChartFigure>,
+}
+
+impl Figures {
+    pub fn new(r: &Stability, chart: Option<&Chart>) -> Self {
+        Self {
+            spectrum: r
+                .spectrum
+                .iter()
+                .map(|p| SpectrumPoint {
+                    frequency_hz: p.frequency_hz,
+                    gain_per_pass: p.gain_per_pass,
+                    re: p.re,
+                    im: p.im,
+                })
+                .collect(),
+            roots: r
+                .roots
+                .iter()
+                .map(|root| (root.frequency_hz, (root.re * r.workpiece_delay_s).exp()))
+                .collect(),
+            chart: chart.map(ChartFigure::new),
+        }
+    }
+}
+
 /// The unit circle, for the Nyquist plot.
 fn unit_circle() -> Vec<(f64, f64)> {
     (0..=360)
@@ -21,7 +116,7 @@ fn unit_circle() -> Vec<(f64, f64)> {
 }
 
 /// P(iω) against the unit circle, with equal axes.
-fn nyquist<'a>(title: &'a str, spectrum: &[crate::analysis::stability::GainPoint]) -> Plot<'a> {
+fn nyquist<'a>(title: &'a str, spectrum: &[SpectrumPoint]) -> Plot<'a> {
     Plot {
         title,
         x_label: "Re P",
@@ -198,8 +293,9 @@ pub fn write_stability(
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
     write(out, "stability.md", &summary_markdown(r, chart, twins))?;
+    let figures = Figures::new(r, chart);
     let mut csv = String::from("frequency_hz,gain_per_pass,re,im\n");
-    for p in &r.spectrum {
+    for p in &figures.spectrum {
         put!(
             csv,
             "{},{},{},{}",
@@ -210,24 +306,15 @@ pub fn write_stability(
         );
     }
     write(out, "spectrum.csv", &csv)?;
-    let markers = r
+    let markers = figures
         .roots
         .iter()
         .take(3)
-        .map(|root| {
-            (
-                root.frequency_hz,
-                format!(
-                    "root {:.1} Hz, ×{:.3}/pass",
-                    root.frequency_hz,
-                    (root.re * r.workpiece_delay_s).exp()
-                ),
-            )
-        })
+        .map(|&(f, gain)| (f, format!("root {f:.1} Hz, ×{gain:.3}/pass")))
         .collect();
     let (f0, f1) = (
-        r.spectrum.first().map_or(0.0, |p| p.frequency_hz),
-        r.spectrum.last().map_or(1.0, |p| p.frequency_hz),
+        figures.spectrum.first().map_or(0.0, |p| p.frequency_hz),
+        figures.spectrum.last().map_or(1.0, |p| p.frequency_hz),
     );
     let gain = Plot {
         title: "gain per pass |P(iω)| of the workpiece loop",
@@ -237,7 +324,7 @@ pub fn write_stability(
             Line {
                 label: "|P(iω)|",
                 color: "#1f78b4",
-                points: r
+                points: figures
                     .spectrum
                     .iter()
                     .map(|p| (p.frequency_hz, p.gain_per_pass))
@@ -258,17 +345,22 @@ pub fn write_stability(
     write(out, "gain.svg", &gain.to_svg())?;
     let nyquist = nyquist(
         "P(iω) against the unit circle (outside: the waviness grows)",
-        &r.spectrum,
+        &figures.spectrum,
     );
     write(out, "nyquist.svg", &nyquist.to_svg())?;
-    if let Some(c) = chart {
-        write_chart_files(c, out, "chart")?;
+    if let (Some(c), Some(f)) = (chart, &figures.chart) {
+        write_chart_files(c, f, out, "chart")?;
     }
     Ok(())
 }
 
-/// `<stem>.csv`, `<stem>.svg` (gain per pass) and `<stem>-build-up.svg`.
-fn write_chart_files(c: &Chart, out: &Path, stem: &str) -> std::io::Result<()> {
+/// `<stem>.csv`, `<stem>.svg` (gain per pass, `figure`) and `<stem>-build-up.svg`.
+fn write_chart_files(
+    c: &Chart,
+    figure: &ChartFigure,
+    out: &Path,
+    stem: &str,
+) -> std::io::Result<()> {
     let (xk, yk) = (c.x.parameter.key(), c.y.parameter.key());
     let mut csv =
         format!("{xk},{yk},gain_per_pass,growth_rate_per_s,chatter_frequency_hz,build_up\n");
@@ -292,19 +384,7 @@ fn write_chart_files(c: &Chart, out: &Path, stem: &str) -> std::io::Result<()> {
             .map(|row| row.iter().map(f).collect())
             .collect()
     };
-    let title_gain = format!("gain per pass ({} process)", c.mode);
-    let gain = HeatMap {
-        title: &title_gain,
-        x_label: c.x.parameter.label(),
-        y_label: c.y.parameter.label(),
-        xs: c.x.values.clone(),
-        ys: c.y.values.clone(),
-        values: rows(|p| p.gain_per_pass),
-        value_label: "gain per pass",
-        marker: Some((c.scene_x, c.scene_y)),
-        diverging_at: Some(1.0),
-    };
-    write(out, &format!("{stem}.svg"), &gain.to_svg())?;
+    write(out, &format!("{stem}.svg"), &figure.heat_map().to_svg())?;
     let build = HeatMap {
         title: "pass build-up of the exciter's waviness 1/|1 − P·e^(−iω_eτ_p)|",
         x_label: c.x.parameter.label(),
@@ -342,57 +422,9 @@ fn options_table(st: &StabilityStudy) -> String {
     md
 }
 
-pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<String> {
-    let mut md = String::new();
-    put!(md, "## Stability: the gain per pass\n");
-    put!(
-        md,
-        "Each process linearised at steady infeed at the set depth, a0 = 4.99 µm (docs/model.md §8; \
-         the run's own passes are analysed at their depths in `vibrogrind stability`): the gain per \
-         pass, the multiplier e^(σ·τ_p) of the rightmost characteristic root (for the vibratory \
-         process the Floquet root of the harmonic map), twin runs of the simulator seeded with a \
-         1 nm waviness at that root's frequency, the largest pass transfer max|P(iω)| (a picture \
-         of the loop, above the roots' multipliers), the margin k_lim/k_p (above 1: stable at \
-         any delay) and the build-up of the exciter's waviness over the passes.\n"
-    );
-    put!(
-        md,
-        "| process | gain per pass: rightmost root ×/pass (Hz) | twin runs ×/pass (Hz) | max pass transfer (Hz) | margin k_lim/k_p | f·τ_p | build-up |\n|---|---|---|---|---|---|---|"
-    );
-    let mut csv = String::from(
-        "process,gain_per_pass,chatter_frequency_hz,twin_gain_per_pass,twin_frequency_hz,max_pass_transfer,max_pass_transfer_frequency_hz,margin,exciter_cycles_per_pass,build_up\n",
-    );
-    for c in &st.cases {
-        let (a, t) = (&c.analysis, &c.twin);
-        let v = [
-            a.gain_per_pass,
-            a.chatter_frequency_hz,
-            t.gain_per_pass,
-            t.mode_frequency_hz,
-            a.max_pass_transfer.value,
-            a.max_pass_transfer.frequency_hz,
-            a.margin.unwrap_or(f64::INFINITY),
-            a.exciter_cycles_per_pass,
-            a.build_up,
-        ];
-        put!(
-            md,
-            "| {} | {:.5} ({:.3}) | {:.5} ({:.3}) | {:.5} ({:.2}) | {:.4} | {:.2} | {:.3} |",
-            c.name,
-            v[0],
-            v[1],
-            v[2],
-            v[3],
-            v[4],
-            v[5],
-            v[6],
-            v[7],
-            v[8]
-        );
-        let fields: Vec<String> = v.iter().map(f64::to_string).collect();
-        put!(csv, "{},{}", c.name, fields.join(","));
-    }
-    write(out, "stability.csv", &csv)?;
+/// The gain spectra of the paper's and the what-if's conventional processes, and the
+/// paper's Nyquist plot.
+fn gain_figures(st: &StabilityStudy, out: &Path) -> std::io::Result<()> {
     let spectrum = |c: &StabilityCase| -> Vec<(f64, f64)> {
         c.analysis
             .spectrum
@@ -436,10 +468,68 @@ pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<
     if let Some(c) = st.cases.first() {
         let nyquist = nyquist(
             "P(iω) of the paper's conventional process against the unit circle",
-            &c.analysis.spectrum,
+            &Figures::new(&c.analysis, None).spectrum,
         );
         write(out, "stability-nyquist.svg", &nyquist.to_svg())?;
     }
+    Ok(())
+}
+
+pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<String> {
+    let mut md = String::new();
+    put!(md, "## Stability: the gain per pass\n");
+    put!(
+        md,
+        "Each process linearised at steady infeed at the set depth, a0 = {:.2} µm (docs/model.md §8; \
+         the run's own passes are analysed at their depths in `vibrogrind stability`): the gain per \
+         pass, the multiplier e^(σ·τ_p) of the rightmost characteristic root (for the vibratory \
+         process the Floquet root of the harmonic map), twin runs of the simulator seeded with a \
+         1 nm waviness at that root's frequency, the largest pass transfer max|P(iω)| (a picture \
+         of the loop, above the roots' multipliers), the margin k_lim/k_p (above 1: stable at \
+         any delay) and the build-up of the exciter's waviness over the passes.\n",
+        st.cases
+            .first()
+            .map_or(f64::NAN, |c| c.analysis.operating_depth_um)
+    );
+    put!(
+        md,
+        "| process | gain per pass: rightmost root ×/pass (Hz) | twin runs ×/pass (Hz) | max pass transfer (Hz) | margin k_lim/k_p | f·τ_p | build-up |\n|---|---|---|---|---|---|---|"
+    );
+    let mut csv = String::from(
+        "process,gain_per_pass,chatter_frequency_hz,twin_gain_per_pass,twin_frequency_hz,max_pass_transfer,max_pass_transfer_frequency_hz,margin,exciter_cycles_per_pass,build_up\n",
+    );
+    for c in &st.cases {
+        let (a, t) = (&c.analysis, &c.twin);
+        let v = [
+            a.gain_per_pass,
+            a.chatter_frequency_hz,
+            t.gain_per_pass,
+            t.mode_frequency_hz,
+            a.max_pass_transfer.value,
+            a.max_pass_transfer.frequency_hz,
+            a.margin.unwrap_or(f64::INFINITY),
+            a.exciter_cycles_per_pass,
+            a.build_up,
+        ];
+        put!(
+            md,
+            "| {} | {:.5} ({:.3}) | {:.5} ({:.3}) | {:.5} ({:.2}) | {:.4} | {:.2} | {:.3} |",
+            c.name,
+            v[0],
+            v[1],
+            v[2],
+            v[3],
+            v[4],
+            v[5],
+            v[6],
+            v[7],
+            v[8]
+        );
+        let fields: Vec<String> = v.iter().map(f64::to_string).collect();
+        put!(csv, "{},{}", c.name, fields.join(","));
+    }
+    write(out, "stability.csv", &csv)?;
+    gain_figures(st, out)?;
     put!(
         md,
         "\n![gain per pass](stability-gain.svg)\n\n![Nyquist](stability-nyquist.svg)\n"
@@ -456,7 +546,7 @@ pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<
             "over work speed × exciter amplitude at 140 Hz",
         ),
     ] {
-        write_chart_files(c, out, name)?;
+        write_chart_files(c, &ChartFigure::new(c), out, name)?;
         put!(
             md,
             "Gain per pass of the vibratory process {what}; the circle marks the paper's setting ({} points, {:.1} s):\n\n![{name}]({name}.svg)\n",

@@ -77,7 +77,9 @@ fn header(title: &str) -> String {
 }
 
 impl Plot<'_> {
-    pub fn to_svg(&self) -> String {
+    /// The axes' ranges: the data's, padded in y, and widened to the plot area's
+    /// proportions for equal axes (y in log10 for a log scale).
+    fn bounds(&self) -> (f64, f64, f64, f64) {
         let all: Vec<(f64, f64)> = self
             .lines
             .iter()
@@ -112,6 +114,12 @@ impl Plot<'_> {
                 (x0, x1) = (mid - half, mid + half);
             }
         }
+        (x0, x1, y0, y1)
+    }
+
+    pub fn to_svg(&self) -> String {
+        let fy = |y: f64| if self.log_y { y.log10() } else { y };
+        let (x0, x1, y0, y1) = self.bounds();
         let px = |x: f64| LEFT + (x - x0) / (x1 - x0) * (W - LEFT - RIGHT);
         let py = |y: f64| H - BOTTOM - (fy(y) - y0) / (y1 - y0) * (H - TOP - BOTTOM);
         let mut s = header(self.title);
@@ -287,9 +295,49 @@ impl HeatMap<'_> {
         }
     }
 
+    /// The colour bar at `bx`, with the value's name above it and the values at its
+    /// ends (and at the middle of a diverging scale).
+    fn colour_bar(&self, s: &mut String, bx: f64, (lo, hi): (f64, f64)) {
+        let bh = H - TOP - BOTTOM;
+        let span = if hi > lo { hi - lo } else { 1.0 };
+        put!(
+            *s,
+            "<text x=\"{bx}\" y=\"{}\" font-size=\"11\">{}</text>",
+            TOP - 6.0,
+            escape(self.value_label)
+        );
+        let steps = 40u32;
+        for k in 0..steps {
+            let v = lo + span * (f64::from(k) + 0.5) / f64::from(steps);
+            let ([r, g, b], _) = self.cell_rgb(v, (lo, hi));
+            put!(
+                *s,
+                "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.2}\" fill=\"rgb({r},{g},{b})\"/>",
+                TOP + bh * (1.0 - f64::from(k + 1) / f64::from(steps)),
+                bh / f64::from(steps) + 0.3
+            );
+        }
+        for (v, y) in [(hi, TOP + 4.0), (lo, TOP + bh)] {
+            put!(
+                *s,
+                "<text x=\"{}\" y=\"{y:.1}\" font-size=\"11\">{}</text>",
+                bx + 18.0,
+                fmt_tick(v)
+            );
+        }
+        if let Some(mid) = self.diverging_at.filter(|m| *m > lo && *m < hi) {
+            put!(
+                *s,
+                "<text x=\"{}\" y=\"{:.1}\" font-size=\"11\">{}</text>",
+                bx + 18.0,
+                TOP + bh * (1.0 - (mid - lo) / span) + 4.0,
+                fmt_tick(mid)
+            );
+        }
+    }
+
     pub fn to_svg(&self) -> String {
         let (lo, hi) = self.range();
-        let span = if hi > lo { hi - lo } else { 1.0 };
         let (nx, ny) = (self.xs.len().max(1), self.ys.len().max(1));
         let cw = (W - LEFT - RIGHT - 90.0) / nx as f64;
         let ch = (H - TOP - BOTTOM) / ny as f64;
@@ -385,42 +433,7 @@ impl HeatMap<'_> {
             (TOP + H - BOTTOM) / 2.0,
             escape(self.y_label)
         );
-        // The colour bar, with the value's name above it.
-        let (bx, bh) = (LEFT + nx as f64 * cw + 30.0, H - TOP - BOTTOM);
-        put!(
-            s,
-            "<text x=\"{bx}\" y=\"{}\" font-size=\"11\">{}</text>",
-            TOP - 6.0,
-            escape(self.value_label)
-        );
-        let steps = 40u32;
-        for k in 0..steps {
-            let v = lo + span * (f64::from(k) + 0.5) / f64::from(steps);
-            let ([r, g, b], _) = self.cell_rgb(v, (lo, hi));
-            put!(
-                s,
-                "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.2}\" fill=\"rgb({r},{g},{b})\"/>",
-                TOP + bh * (1.0 - f64::from(k + 1) / f64::from(steps)),
-                bh / f64::from(steps) + 0.3
-            );
-        }
-        for (v, y) in [(hi, TOP + 4.0), (lo, TOP + bh)] {
-            put!(
-                s,
-                "<text x=\"{}\" y=\"{y:.1}\" font-size=\"11\">{}</text>",
-                bx + 18.0,
-                fmt_tick(v)
-            );
-        }
-        if let Some(mid) = self.diverging_at.filter(|m| *m > lo && *m < hi) {
-            put!(
-                s,
-                "<text x=\"{}\" y=\"{:.1}\" font-size=\"11\">{}</text>",
-                bx + 18.0,
-                TOP + bh * (1.0 - (mid - lo) / span) + 4.0,
-                fmt_tick(mid)
-            );
-        }
+        self.colour_bar(&mut s, LEFT + nx as f64 * cw + 30.0, (lo, hi));
         s.push_str("</svg>\n");
         s
     }

@@ -1,272 +1,429 @@
-//! Changes to a running simulation: the typed controls (edits of the scene's
-//! parameters), the ranges they may take, and the timed `[[events]]` of a scene.
+//! Changes to a running simulation, each defined once: the table of [`CONTROLS`]
+//! (`controls!` below) gives every control its variant of [`Control`], its field of a
+//! scene's `[[events]]` ([`Event`]) and of [`ControlState`], its label, unit, scene
+//! key and limit, its keys and step on the control panel, its plot in the recording,
+//! its wording in the events, and its effect on the scene. The panel, the viewer, the
+//! events and the stability charts read this table; adding a control is one row.
 
 use serde::{Deserialize, Serialize};
 
 use super::{Mode, Scene, limits};
 
-/// One change of the process. Live controls and scene events are the same thing.
-/// Serialised with the scene's key names (`{"exciter_frequency_hz": 140.0}`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Control {
-    /// On: vibratory mode (table on its guideways, exciter running); off: conventional.
-    Vibration(bool),
-    ExciterFrequencyHz(f64),
-    /// Target displacement amplitude of the oscillating table.
-    ExciterAmplitudeUm(f64),
-    /// Set depth of the grinding passes, from now on.
-    DepthOfCutMm(f64),
-    /// Table feed; a real grinder changes it at a table reversal, so it takes effect
-    /// at the next pass start.
-    FeedMPerMin(f64),
-    WheelSpeedMPerS(f64),
+/// What a control is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// An on/off switch, toggled by `key`, with the words for each state.
+    Switch {
+        key: char,
+        on: &'static str,
+        off: &'static str,
+    },
+    /// A number in `unit` that must lie in the limit of `scene_key` (and be positive
+    /// if `positive`), stepped by `step` with the panel's keys (lower, raise); one
+    /// that `waits_for_next_pass` takes effect at the next pass start, as a real
+    /// grinder's feed changes at a table reversal.
+    Number {
+        unit: &'static str,
+        scene_key: &'static str,
+        keys: (char, char),
+        step: f64,
+        positive: bool,
+        waits_for_next_pass: bool,
+    },
 }
 
-/// What a numeric control is: its name for people, its unit, the scene key whose
-/// range (`scene::limits`) it may take, and how the control panel steps it. One row
-/// per numeric control; the checks, the descriptions and the panel's keys all read
-/// this table.
+/// How a control is plotted in the recording (as steps): its entity under
+/// `controls/`, its legend with the unit shown, and the factor from its unit to that.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plot {
+    pub entity: &'static str,
+    pub legend: &'static str,
+    pub factor: f64,
+}
+
+/// One row of the table of controls.
 #[derive(Debug, Clone, Copy)]
-pub struct Parameter {
+pub struct ControlRow {
+    /// Its field in a scene's events and in [`ControlState`].
+    pub name: &'static str,
+    /// Its name for people.
     pub label: &'static str,
-    pub unit: &'static str,
-    /// The scene key it sets, whose limit it obeys.
-    pub scene_key: &'static str,
-    /// Said after the value when the change waits (the feed, until the next pass).
-    pub note: &'static str,
-    /// The panel's keys that lower and raise it, and by how much.
-    pub keys: (char, char),
-    pub step: f64,
-    /// The control that sets it to a value.
+    pub kind: Kind,
+    pub plot: Plot,
+    /// The control that sets it to a value (a switch: on from 0.5).
     pub set: fn(f64) -> Control,
-    /// Its value in a state.
+    /// Its value in a state (a switch: 1 on, 0 off).
     pub get: fn(&ControlState) -> f64,
 }
 
-/// The numeric controls.
-pub const PARAMETERS: [Parameter; 5] = [
-    Parameter {
-        label: "vibration frequency",
-        unit: "Hz",
-        scene_key: "exciter.frequency_hz",
-        note: "",
-        keys: ('f', 'F'),
-        step: 10.0,
-        set: Control::ExciterFrequencyHz,
-        get: |s| s.exciter_frequency_hz,
-    },
-    Parameter {
-        label: "vibration amplitude",
-        unit: "µm",
-        scene_key: "exciter.displacement_amplitude_um",
-        note: "",
-        keys: ('a', 'A'),
-        step: 1.0,
-        set: Control::ExciterAmplitudeUm,
-        get: |s| s.exciter_amplitude_um,
-    },
-    Parameter {
-        label: "depth of cut",
-        unit: "mm",
-        scene_key: "process.depth_of_cut_mm",
-        note: "",
-        keys: ('d', 'D'),
-        step: 0.001,
-        set: Control::DepthOfCutMm,
-        get: |s| s.depth_of_cut_mm,
-    },
-    Parameter {
-        label: "table feed",
-        unit: "m/min",
-        scene_key: "process.feed_m_per_min",
-        note: " (from the next pass)",
-        keys: ('e', 'E'),
-        step: 1.0,
-        set: Control::FeedMPerMin,
-        get: |s| s.feed_m_per_min,
-    },
-    Parameter {
-        label: "wheel speed",
-        unit: "m/s",
-        scene_key: "wheel.speed_m_per_s",
-        note: "",
-        keys: ('w', 'W'),
-        step: 1.0,
-        set: Control::WheelSpeedMPerS,
-        get: |s| s.wheel_speed_m_per_s,
-    },
-];
+impl ControlRow {
+    /// The row of the control that sets `name`.
+    pub fn named(name: &str) -> Option<&'static ControlRow> {
+        CONTROLS.iter().find(|r| r.name == name)
+    }
 
-fn within(p: &Parameter, v: f64) -> Result<(), String> {
-    let limit =
-        limits::limit(p.scene_key).ok_or_else(|| format!("{} has no limit", p.scene_key))?;
-    if !limit.contains(v) {
-        return Err(format!(
-            "{} {} {} is outside {} ({})",
-            p.label,
-            limits::shown(v),
-            p.unit,
-            limit.describe(),
-            limit.reason
-        ));
+    /// Its value in `state` as people read it: "on", "140 Hz".
+    pub fn shown(&self, state: &ControlState) -> String {
+        let v = (self.get)(state);
+        match self.kind {
+            Kind::Switch { .. } => (if v >= 0.5 { "on" } else { "off" }).into(),
+            Kind::Number { unit, .. } => format!("{} {unit}", limits::shown(v)),
+        }
     }
-    // A control changes a running, grinding process: its wheel must turn.
-    if p.scene_key == "wheel.speed_m_per_s" && v <= 0.0 {
-        return Err(format!(
-            "{} must be > 0 while grinding, got {} {}",
-            p.label,
-            limits::shown(v),
-            p.unit
-        ));
+
+    /// What its keys do, for the panel's help: "v vibration on/off",
+    /// "f/F vibration frequency -/+10 Hz".
+    pub fn help(&self) -> String {
+        match self.kind {
+            Kind::Switch { key, .. } => format!("{key} {} on/off", self.label),
+            Kind::Number {
+                keys: (lower, raise),
+                step,
+                unit,
+                ..
+            } => format!(
+                "{lower}/{raise} {} -/+{} {unit}",
+                self.label,
+                limits::shown(step)
+            ),
+        }
     }
-    Ok(())
+
+    /// The change a panel key asks for in `state`, if the key is this control's.
+    pub fn on_key(&self, key: char, state: &ControlState) -> Option<Control> {
+        let v = (self.get)(state);
+        match self.kind {
+            Kind::Switch { key: k, .. } if k == key => Some((self.set)(1.0 - v)),
+            Kind::Number {
+                keys: (lower, raise),
+                step,
+                ..
+            } if key == lower || key == raise => {
+                Some((self.set)(if key == raise { v + step } else { v - step }))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A control's value: a number or a switch, as a number where one is needed.
+trait Value: Copy {
+    fn from_f64(v: f64) -> Self;
+    fn to_f64(self) -> f64;
+}
+
+impl Value for f64 {
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+impl Value for bool {
+    fn from_f64(v: f64) -> Self {
+        v >= 0.5
+    }
+    fn to_f64(self) -> f64 {
+        f64::from(u8::from(self))
+    }
+}
+
+/// Defines the controls from their rows: the [`Control`] variants (serialised by
+/// their field names, `{"exciter_frequency_hz": 140.0}`), the [`Event`] fields, the
+/// [`ControlState`] fields, the table [`CONTROLS`] and what reads a row's value from
+/// a scene or writes it into one.
+macro_rules! controls {
+    ($(
+        $(#[doc = $doc:literal])*
+        $variant:ident($ty:ty) => $field:ident {
+            label: $label:literal,
+            kind: $kind:expr,
+            plot: ($entity:literal, $legend:literal, $factor:expr),
+            of: |$gs:ident, $gm:ident| $get:expr,
+            apply: |$ss:ident, $sm:ident, $sv:ident| $set:expr $(,)?
+        }
+    ),* $(,)?) => {
+        /// One change of the process. Live controls and scene events are the same
+        /// thing.
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        pub enum Control {
+            $($(#[doc = $doc])* $variant($ty),)*
+        }
+
+        /// A timed change in a scene file:
+        ///
+        /// ```toml
+        /// [[events]]
+        /// t_s = 0.5
+        /// vibration = true
+        /// ```
+        ///
+        /// It applies at the first step boundary at or after `t_s`.
+        #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct Event {
+            pub t_s: f64,
+            $(
+                $(#[doc = $doc])*
+                #[serde(default, skip_serializing_if = "Option::is_none")]
+                pub $field: Option<$ty>,
+            )*
+        }
+
+        /// The values the controls act on, as plotted in the recording.
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+        pub struct ControlState {
+            $($(#[doc = $doc])* pub $field: $ty,)*
+        }
+
+        /// Every control, in the order of the panel and the plots.
+        pub const CONTROLS: &[ControlRow] = &[$(
+            ControlRow {
+                name: stringify!($field),
+                label: $label,
+                kind: $kind,
+                plot: Plot { entity: $entity, legend: $legend, factor: $factor },
+                set: |v| Control::$variant(<$ty as Value>::from_f64(v)),
+                get: |s| s.$field.to_f64(),
+            },
+        )*];
+
+        impl Control {
+            /// The field it sets.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $(Control::$variant(_) => stringify!($field),)*
+                }
+            }
+
+            /// Its value (a switch: 1 on, 0 off).
+            pub fn value(&self) -> f64 {
+                match *self {
+                    $(Control::$variant(v) => v.to_f64(),)*
+                }
+            }
+
+            /// Writes the change into the scene and mode a run is using.
+            pub fn apply(&self, scene: &mut Scene, mode: &mut Mode) {
+                match *self {
+                    $(Control::$variant(v) => {
+                        let ($ss, $sm, $sv) = (scene, mode, v);
+                        $set;
+                    })*
+                }
+            }
+        }
+
+        impl Event {
+            /// The controls this event applies, in the table's order.
+            pub fn controls(&self) -> Vec<Control> {
+                let mut c = Vec::new();
+                $(c.extend(self.$field.map(Control::$variant));)*
+                c
+            }
+
+            /// The event that applies `control` at `t_s`.
+            pub fn from_control(t_s: f64, control: Control) -> Self {
+                let mut e = Event { t_s, ..Event::default() };
+                match control {
+                    $(Control::$variant(v) => e.$field = Some(v),)*
+                }
+                e
+            }
+        }
+
+        impl ControlState {
+            /// The state once `control` is applied (what a panel shows before the
+            /// next report).
+            pub fn with(mut self, control: Control) -> Self {
+                match control {
+                    $(Control::$variant(v) => self.$field = v,)*
+                }
+                self
+            }
+
+            /// The values in force in a run of `scene` on `mode`'s machine.
+            pub fn of(scene: &Scene, mode: Mode) -> Self {
+                Self {
+                    $($field: { let ($gs, $gm) = (scene, mode); $get },)*
+                }
+            }
+        }
+    };
+}
+
+controls! {
+    /// On: vibratory mode (table on its guideways, exciter running); off:
+    /// conventional.
+    Vibration(bool) => vibration {
+        label: "vibration",
+        kind: Kind::Switch {
+            key: 'v',
+            on: "vibration on (vibratory mode)",
+            off: "vibration off (conventional mode)",
+        },
+        plot: ("vibration", "vibration on (1) / off (0)", 1.0),
+        of: |_scene, mode| mode == Mode::Vibratory,
+        apply: |_scene, mode, on| *mode = if on { Mode::Vibratory } else { Mode::Conventional },
+    },
+    /// The exciter's frequency (Hz).
+    ExciterFrequencyHz(f64) => exciter_frequency_hz {
+        label: "vibration frequency",
+        kind: Kind::Number {
+            unit: "Hz",
+            scene_key: "exciter.frequency_hz",
+            keys: ('f', 'F'),
+            step: 10.0,
+            positive: false,
+            waits_for_next_pass: false,
+        },
+        plot: ("exciter_frequency", "vibration frequency (Hz)", 1.0),
+        of: |scene, _mode| scene.exciter.frequency_hz,
+        apply: |scene, _mode, v| scene.exciter.frequency_hz = v,
+    },
+    /// Target displacement amplitude of the oscillating table (µm).
+    ExciterAmplitudeUm(f64) => exciter_amplitude_um {
+        label: "vibration amplitude",
+        kind: Kind::Number {
+            unit: "µm",
+            scene_key: "exciter.displacement_amplitude_um",
+            keys: ('a', 'A'),
+            step: 1.0,
+            positive: false,
+            waits_for_next_pass: false,
+        },
+        plot: ("exciter_amplitude", "vibration amplitude (µm)", 1.0),
+        of: |scene, _mode| scene.exciter.displacement_amplitude_um.unwrap_or(f64::NAN),
+        apply: |scene, _mode, v| {
+            scene.exciter.displacement_amplitude_um = Some(v);
+            scene.exciter.force_amplitude_n = None;
+        },
+    },
+    /// Set depth of the grinding passes, from now on (mm).
+    DepthOfCutMm(f64) => depth_of_cut_mm {
+        label: "depth of cut",
+        kind: Kind::Number {
+            unit: "mm",
+            scene_key: "process.depth_of_cut_mm",
+            keys: ('d', 'D'),
+            step: 0.001,
+            positive: false,
+            waits_for_next_pass: false,
+        },
+        plot: ("depth_of_cut", "set depth of cut (µm)", 1e3),
+        of: |scene, _mode| scene.process.depth_of_cut_mm,
+        apply: |scene, _mode, v| scene.process.depth_of_cut_mm = v,
+    },
+    /// Table feed (m/min); a real grinder changes it at a table reversal, so it
+    /// takes effect at the next pass start.
+    FeedMPerMin(f64) => feed_m_per_min {
+        label: "table feed",
+        kind: Kind::Number {
+            unit: "m/min",
+            scene_key: "process.feed_m_per_min",
+            keys: ('e', 'E'),
+            step: 1.0,
+            positive: false,
+            waits_for_next_pass: true,
+        },
+        plot: ("feed", "table feed (m/min)", 1.0),
+        of: |scene, _mode| scene.process.feed_m_per_min,
+        apply: |scene, _mode, v| scene.process.feed_m_per_min = v,
+    },
+    /// The wheel's surface speed (m/s); it must turn while grinding.
+    WheelSpeedMPerS(f64) => wheel_speed_m_per_s {
+        label: "wheel speed",
+        kind: Kind::Number {
+            unit: "m/s",
+            scene_key: "wheel.speed_m_per_s",
+            keys: ('w', 'W'),
+            step: 1.0,
+            positive: true,
+            waits_for_next_pass: false,
+        },
+        plot: ("wheel_speed", "wheel speed (m/s)", 1.0),
+        of: |scene, _mode| scene.wheel.speed_m_per_s,
+        apply: |scene, _mode, v| scene.wheel.speed_m_per_s = v,
+    },
 }
 
 impl Control {
-    /// The numeric parameter this control sets, and its value (none for the
-    /// vibration switch).
-    pub fn parameter(&self) -> Option<(&'static Parameter, f64)> {
-        let (row, v) = match *self {
-            Control::Vibration(_) => return None,
-            Control::ExciterFrequencyHz(v) => (0, v),
-            Control::ExciterAmplitudeUm(v) => (1, v),
-            Control::DepthOfCutMm(v) => (2, v),
-            Control::FeedMPerMin(v) => (3, v),
-            Control::WheelSpeedMPerS(v) => (4, v),
-        };
-        Some((&PARAMETERS[row], v))
+    /// Its row in [`CONTROLS`].
+    pub fn row(&self) -> &'static ControlRow {
+        let name = self.name();
+        CONTROLS
+            .iter()
+            .find(|r| r.name == name)
+            .unwrap_or(&CONTROLS[0])
     }
 
     /// Refuses a value outside its range, with a message for the user.
     pub fn check(&self) -> Result<(), String> {
-        self.parameter().map_or(Ok(()), |(p, v)| within(p, v))
-    }
-
-    /// Writes the change into the scene and mode a run is using.
-    pub fn apply(&self, scene: &mut Scene, mode: &mut Mode) {
-        match *self {
-            Control::Vibration(on) => {
-                *mode = if on {
-                    Mode::Vibratory
-                } else {
-                    Mode::Conventional
-                };
-            }
-            Control::ExciterFrequencyHz(v) => scene.exciter.frequency_hz = v,
-            Control::ExciterAmplitudeUm(v) => {
-                scene.exciter.displacement_amplitude_um = Some(v);
-                scene.exciter.force_amplitude_n = None;
-            }
-            Control::DepthOfCutMm(v) => scene.process.depth_of_cut_mm = v,
-            Control::FeedMPerMin(v) => scene.process.feed_m_per_min = v,
-            Control::WheelSpeedMPerS(v) => scene.wheel.speed_m_per_s = v,
-        }
-    }
-
-    pub fn describe(&self) -> String {
-        match (self, self.parameter()) {
-            (_, Some((p, v))) => {
-                format!("{} {} {}{}", p.label, limits::shown(v), p.unit, p.note)
-            }
-            (Control::Vibration(true), None) => "vibration on (vibratory mode)".into(),
-            (_, None) => "vibration off (conventional mode)".into(),
-        }
-    }
-}
-
-/// A timed change in a scene file:
-///
-/// ```toml
-/// [[events]]
-/// t_s = 0.5
-/// vibration = true
-/// ```
-///
-/// It applies at the first step boundary at or after `t_s`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Event {
-    pub t_s: f64,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub vibration: Option<bool>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub exciter_frequency_hz: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub exciter_amplitude_um: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub depth_of_cut_mm: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub feed_m_per_min: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wheel_speed_m_per_s: Option<f64>,
-}
-
-impl Event {
-    /// The controls this event applies, in a fixed order.
-    pub fn controls(&self) -> Vec<Control> {
-        let mut c = Vec::new();
-        c.extend(self.vibration.map(Control::Vibration));
-        c.extend(self.exciter_frequency_hz.map(Control::ExciterFrequencyHz));
-        c.extend(self.exciter_amplitude_um.map(Control::ExciterAmplitudeUm));
-        c.extend(self.depth_of_cut_mm.map(Control::DepthOfCutMm));
-        c.extend(self.feed_m_per_min.map(Control::FeedMPerMin));
-        c.extend(self.wheel_speed_m_per_s.map(Control::WheelSpeedMPerS));
-        c
-    }
-
-    /// The event that applies `control` at `t_s`.
-    pub fn from_control(t_s: f64, control: Control) -> Self {
-        let mut e = Event {
-            t_s,
-            ..Event::default()
+        let row = self.row();
+        let Kind::Number {
+            unit,
+            scene_key,
+            positive,
+            ..
+        } = row.kind
+        else {
+            return Ok(());
         };
-        match control {
-            Control::Vibration(v) => e.vibration = Some(v),
-            Control::ExciterFrequencyHz(v) => e.exciter_frequency_hz = Some(v),
-            Control::ExciterAmplitudeUm(v) => e.exciter_amplitude_um = Some(v),
-            Control::DepthOfCutMm(v) => e.depth_of_cut_mm = Some(v),
-            Control::FeedMPerMin(v) => e.feed_m_per_min = Some(v),
-            Control::WheelSpeedMPerS(v) => e.wheel_speed_m_per_s = Some(v),
+        let v = self.value();
+        let limit = limits::limit(scene_key).ok_or_else(|| format!("{scene_key} has no limit"))?;
+        if !limit.contains(v) {
+            return Err(format!(
+                "{} {} {unit} is outside {} ({})",
+                row.label,
+                limits::shown(v),
+                limit.describe(),
+                limit.reason
+            ));
         }
-        e
-    }
-}
-
-/// The values the controls act on, as plotted in the recording.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct ControlState {
-    pub vibration: bool,
-    pub exciter_frequency_hz: f64,
-    pub exciter_amplitude_um: f64,
-    pub depth_of_cut_mm: f64,
-    pub feed_m_per_min: f64,
-    pub wheel_speed_m_per_s: f64,
-}
-
-impl ControlState {
-    /// The state once `control` is applied (what a panel shows before the next report).
-    pub fn with(mut self, control: Control) -> Self {
-        match control {
-            Control::Vibration(v) => self.vibration = v,
-            Control::ExciterFrequencyHz(v) => self.exciter_frequency_hz = v,
-            Control::ExciterAmplitudeUm(v) => self.exciter_amplitude_um = v,
-            Control::DepthOfCutMm(v) => self.depth_of_cut_mm = v,
-            Control::FeedMPerMin(v) => self.feed_m_per_min = v,
-            Control::WheelSpeedMPerS(v) => self.wheel_speed_m_per_s = v,
+        // A control changes a running, grinding process: some must stay positive.
+        if positive && v <= 0.0 {
+            return Err(format!(
+                "{} must be > 0 while grinding, got {} {unit}",
+                row.label,
+                limits::shown(v)
+            ));
         }
-        self
+        Ok(())
     }
 
-    pub fn of(scene: &Scene, mode: Mode) -> Self {
-        Self {
-            vibration: mode == Mode::Vibratory,
-            exciter_frequency_hz: scene.exciter.frequency_hz,
-            exciter_amplitude_um: scene.exciter.displacement_amplitude_um.unwrap_or(f64::NAN),
-            depth_of_cut_mm: scene.process.depth_of_cut_mm,
-            feed_m_per_min: scene.process.feed_m_per_min,
-            wheel_speed_m_per_s: scene.wheel.speed_m_per_s,
+    /// The change in words, as the events and the panel give it.
+    pub fn describe(&self) -> String {
+        match self.row().kind {
+            Kind::Switch { on, off, .. } => (if self.value() >= 0.5 { on } else { off }).into(),
+            Kind::Number {
+                unit,
+                waits_for_next_pass,
+                ..
+            } => format!(
+                "{} {} {unit}{}",
+                self.row().label,
+                limits::shown(self.value()),
+                if waits_for_next_pass {
+                    " (from the next pass)"
+                } else {
+                    ""
+                }
+            ),
         }
+    }
+
+    /// Whether it takes effect at the next pass start only.
+    pub fn waits_for_next_pass(&self) -> bool {
+        matches!(
+            self.row().kind,
+            Kind::Number {
+                waits_for_next_pass: true,
+                ..
+            }
+        )
     }
 }
 
@@ -333,23 +490,59 @@ mod tests {
     use super::*;
 
     #[test]
-    fn each_parameter_row_is_the_one_its_control_names() {
-        for (row, p) in PARAMETERS.iter().enumerate() {
-            let control = (p.set)(1.5);
-            let (named, v) = control.parameter().unwrap();
-            assert!(std::ptr::eq(named, &PARAMETERS[row]), "{}", p.label);
-            assert_eq!(v, 1.5);
+    fn every_row_is_one_control_throughout() {
+        for row in CONTROLS {
+            let control = (row.set)(1.5);
+            assert_eq!(control.row().name, row.name);
+            let v = control.value();
+            assert!(
+                v == 1.5 || matches!(row.kind, Kind::Switch { .. }),
+                "{}",
+                row.name
+            );
             let state = ControlState::default().with(control);
-            assert_eq!((p.get)(&state), 1.5, "{}", p.label);
+            assert_eq!((row.get)(&state), v, "{}", row.name);
+            assert_eq!(Event::from_control(0.1, control).controls(), vec![control]);
+            // Serialised by its field's name, as in a scene's events.
+            let json = serde_json::to_value(control).unwrap();
+            assert!(json.get(row.name).is_some(), "{json}");
         }
-        let keys: Vec<char> = PARAMETERS
+        let keys: Vec<char> = CONTROLS
             .iter()
-            .flat_map(|p| [p.keys.0, p.keys.1])
+            .flat_map(|r| match r.kind {
+                Kind::Switch { key, .. } => vec![key],
+                Kind::Number { keys, .. } => vec![keys.0, keys.1],
+            })
             .collect();
         let mut unique = keys.clone();
         unique.sort_unstable();
         unique.dedup();
         assert_eq!(unique.len(), keys.len(), "panel keys collide: {keys:?}");
-        assert!(!keys.contains(&'v'), "'v' is the vibration switch");
+    }
+
+    #[test]
+    fn a_panel_key_steps_its_control() {
+        let state = ControlState {
+            exciter_frequency_hz: 140.0,
+            ..ControlState::default()
+        };
+        let found: Vec<Control> = CONTROLS
+            .iter()
+            .filter_map(|r| r.on_key('F', &state))
+            .collect();
+        assert_eq!(found, vec![Control::ExciterFrequencyHz(150.0)]);
+        let on: Vec<Control> = CONTROLS
+            .iter()
+            .filter_map(|r| r.on_key('v', &state))
+            .collect();
+        assert_eq!(on, vec![Control::Vibration(true)]);
+        assert_eq!(
+            Control::Vibration(false).describe(),
+            "vibration off (conventional mode)"
+        );
+        assert_eq!(
+            Control::FeedMPerMin(5.0).describe(),
+            "table feed 5 m/min (from the next pass)"
+        );
     }
 }

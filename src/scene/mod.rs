@@ -3,14 +3,18 @@
 //! Every key carries its unit in its name. A scene must give every key, either
 //! itself or through the file it `extends`; there are no hidden defaults in code, so
 //! the shipped `scenes/paper-conventional.toml` is the one place where the paper's
-//! values and our additions live. Errors name the file, the line and the key.
+//! values and our additions live. The only optional keys are those that choose
+//! between alternatives or add to a run: `process.overrun_mm` (with a reciprocating
+//! table), one of `exciter.force_amplitude_n` and `exciter.displacement_amplitude_um`,
+//! `solver.preset`, and the `[[events]]` and `[[captions]]`. Errors name the file,
+//! the line and the key.
 
 pub mod catalogue;
 mod control;
 pub mod limits;
 mod validate;
 
-pub use control::{Control, ControlState, Event, PARAMETERS, Parameter, recorded_scene};
+pub use control::{CONTROLS, Control, ControlRow, ControlState, Event, Kind, Plot, recorded_scene};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -97,7 +101,6 @@ pub struct Spindle {
     /// Their form: the paper's forces at the wheel from the wheel-centre velocities
     /// (`paper`), or the moments of a rigid rotor on the tilt rates only
     /// (`rigid_rotor`; docs/model.md §9.3).
-    #[serde(default)]
     pub gyroscopic_form: GyroscopicForm,
 }
 
@@ -144,7 +147,6 @@ pub struct Contact {
     /// How the wheel meets the surface left one pass back: at the contact point only
     /// (`none`, the paper), or averaged over the geometric contact length
     /// l_c = √(a·d_s) (`uniform`; docs/model.md §9.1).
-    #[serde(default)]
     pub filter: ContactFilter,
 }
 
@@ -252,12 +254,10 @@ pub struct Process {
     pub wheel_regeneration: bool,
     /// The surface met one pass back at the same time in the pass (`time`, the
     /// paper), or at the same place on the workpiece (`position`; docs/model.md §9.4).
-    #[serde(default)]
     pub surface: SurfaceIndex,
     /// One way without a gap (`continuous`, the paper), or a reciprocating table
     /// that runs past each end of the workpiece by `overrun_mm` and reverses there
     /// (`reciprocating`; docs/model.md §9.5).
-    #[serde(default)]
     pub passes: PassPattern,
     /// How far the table runs past each end of the workpiece before it stands still
     /// and reverses; read with `passes = "reciprocating"` only.
@@ -280,7 +280,6 @@ pub struct Exciter {
     /// The exciter, mounted on the grinder table, pushes it back with −F_w2
     /// (momentum conserved); the paper's eq. (1) has no such term (false;
     /// docs/model.md §9.2).
-    #[serde(default)]
     pub reaction_on_table: bool,
 }
 
@@ -363,8 +362,9 @@ pub struct Caption {
 }
 
 /// The figures a caption may quote, and what each is. Each is the run's own at the
-/// caption's time: of the last pass finished by then, or running. In a compare run
-/// each gives both runs' values.
+/// caption's time: of the last pass finished by then (one ending then included), of
+/// the exciter period that ends then, or running. In a compare run each gives both
+/// runs' values.
 pub const PLACEHOLDERS: [(&str, &str); 12] = [
     (
         "pass",
@@ -396,7 +396,7 @@ pub const PLACEHOLDERS: [(&str, &str); 12] = [
     ("beta", "the running dynamic relief β (compare runs)"),
     (
         "max_chip_thickness_um",
-        "one grit's largest chip over the last exciter period, or as long (µm; the \"one grit\" view)",
+        "the largest chip of all the grits over the exciter period that ends at the caption's time, or as long (µm; the \"one grit\" view)",
     ),
     (
         "chipless_share",

@@ -1,14 +1,29 @@
 //! A session: a scene streamed from a simulation thread to a consumer on the calling
-//! thread (the viewer's logger, a test's collector). The simulation paces itself and
-//! obeys the session's commands (`sim::StreamOptions`); the consumer only reads frames.
-//! Whatever the consumer logged before an error is kept.
+//! thread (the viewer's logger, `summary`'s collector, a test). The simulation thread
+//! computes everything a run shows ([`stream`]: each pass's [`report`], the live
+//! figures, the grits' [`chips`] and the captions), paces itself and obeys the
+//! session's commands ([`StreamOptions`]); the consumer only reads frames. Whatever
+//! the consumer logged before an error is kept.
+
+mod captions;
+pub mod chips;
+pub mod report;
+mod stream;
+
+pub use captions::{Figures, fill};
+pub use chips::{ChipFrame, ChipScale, GritDrawing};
+pub use report::{Motions, PassAnalysis, PassReport, PassStability, Verdict};
+pub use stream::{
+    Command, ControlFrame, Exaggeration, Frame, LiveStats, Pace, RunStatus, Status, StreamOptions,
+    Streamed, shown_factor, stream,
+};
 
 use crossbeam_channel::Receiver;
 use thiserror::Error;
 
 use crate::scene::{Mode, Scene};
 use crate::sim::audio::ForceTrace;
-use crate::sim::{Frame, SimError, StreamOptions, Streamed, stream};
+use crate::sim::{Progress, RunMetrics, Sample, SimError};
 
 /// Frames the simulation may run ahead of the consumer.
 pub const QUEUE_FRAMES: usize = 8192;
@@ -70,6 +85,88 @@ pub fn run<E: std::error::Error + 'static>(
     }
 }
 
+/// One run of a session as it was shown: its metrics and each pass's report.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub mode: Mode,
+    pub metrics: RunMetrics,
+    pub passes: Vec<PassReport>,
+}
+
+/// What a headless session showed: its runs in the order of their modes, the control
+/// run of a scene with changes, and the captions with their times.
+#[derive(Debug, Clone)]
+pub struct Reports {
+    pub runs: Vec<RunReport>,
+    pub control: Option<RunReport>,
+    pub captions: Vec<(f64, String)>,
+}
+
+impl Reports {
+    /// The run of `mode`, if the session ran it.
+    pub fn run(&self, mode: Mode) -> Option<&RunReport> {
+        self.runs.iter().find(|r| r.mode == mode)
+    }
+}
+
+/// Runs `scene` in `modes` headless, as fast as it goes, and keeps what a recording
+/// of it would show (with the chips of every grit if `grits`); `on_sample` sees
+/// every sample of the runs (not of a control).
+pub fn reports(
+    scene: &Scene,
+    modes: &[Mode],
+    grits: bool,
+    progress: Option<Progress>,
+    mut on_sample: impl FnMut(Mode, &Sample),
+) -> Result<Reports, SimError> {
+    let opts = StreamOptions {
+        progress,
+        grits,
+        ..StreamOptions::new(modes.to_vec())
+    };
+    let mut passes: Vec<(Mode, PassReport)> = Vec::new();
+    let mut control_passes = Vec::new();
+    let mut captions = Vec::new();
+    let streamed = run(scene, &opts, |frames| {
+        for frame in frames {
+            match frame {
+                Frame::Sample { mode, sample, .. } => on_sample(mode, &sample),
+                Frame::Pass { mode, report } => passes.push((mode, *report)),
+                Frame::Control(ControlFrame::Pass(report)) => control_passes.push(*report),
+                Frame::Caption { t_s, text } => captions.push((t_s, text)),
+                _ => {}
+            }
+        }
+        Ok::<(), std::convert::Infallible>(())
+    })
+    .map_err(|e| match e {
+        SessionError::Sim(e) => e,
+        SessionError::Consumer(failed) => match failed.error {},
+    })?;
+    let runs = streamed
+        .metrics
+        .into_iter()
+        .map(|metrics| RunReport {
+            mode: metrics.mode,
+            passes: passes
+                .iter()
+                .filter(|(m, _)| *m == metrics.mode)
+                .map(|(_, r)| r.clone())
+                .collect(),
+            metrics,
+        })
+        .collect();
+    Ok(Reports {
+        runs,
+        control: streamed.control.map(|metrics| RunReport {
+            mode: metrics.mode,
+            metrics,
+            passes: control_passes,
+        }),
+        captions,
+    })
+}
+
 /// Hands `frames` on to `consume` through a thread that also keeps each mode's F_n
 /// in the order the modes first appear (after a restart the times go on, as in the
 /// recording): the sound of a run
@@ -116,24 +213,16 @@ pub fn with_force_traces<E>(
 #[cfg(test)]
 mod tests {
     use std::path::Path;
-    use std::sync::Arc;
 
     use super::*;
     use crate::scene::Mode;
-    use crate::sim::Pace;
 
     #[derive(Debug, Error)]
     #[error("the consumer gave up")]
     struct GaveUp;
 
     fn options() -> StreamOptions {
-        StreamOptions {
-            modes: vec![Mode::Conventional],
-            pace: Pace::Max,
-            stop: Arc::default(),
-            progress: None,
-            commands: None,
-        }
+        StreamOptions::new(vec![Mode::Conventional])
     }
 
     fn short_scene() -> Scene {

@@ -2,17 +2,14 @@
 //! start exactly, and the stream of [`Sample`]s that consumers take.
 
 pub mod audio;
+mod imposed;
 mod metrics;
 mod samples;
 pub mod spectrum;
-mod stream;
 
+pub use imposed::Imposed;
 pub use metrics::{Metrics, PassMetrics, RunMetrics, dynamic_relief};
 pub use samples::{SampleFile, SampleFileError};
-pub use stream::{
-    Command, ControlFrame, Exaggeration, Frame, LiveStats, Pace, RunStatus, Status, StreamOptions,
-    Streamed, shown_factor, stream,
-};
 
 use std::path::Path;
 use std::sync::Arc;
@@ -154,6 +151,16 @@ pub struct Sample {
     pub wheel_wear_m: f64,
     /// The wheel's angle of rotation (rad).
     pub wheel_angle_rad: f64,
+    /// The part of `q` the exciter imposes ([`Imposed`]: the idle machine's steady
+    /// response to F_w2); zero while the exciter is off.
+    pub imposed_q: [f64; NQ],
+    /// The wheel's periphery at the contact, displaced with the spindle:
+    /// `x_w = x4 + l4·α4z`, `z_w = z4 + l4·α4x` (docs/model.md §1).
+    pub wheel_x_m: f64,
+    pub wheel_z_m: f64,
+    /// The geometric contact length `l_c = √(a·d_s)` at the depth of cut (0 out of
+    /// contact).
+    pub contact_length_m: f64,
 }
 
 /// One column of a [`Sample`] as a table: its name (with its unit) and its value.
@@ -236,6 +243,8 @@ pub struct Simulation {
     /// Every change applied, with the time it took effect.
     applied: Vec<Event>,
     guard: Guard,
+    /// The exciter's imposed motion on the model in force.
+    imposed: Imposed,
 }
 
 /// Loads a scene file and checks it as the simulation needs it: the scene's own checks
@@ -292,8 +301,10 @@ impl Simulation {
         scheduled.sort_by(|a, b| a.0.total_cmp(&b.0));
         scheduled.reverse();
         let guard = Guard::new(scene, solver.system());
+        let imposed = Imposed::new(solver.system(), scene.exciter.frequency_hz);
         Ok(Self {
             guard,
+            imposed,
             solver,
             scene: scene.clone(),
             mode,
@@ -459,13 +470,13 @@ impl Simulation {
         let t = self.t();
         control.apply(&mut self.scene, &mut self.mode);
         self.applied.push(Event::from_control(t, control));
-        if matches!(control, Control::FeedMPerMin(_)) {
+        if control.waits_for_next_pass() {
             return Ok(());
         }
+        // The rebuilt model follows the scene in force, its pass's set depth included.
         let mut model = self.model().rebuilt(&self.scene, self.mode, t);
-        if matches!(control, Control::DepthOfCutMm(_)) {
-            model.change_set_depth(self.pass_depth());
-        }
+        model.change_set_depth(self.pass_depth());
+        self.imposed = Imposed::new(&model, self.scene.exciter.frequency_hz);
         *self.solver.system_mut() = model;
         self.solver.restart().map_err(|e| self.error(e))
     }
@@ -584,6 +595,8 @@ impl Simulation {
             q_abs[i] += clock.drive_position(t);
             v_abs[i] += clock.drive_velocity(t);
         }
+        let f_w2_quadrature_n = model.exciter_quadrature_n(t);
+        let depth_m = f.contact.depth_m;
         Sample {
             t_s: t,
             pass: self.pass,
@@ -606,15 +619,19 @@ impl Simulation {
             f_w1x_n: f.f_w1x_n,
             f_w1z_n: f.f_w1z_n,
             f_w2_n: f.f_w2_n,
-            f_w2_quadrature_n: model.exciter_quadrature_n(t),
+            f_w2_quadrature_n,
             f_gx_n: f.f_gx_n,
             f_gz_n: f.f_gz_n,
-            depth_m: f.contact.depth_m,
+            depth_m,
             set_depth_m: model.set_depth_m(),
             v_w_m_per_s: f.v_w_m_per_s,
             surface_m: f.surface_m,
             wheel_wear_m: f.wheel_wear_m,
             wheel_angle_rad: model.wheel_angle_rad(t),
+            imposed_q: self.imposed.at(f.f_w2_n, f_w2_quadrature_n),
+            wheel_x_m: s.wheel_x.dot(&q),
+            wheel_z_m: s.wheel_z.dot(&q),
+            contact_length_m: (depth_m.max(0.0) * self.scene.wheel.diameter_mm * 1e-3).sqrt(),
         }
     }
 }

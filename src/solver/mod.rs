@@ -510,7 +510,10 @@ impl<S: DelaySystem> Dopri5<S> {
     }
 
     /// Takes one accepted step, landing exactly on `t_stop` if it is within reach,
-    /// and says where it ended.
+    /// and says where it ended. Long because it is one straight step, as Hairer's
+    /// DOPRI5 is: the target, the six stages, the error estimate, the step-size
+    /// control and the stops at breaking points and contact events read top to
+    /// bottom, and the stages' arithmetic stays in one place (allocation-free).
     pub fn step(&mut self, t_stop: f64) -> Result<StepOutcome, SolverError> {
         if self.landed.is_some() {
             self.restart()?;

@@ -3,30 +3,19 @@
 //! grits before it and the material they left, and under it that grit's chip drawn
 //! along its path; and the plots of the chip's thickness, length and angle.
 
+use super::paths;
 use std::collections::VecDeque;
 
 use rerun::{Arrows2D, LineStrips2D, Points2D, RecordingStream, RecordingStreamError, Scalars};
 use rerun::{SeriesLines, TimeColumn};
 
 use super::style::color;
-use crate::analysis::kinematics::{Chip, Grits, main_mode};
-use crate::scene::{Mode, Scene};
-use crate::sim::Sample;
+use crate::scene::Mode;
+use crate::session::chips::GRITS_BEFORE;
+use crate::session::{ChipFrame, ChipScale, GritDrawing};
 
-/// How often a chip is plotted: 7 times per period of the paper's exciter (the
-/// recording's budget).
-const CHIP_EVERY_S: f64 = 1e-3;
-/// How often the drawing is sent (it is a few kB each time, and the recording's
-/// budget is 10 MB for the 1 s compare run).
-const DRAWING_EVERY_S: f64 = 0.05;
 /// Points of a line in the drawing, at most.
 const LINE_POINTS: usize = 40;
-/// Points of an earlier chip's outline.
-const OUTLINE_POINTS: usize = 16;
-/// An earlier chip's outline reaches this far past its ends (m), to its base line.
-const NODE_MARGIN_M: f64 = 4e-6;
-/// The grits drawn before the current one.
-const GRITS_BEFORE: usize = 3;
 
 /// The plotted figures of a chip: entity name and legend.
 pub const SERIES: [(&str, &str); 3] = [
@@ -35,10 +24,10 @@ pub const SERIES: [(&str, &str); 3] = [
     ("chip_angle", "chip's profile line against n (°)"),
 ];
 
-/// How the drawing is scaled, from the scene: for the depth its first pass cuts
-/// (`kinematics::first_pass_depth_m`), the textbook's contact length l and chip h,
-/// the depth drawn about l high and the chip 0.35·l (factors rounded down to 1,
-/// 2 or 5 times a power of ten).
+/// How the drawing is scaled, from the session's [`ChipScale`]: for the depth the
+/// first pass cuts, the textbook's contact length l and chip h, the depth drawn about
+/// l high and the chip 0.35·l (factors rounded down to 1, 2 or 5 times a power of
+/// ten).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GritScale {
     /// Heights in the contact drawing, against lengths along the workpiece.
@@ -50,25 +39,11 @@ pub struct GritScale {
 }
 
 impl GritScale {
-    pub fn for_scene(scene: &Scene, modes: &[Mode]) -> Self {
-        let depth_m = modes
-            .iter()
-            .map(|&m| crate::analysis::kinematics::first_pass_depth_m(scene, m))
-            .fold(0.0, f64::max)
-            .max(1e-9);
-        let d_s = scene.wheel.diameter_mm * 1e-3;
-        let v_w = scene.process.feed_m_per_min / 60.0;
-        let tb = crate::analysis::kinematics::Textbook::new(
-            depth_m,
-            d_s,
-            scene.wheel.grit_spacing_mm * 1e-3,
-            v_w,
-            scene.wheel.speed_m_per_s.max(1e-9),
-        );
-        let l = tb.contact_length_mm;
+    pub fn new(chip: &ChipScale) -> Self {
+        let l = chip.contact_length_m * 1e3;
         Self {
-            heights: round_down_125(l / (depth_m * 1e3)),
-            chip_thickness: round_down_125(0.35 * l / (tb.max_chip_thickness_um * 1e-3)),
+            heights: round_down_125(l / (chip.depth_m * 1e3)),
+            chip_thickness: round_down_125(0.35 * l / (chip.max_chip_thickness_m * 1e3)),
             length_mm: l,
         }
     }
@@ -103,102 +78,46 @@ pub fn root(mode: Mode) -> String {
     format!("grit/{}", mode.name())
 }
 
-/// One run's grits, their plotted chips and their drawing.
+/// One run's plotted chips and their drawing.
 pub struct GritLog {
     mode: Mode,
     scale: GritScale,
-    grits: Grits,
-    /// The main mode's direction n and frequency.
-    n: [f64; 2],
-    n_hz: f64,
-    next_chip_s: f64,
-    next_drawing_s: f64,
     times: Vec<f64>,
     thickness_um: Vec<f64>,
     length_mm: Vec<f64>,
     angle_times: Vec<f64>,
     angle_deg: Vec<f64>,
-    /// The plotted chips' outlines over the last exciter period (or as long without
-    /// one), each in its own grit's frame (mm), with their times.
-    cycle: VecDeque<(f64, Vec<[f32; 2]>, f64)>,
-    cycle_s: f64,
+    /// The plotted chips' thickness profiles over the last exciter period, with
+    /// their times.
+    cycle: VecDeque<(f64, Vec<[f64; 2]>)>,
 }
 
 impl GritLog {
-    /// None where the grit kinematics do not apply (a reciprocating table).
-    pub fn new(scene: &Scene, mode: Mode, scale: GritScale) -> Option<Self> {
-        let grits = Grits::new(scene).ok()?;
-        let (n_hz, n) = main_mode(scene, mode);
-        Some(Self {
+    pub fn new(mode: Mode, scale: GritScale) -> Self {
+        Self {
             mode,
             scale,
-            grits,
-            n,
-            n_hz,
-            next_chip_s: f64::NEG_INFINITY,
-            next_drawing_s: f64::NEG_INFINITY,
             times: Vec::new(),
             thickness_um: Vec::new(),
             length_mm: Vec::new(),
             angle_times: Vec::new(),
             angle_deg: Vec::new(),
             cycle: VecDeque::new(),
-            cycle_s: 1.0 / scene.exciter.frequency_hz.max(1.0),
-        })
+        }
     }
 
-    /// Takes the next sample (the recording's time in `s.t_s`).
-    pub fn sample(
-        &mut self,
-        rec: &RecordingStream,
-        s: &Sample,
-    ) -> Result<(), RecordingStreamError> {
-        self.grits.push(s);
-        let Some(grit) = self.grits.latest().copied() else {
-            return Ok(());
-        };
-        let draw = s.t_s >= self.next_drawing_s;
-        if s.t_s < self.next_chip_s && !draw {
-            return Ok(());
+    /// Buffers a chip for the plots, and its profile for the drawing's pale chips.
+    pub fn chip(&mut self, c: &ChipFrame) {
+        self.times.push(c.t_s);
+        self.thickness_um.push(c.max_thickness_m * 1e6);
+        self.length_mm.push(c.contact_length_m * 1e3);
+        if let Some(a) = c.profile_angle_deg {
+            self.angle_times.push(c.t_s);
+            self.angle_deg.push(a);
         }
-        let chip = self.grits.chip(&grit);
-        if s.t_s >= self.next_chip_s {
-            self.next_chip_s = s.t_s + CHIP_EVERY_S;
-            self.times.push(s.t_s);
-            self.thickness_um.push(chip.max_thickness_m * 1e6);
-            self.length_mm.push(chip.contact_length_m * 1e3);
-            if let Some(a) = chip.profile_angle_deg(self.n) {
-                self.angle_times.push(s.t_s);
-                self.angle_deg.push(a);
-            }
-            let outline = self.outline(&chip, OUTLINE_POINTS);
-            self.cycle
-                .push_back((s.t_s, outline, chip.max_thickness_m * 1e6));
-            while self
-                .cycle
-                .front()
-                .is_some_and(|(t, _, _)| *t < s.t_s - self.cycle_s)
-            {
-                self.cycle.pop_front();
-            }
+        if !c.outline_m.is_empty() {
+            self.cycle.push_back((c.t_s, c.outline_m.clone()));
         }
-        if draw {
-            self.next_drawing_s = s.t_s + DRAWING_EVERY_S;
-            rec.set_duration_secs("sim_time", s.t_s);
-            self.draw(rec, &chip)?;
-        }
-        Ok(())
-    }
-
-    /// The plotted chips over the last exciter period: the largest thickness (µm)
-    /// and the share without a chip (%).
-    pub fn cycle_figures(&self) -> Option<(f64, f64)> {
-        if self.cycle.is_empty() {
-            return None;
-        }
-        let max = self.cycle.iter().map(|c| c.2).fold(0.0, f64::max);
-        let without = self.cycle.iter().filter(|c| c.2 <= 0.0).count();
-        Some((max, 100.0 * without as f64 / self.cycle.len() as f64))
     }
 
     /// Sends the plotted chips gathered so far.
@@ -210,14 +129,16 @@ impl GritLog {
                 (SERIES[0].0, &mut self.thickness_um),
                 (SERIES[1].0, &mut self.length_mm),
             ] {
-                let time = TimeColumn::new_duration_secs("sim_time", times.iter().copied());
+                let time = TimeColumn::new_duration_secs(paths::TIMELINE, times.iter().copied());
                 let column = Scalars::new(std::mem::take(values)).columns_of_unit_batches()?;
                 rec.send_columns(super::plots::path(name, mode), [time], column)?;
             }
         }
         if !self.angle_times.is_empty() {
-            let time =
-                TimeColumn::new_duration_secs("sim_time", std::mem::take(&mut self.angle_times));
+            let time = TimeColumn::new_duration_secs(
+                paths::TIMELINE,
+                std::mem::take(&mut self.angle_times),
+            );
             let column =
                 Scalars::new(std::mem::take(&mut self.angle_deg)).columns_of_unit_batches()?;
             rec.send_columns(super::plots::path(SERIES[2].0, mode), [time], column)?;
@@ -225,41 +146,58 @@ impl GritLog {
         Ok(())
     }
 
-    /// A chip's thickness along its path as drawn: lengths from its grit's lowest
-    /// point, thickness up from the base line (mm, the view's y down).
-    fn outline(&self, chip: &Chip, points: usize) -> Vec<[f32; 2]> {
-        let g = &chip.grit;
-        let inside: Vec<&[f64; 3]> = chip
-            .nodes
-            .iter()
-            .filter(|n| {
-                chip.exists()
-                    && n[0] >= chip.entry_m - NODE_MARGIN_M
-                    && n[0] <= chip.exit_m + NODE_MARGIN_M
-            })
-            .collect();
-        let step = inside.len().div_ceil(points).max(1);
+    /// A thickness profile as drawn: lengths from its grit's lowest point, thickness
+    /// up from the base line (mm, the view's y down).
+    fn profile(&self, outline_m: &[[f64; 2]]) -> Vec<[f32; 2]> {
         let base = self.scale.base_mm();
-        inside
+        outline_m
             .iter()
-            .step_by(step)
-            .chain(inside.last())
-            .map(|n| {
+            .map(|[s, h]| {
                 [
-                    ((n[0] - g.along_m) * 1e3) as f32,
-                    base - ((n[1] - n[2]).max(0.0) * 1e3 * self.scale.chip_thickness) as f32,
+                    (s * 1e3) as f32,
+                    base - (h * 1e3 * self.scale.chip_thickness) as f32,
                 ]
             })
             .collect()
     }
 
-    fn draw(&mut self, rec: &RecordingStream, chip: &Chip) -> Result<(), RecordingStreamError> {
-        let root = root(self.mode);
+    /// Draws the session's drawing at `t_s` (the recording's time).
+    pub fn draw(
+        &mut self,
+        rec: &RecordingStream,
+        t_s: f64,
+        d: &GritDrawing,
+    ) -> Result<(), RecordingStreamError> {
+        while self
+            .cycle
+            .front()
+            .is_some_and(|(t, _)| *t < t_s - d.period_s)
+        {
+            self.cycle.pop_front();
+        }
+        rec.set_duration_secs(paths::TIMELINE, t_s);
+        let thin = self.shown_nodes(d);
+        self.draw_paths(rec, d, &thin)?;
+        self.draw_chip(rec, d, &thin)?;
+        self.draw_profile_line(rec, d)
+    }
+
+    /// Lengths in mm from the grit's lowest point, heights up (the 2D view's y runs
+    /// down).
+    fn xy(&self, d: &GritDrawing) -> (impl Fn(f64) -> f32, impl Fn(f64) -> f32) {
+        let g = d.chip.grit;
+        let heights = self.scale.heights;
+        (
+            move |s: f64| ((s - g.along_m) * 1e3) as f32,
+            move |z: f64| (-(z - g.bottom_m) * 1e3 * heights) as f32,
+        )
+    }
+
+    /// The nodes drawn: the chip with a quarter of its length either side (the lowest
+    /// point's surroundings where there is none), at most [`LINE_POINTS`] of them.
+    fn shown_nodes(&self, d: &GritDrawing) -> Vec<[f64; 3]> {
+        let chip = &d.chip;
         let g = chip.grit;
-        // Lengths in mm from the grit's lowest point; heights up (the 2D view's y
-        // runs down).
-        let x = |s: f64| ((s - g.along_m) * 1e3) as f32;
-        let y = |z: f64| (-(z - g.bottom_m) * 1e3 * self.scale.heights) as f32;
         // The chip with a quarter of its length either side, or the lowest point's
         // surroundings where there is none.
         let (lo, hi) = if chip.exists() {
@@ -277,18 +215,29 @@ impl GritLog {
             .filter(|n| n[0] >= lo && n[0] <= hi)
             .collect();
         let step = shown.len().div_ceil(LINE_POINTS).max(1);
-        let thin: Vec<&[f64; 3]> = shown
+        shown
             .iter()
             .copied()
             .step_by(step)
             .chain(shown.last().copied())
-            .collect();
+            .copied()
+            .collect()
+    }
+
+    /// The material before the grit, the grits before it (faint) and its path.
+    fn draw_paths(
+        &self,
+        rec: &RecordingStream,
+        d: &GritDrawing,
+        thin: &[[f64; 3]],
+    ) -> Result<(), RecordingStreamError> {
+        let root = root(self.mode);
+        let (x, y) = self.xy(d);
         let material: Vec<[f32; 2]> = thin.iter().map(|n| [x(n[0]), y(n[1])]).collect();
         let path: Vec<[f32; 2]> = thin.iter().map(|n| [x(n[0]), y(n[2])]).collect();
-        let befores: Vec<Vec<[f32; 2]>> = self
-            .grits
-            .last_paths(GRITS_BEFORE + 1)
-            .filter(|p| p.t_s < g.t_s)
+        let befores: Vec<Vec<[f32; 2]>> = d
+            .before
+            .iter()
             .map(|p| {
                 thin.iter()
                     .map(|n| [x(n[0]), y(p.height_m(n[0]))])
@@ -313,8 +262,21 @@ impl GritLog {
             &LineStrips2D::new([path])
                 .with_colors([mode_color])
                 .with_radii([0.005]),
-        )?;
-        // The chip along the path: its thickness at each node, hatched.
+        )
+    }
+
+    /// The chip along the path, its thickness at each node hatched, the pale chips of
+    /// the last period and the figures in words.
+    fn draw_chip(
+        &self,
+        rec: &RecordingStream,
+        d: &GritDrawing,
+        thin: &[[f64; 3]],
+    ) -> Result<(), RecordingStreamError> {
+        let root = root(self.mode);
+        let (chip, g) = (&d.chip, d.chip.grit);
+        let (x, _) = self.xy(d);
+        let mode_color = color(self.mode);
         let base = self.scale.base_mm();
         let h = |n: &[f64; 3]| (n[1] - n[2]).max(0.0);
         let yc = |h: f64| base - (h * 1e3 * self.scale.chip_thickness) as f32;
@@ -325,7 +287,7 @@ impl GritLog {
             .filter(|n| h(n) > 0.0)
             .map(|n| vec![[x(n[0]), base], [x(n[0]), yc(h(n))]])
             .collect();
-        let angle = chip.profile_angle_deg(self.n);
+        let angle = d.profile_angle_deg;
         let chip_line = match angle {
             Some(a) => format!(
                 "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (green) at {a:.3}° to n (the drawing's angles are not true)",
@@ -339,7 +301,7 @@ impl GritLog {
             "{}, {:.2} m/min: grit path (bold), {GRITS_BEFORE} before (faint), work (white)\n{chip_line}\npale: the chips over the last {:.1} ms",
             self.mode.name(),
             g.speed_along_m_per_s * 60.0,
-            self.cycle_s * 1e3,
+            d.period_s * 1e3,
         );
         rec.log(
             format!("{root}/chip/outline"),
@@ -364,17 +326,22 @@ impl GritLog {
         )?;
         rec.log(
             format!("{root}/chip/over_the_cycle"),
-            &LineStrips2D::new(
-                self.cycle
-                    .iter()
-                    .filter(|c| c.2 > 0.0)
-                    .map(|(_, o, _)| o.clone()),
-            )
-            .with_colors([[235, 205, 130, 110]])
-            .with_radii([0.0015]),
-        )?;
-        // The profile line and n, where there is a chip.
-        match angle {
+            &LineStrips2D::new(self.cycle.iter().map(|(_, o)| self.profile(o)))
+                .with_colors([[235, 205, 130, 110]])
+                .with_radii([0.0015]),
+        )
+    }
+
+    /// The chip's profile line and n, where there is a chip.
+    fn draw_profile_line(
+        &self,
+        rec: &RecordingStream,
+        d: &GritDrawing,
+    ) -> Result<(), RecordingStreamError> {
+        let root = root(self.mode);
+        let (chip, g) = (&d.chip, d.chip.grit);
+        let (x, y) = self.xy(d);
+        match d.profile_angle_deg {
             Some(_) => {
                 let (a, b) = (chip.entry_m, chip.exit_m);
                 rec.log(
@@ -387,13 +354,13 @@ impl GritLog {
                 rec.log(
                     format!("{root}/n"),
                     &Arrows2D::from_vectors([[
-                        -(self.n[0] as f32) * length,
-                        -(self.n[1] as f32) * length,
+                        -(d.n[0] as f32) * length,
+                        -(d.n[1] as f32) * length,
                     ]])
                     .with_origins([[x(b), y(g.height_m(b))]])
                     .with_colors([[255, 210, 60]])
                     .with_radii([0.003])
-                    .with_labels([format!("n ({:.0} Hz mode)", self.n_hz)]),
+                    .with_labels([format!("n ({:.0} Hz mode)", d.n_hz)]),
                 )?;
             }
             None => {

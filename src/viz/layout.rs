@@ -1,5 +1,6 @@
 //! The default layout (blueprint), the series styles, and the text panels.
 
+use super::paths;
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
@@ -23,15 +24,16 @@ use super::pose::{
 use super::style::{color, lane_x};
 use super::{APP_ID, Shown};
 use crate::parts::nominal;
-use crate::scene::{ControlState, Mode, Scene};
+use crate::scene::{CONTROLS, ControlState, Mode, Scene};
+use crate::session::{Exaggeration, shown_factor};
 use crate::sim::RunMetrics;
-use crate::sim::{Exaggeration, shown_factor};
 
 /// The control run's colour in the plots: apart from both modes'.
 const CONTROL_GREY: [u8; 3] = [150, 150, 150];
 
 fn series_view(title: &str, names: &[&str]) -> TimeSeriesView {
-    TimeSeriesView::new(title).with_contents(names.iter().map(|n| format!("/plots/{n}/**")))
+    TimeSeriesView::new(title)
+        .with_contents(names.iter().map(|n| format!("/{}/{n}/**", paths::PLOTS)))
 }
 
 /// The machine view's first camera (in the frame of `/machine`, metres): the machines
@@ -122,7 +124,7 @@ pub fn send_blueprint(rec: &RecordingStream, shown: &Shown) -> Result<(), Record
     Ok(())
 }
 
-/// The tab the main area opens on.
+/// The tab the main area opens on; the tabs follow in [`FirstView::ALL`]'s order.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum FirstView {
     /// The two machines in 3D.
@@ -137,6 +139,17 @@ pub enum FirstView {
     /// The spectra of the relative motion, each pass's and the last moments', with
     /// the lines a reader looks for marked.
     Spectrum,
+}
+
+impl FirstView {
+    /// The main area's tabs in order (the spectra's tabs, one per signal, last).
+    pub const ALL: [FirstView; 5] = [
+        FirstView::Machine,
+        FirstView::Contact,
+        FirstView::Surface,
+        FirstView::Grit,
+        FirstView::Spectrum,
+    ];
 }
 
 /// The spectra of one signal: a key above, a chart per mode (columns) and window
@@ -171,7 +184,7 @@ fn spectra_tab(
     }
     Vertical::new([
         TextDocumentView::new("what the marks are")
-            .with_origin("/spectrum/key")
+            .with_origin(paths::rooted(paths::SPECTRUM_KEY))
             .into(),
         Grid::new(charts)
             .with_grid_columns(modes.len().max(1) as u32)
@@ -238,11 +251,11 @@ fn machine_title(x: &Exaggeration) -> String {
 
 /// The scene and its results, with a lesson's captions in front of them.
 fn text_tabs(lesson: bool) -> ContainerLike {
-    let scene = TextDocumentView::new("scene and results").with_origin("/info");
+    let scene = TextDocumentView::new("scene and results").with_origin(paths::rooted(paths::INFO));
     if lesson {
         Tabs::new([
             TextDocumentView::new("lesson: what to watch now")
-                .with_origin("/lesson")
+                .with_origin(paths::rooted(paths::LESSON))
                 .into(),
             scene.into(),
         ])
@@ -256,51 +269,116 @@ fn text_tabs(lesson: bool) -> ContainerLike {
 /// ground surface and the spectra one click away), with the verdict lane and the text
 /// under it; plots grouped on the right; and the view properties to log beside it.
 fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
-    let modes = shown.modes.as_slice();
-    let x = &shown.exaggeration;
-    let compare = modes.len() > 1;
     let mut properties: Vec<Property> = Vec::new();
-    // The close-up's marks and the relief's legend belong to their own views.
-    let machine_contents: Vec<String> = std::iter::once("+ /machine/**".to_string())
+    let left = Vertical::new([
+        Tabs::new(main_tabs(shown, &mut properties)).into(),
+        StateTimelineView::new("each pass: the analysis at its own depth, or contact lost")
+            .with_origin(paths::rooted(paths::VERDICT))
+            .into(),
+        Horizontal::new([
+            text_tabs(shown.lesson),
+            TextLogView::new("events")
+                .with_origin(paths::rooted(paths::EVENTS))
+                .into(),
+        ])
+        .into(),
+    ])
+    .with_row_shares([3.0, 1.0, 1.0]);
+    let right = plot_tabs(shown.modes.len() > 1, &mut properties);
+    let blueprint =
+        Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
+            .with_time_panel(
+                // Following the newest data: a live run's plots scroll with it, and a
+                // saved one opens at its end.
+                TimePanel::new()
+                    .with_timeline(paths::TIMELINE)
+                    .with_play_state(PlayState::Following)
+                    .with_state(PanelState::Collapsed),
+            )
+            .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed));
+    (blueprint, properties)
+}
+
+/// The main area's tabs in their one order, [`FirstView::ALL`]'s, turned so that the
+/// first view shown leads (an active tab can name only a view).
+fn main_tabs(shown: &Shown, properties: &mut Vec<Property>) -> Vec<ContainerLike> {
+    let modes = shown.modes.as_slice();
+    let mut tabs = vec![
+        machine_tab(shown, properties),
+        contact_tab(shown, properties),
+        surface_tab(shown, properties),
+        grit_tab(shown, properties),
+    ];
+    tabs.extend(
+        super::spectrum::SIGNALS
+            .iter()
+            .map(|(signal, legend)| spectra_tab(signal, legend, modes, properties)),
+    );
+    let first = FirstView::ALL
+        .iter()
+        .position(|v| *v == shown.first)
+        .unwrap_or(0);
+    tabs.rotate_left(first);
+    tabs
+}
+
+/// Both machines in 3D; the close-up's marks and the relief's legend belong to their
+/// own views.
+fn machine_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
+    let modes = shown.modes.as_slice();
+    let contents: Vec<String> = std::iter::once(format!("+ /{}/**", paths::MACHINE))
         .chain(modes.iter().flat_map(|m| {
             [
-                format!("- /machine/{}/contact/**", m.name()),
-                format!("- /machine/{}/table/osc/surface/legend/**", m.name()),
+                format!("- /{}/{}/**", paths::machine(*m), paths::CONTACT),
+                format!("- /{}/{}/**", paths::machine(*m), paths::SURFACE_LEGEND),
             ]
         }))
         .collect();
-    let machine = spatial(
-        Spatial3DView::new(machine_title(x))
-            .with_origin("/machine")
-            .with_contents(machine_contents),
+    spatial(
+        Spatial3DView::new(machine_title(&shown.exaggeration))
+            .with_origin(paths::rooted(paths::MACHINE))
+            .with_contents(contents),
         eye(modes),
         true,
-        &mut properties,
-    );
-    let relief = shown_factor(x.relief);
-    let contact_views: Vec<ContainerLike> = modes
+        properties,
+    )
+}
+
+/// Each machine's contact close-up.
+fn contact_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
+    let relief = shown_factor(shown.exaggeration.relief);
+    let views: Vec<ContainerLike> = shown
+        .modes
         .iter()
         .map(|m| {
-            let root = format!("/machine/{}", m.name());
+            let root = paths::rooted(&paths::machine(*m));
             spatial(
                 Spatial3DView::new(format!(
                     "contact, {}: the wheel's motion against the work, the relief and the wheel's waviness ×{relief}; forces {} mm/N",
                     m.name(),
                     shown_factor(CONTACT_FORCE_SCALE_M_PER_N * 1e3)
                 ))
-                .with_origin(format!("{root}/contact"))
+                .with_origin(format!("{root}/{}", paths::CONTACT))
                 .with_contents([
-                    format!("+ {root}/contact/**"),
-                    format!("+ {root}/table/osc/surface/**"),
-                    format!("- {root}/table/osc/surface/legend/**"),
+                    format!("+ {root}/{}/**", paths::CONTACT),
+                    format!("+ {root}/{}/**", paths::SURFACE),
+                    format!("- {root}/{}/**", paths::SURFACE_LEGEND),
                 ]),
                 contact_eye(),
                 false,
-                &mut properties,
+                properties,
             )
         })
         .collect();
-    let surface_views: Vec<ContainerLike> = modes
+    Horizontal::new(views).with_name("contact close-up").into()
+}
+
+/// Each workpiece's ground surface from above.
+fn surface_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
+    let relief = shown_factor(shown.exaggeration.relief);
+    let views: Vec<ContainerLike> = shown
+        .modes
         .iter()
         .map(|m| {
             spatial(
@@ -308,14 +386,20 @@ fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
                     "ground surface, {}: heights ×{relief} from the pass's mean level, one colour scale for both",
                     m.name()
                 ))
-                .with_origin(format!("/machine/{}/table/osc/surface", m.name())),
+                .with_origin(format!("/{}/{}", paths::machine(*m), paths::SURFACE)),
                 surface_eye(),
                 false,
-                &mut properties,
+                properties,
             )
         })
         .collect();
-    let grit_views: Vec<ContainerLike> = modes
+    Horizontal::new(views).with_name("ground surface").into()
+}
+
+/// Each run's grit and chip, on bounds that fit the drawing.
+fn grit_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
+    let views: Vec<ContainerLike> = shown
+        .modes
         .iter()
         .map(|m| {
             let view = ContainerLike::from(
@@ -341,137 +425,72 @@ fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
             view
         })
         .collect();
-    let grit = Horizontal::new(grit_views).with_name("one grit").into();
-    let contact = Horizontal::new(contact_views)
-        .with_name("contact close-up")
-        .into();
-    let surface = Horizontal::new(surface_views)
-        .with_name("ground surface")
-        .into();
-    let mut spectra: Vec<ContainerLike> = super::spectrum::SIGNALS
-        .iter()
-        .map(|(signal, legend)| spectra_tab(signal, legend, modes, &mut properties))
-        .collect();
-    // The tab the area opens on comes first (an active tab can name only a view).
-    let tabs: Vec<ContainerLike> = match shown.first {
-        FirstView::Machine => [machine, contact, surface, grit]
-            .into_iter()
-            .chain(spectra)
-            .collect(),
-        FirstView::Contact => [contact, machine, surface, grit]
-            .into_iter()
-            .chain(spectra)
-            .collect(),
-        FirstView::Surface => [surface, machine, contact, grit]
-            .into_iter()
-            .chain(spectra)
-            .collect(),
-        FirstView::Grit => [grit, machine, contact, surface]
-            .into_iter()
-            .chain(spectra)
-            .collect(),
-        FirstView::Spectrum => {
-            spectra.splice(1..1, [machine, contact, surface, grit]);
-            spectra
-        }
-    };
-    let fast = |title: &str, names: &[&str], properties: &mut Vec<Property>| {
-        rolling(
-            series_view(&format!("{title}, last 50 ms"), names),
-            properties,
-        )
-    };
+    Horizontal::new(views).with_name("one grit").into()
+}
+
+/// A plot of fast motion: the last 50 ms at the time cursor.
+fn fast(title: &str, names: &[&str], properties: &mut Vec<Property>) -> ContainerLike {
+    rolling(
+        series_view(&format!("{title}, last 50 ms"), names),
+        properties,
+    )
+}
+
+/// The plots on the right, in three groups of tabs: the motion, the forces (with the
+/// differences and β in a comparison), and the depth, the chip and the controls.
+fn plot_tabs(compare: bool, properties: &mut Vec<Property>) -> Vertical {
     let mut motion = vec![
         fast(
             "relative z less its pass mean (µm)",
             &[DYNAMIC_Z_REL],
-            &mut properties,
+            properties,
         ),
-        fast("relative z (µm)", &["z_rel"], &mut properties),
+        fast("relative z (µm)", &["z_rel"], properties),
         fast(
             "wheel z3 and workpiece z (µm)",
             &["wheel_z", "workpiece_z"],
-            &mut properties,
+            properties,
         ),
-        fast("relative x (µm)", &["x_rel"], &mut properties),
+        fast("relative x (µm)", &["x_rel"], properties),
     ];
     let mut forces = vec![
-        fast("F_n (N)", &["f_n"], &mut properties),
-        fast("F_t (N)", &["f_t"], &mut properties),
+        fast("F_n (N)", &["f_n"], properties),
+        fast("F_t (N)", &["f_t"], properties),
         series_view("running mean F_n (N)", &[MEAN_FN]).into(),
     ];
     if compare {
         let [(z, z_legend), (f, f_legend)] = DIFFERENCES;
-        motion.insert(
-            1,
+        let difference = |name: &str, legend: &str, properties: &mut Vec<Property>| {
             rolling(
-                TimeSeriesView::new(format!("{z_legend}, last 50 ms"))
-                    .with_contents([format!("/plots/{DIFFERENCE}/{z}")]),
-                &mut properties,
-            ),
-        );
-        forces.insert(
-            0,
-            rolling(
-                TimeSeriesView::new(format!("{f_legend}, last 50 ms"))
-                    .with_contents([format!("/plots/{DIFFERENCE}/{f}")]),
-                &mut properties,
-            ),
-        );
+                TimeSeriesView::new(format!("{legend}, last 50 ms"))
+                    .with_contents([format!("/{}/{DIFFERENCE}/{name}", paths::PLOTS)]),
+                properties,
+            )
+        };
+        motion.insert(1, difference(z, z_legend, properties));
+        forces.insert(0, difference(f, f_legend, properties));
         forces.push(series_view("running β = mean F_n vib / conv", &[BETA]).into());
     }
-    let left = Vertical::new([
-        Tabs::new(tabs).into(),
-        StateTimelineView::new("each pass: the analysis at its own depth, or contact lost")
-            .with_origin("/verdict")
+    let chip = [
+        "one grit's largest chip thickness (µm)",
+        "one grit's contact length (mm)",
+        "chip's profile line against n (°)",
+    ];
+    let mut rest = vec![series_view("depth of cut (µm)", &["depth"]).into()];
+    for (title, (name, _)) in chip.iter().zip(super::grit::SERIES) {
+        rest.push(fast(title, &[name], properties));
+    }
+    rest.push(fast("workpiece speed (m/min)", &["v_w"], properties));
+    rest.push(
+        TimeSeriesView::new("controls (steps)")
+            .with_origin(paths::rooted(paths::CONTROLS))
             .into(),
-        Horizontal::new([
-            text_tabs(shown.lesson),
-            TextLogView::new("events").with_origin("/events").into(),
-        ])
-        .into(),
-    ])
-    .with_row_shares([3.0, 1.0, 1.0]);
-    let right = Vertical::new([
+    );
+    Vertical::new([
         Tabs::new(motion).into(),
         Tabs::new(forces).into(),
-        Tabs::new([
-            series_view("depth of cut (µm)", &["depth"]).into(),
-            fast(
-                "one grit's largest chip thickness (µm)",
-                &[super::grit::SERIES[0].0],
-                &mut properties,
-            ),
-            fast(
-                "one grit's contact length (mm)",
-                &[super::grit::SERIES[1].0],
-                &mut properties,
-            ),
-            fast(
-                "chip's profile line against n (°)",
-                &[super::grit::SERIES[2].0],
-                &mut properties,
-            ),
-            fast("workpiece speed (m/min)", &["v_w"], &mut properties),
-            TimeSeriesView::new("controls (steps)")
-                .with_origin("/controls")
-                .into(),
-        ])
-        .into(),
-    ]);
-    let blueprint =
-        Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
-            .with_time_panel(
-                // Following the newest data: a live run's plots scroll with it, and a
-                // saved one opens at its end.
-                TimePanel::new()
-                    .with_timeline("sim_time")
-                    .with_play_state(PlayState::Following)
-                    .with_state(PanelState::Collapsed),
-            )
-            .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-            .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed));
-    (blueprint, properties)
+        Tabs::new(rest).into(),
+    ])
 }
 
 /// Names and colours of every series, logged once.
@@ -503,12 +522,11 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
                 .with_widths([1.5]),
         )?;
     }
-    // Only the names and legends are used here.
-    let any = ControlState::default();
     for mode in [Mode::Conventional, Mode::Vibratory] {
-        for (name, legend, _) in control_values(&any) {
+        for row in CONTROLS {
+            let (name, legend) = (row.plot.entity, row.plot.legend);
             rec.log_static(
-                format!("controls/{name}/{}", mode.name()),
+                paths::control(name, mode),
                 &SeriesLines::new()
                     .with_names([format!("{} – {legend}", mode.name())])
                     .with_colors([color(mode)])
@@ -518,7 +536,7 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
     }
     for (name, legend) in DIFFERENCES {
         rec.log_static(
-            format!("plots/{DIFFERENCE}/{name}"),
+            format!("{}/{DIFFERENCE}/{name}", paths::PLOTS),
             &SeriesLines::new()
                 .with_names([legend])
                 .with_colors([[40, 160, 60]])
@@ -526,44 +544,12 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
         )?;
     }
     rec.log_static(
-        format!("plots/{BETA}"),
+        format!("{}/{BETA}", paths::PLOTS),
         &SeriesLines::new()
             .with_names(["β (running)"])
             .with_colors([[40, 160, 60]])
             .with_widths([2.0]),
     )
-}
-
-/// The controllable parameters, plotted as steps: (entity name, legend, value).
-fn control_values(state: &ControlState) -> [(&'static str, &'static str, f64); 6] {
-    [
-        (
-            "vibration",
-            "vibration on (1) / off (0)",
-            f64::from(u8::from(state.vibration)),
-        ),
-        (
-            "exciter_frequency",
-            "vibration frequency (Hz)",
-            state.exciter_frequency_hz,
-        ),
-        (
-            "exciter_amplitude",
-            "vibration amplitude (µm)",
-            state.exciter_amplitude_um,
-        ),
-        (
-            "depth_of_cut",
-            "set depth of cut (µm)",
-            state.depth_of_cut_mm * 1e3,
-        ),
-        ("feed", "table feed (m/min)", state.feed_m_per_min),
-        (
-            "wheel_speed",
-            "wheel speed (m/s)",
-            state.wheel_speed_m_per_s,
-        ),
-    ]
 }
 
 pub fn log_controls(
@@ -572,11 +558,11 @@ pub fn log_controls(
     t_s: f64,
     state: &ControlState,
 ) -> Result<(), RecordingStreamError> {
-    rec.set_duration_secs("sim_time", t_s);
-    for (name, _, value) in control_values(state) {
+    rec.set_duration_secs(paths::TIMELINE, t_s);
+    for row in CONTROLS {
         rec.log(
-            format!("controls/{name}/{}", mode.name()),
-            &rerun::Scalars::new([value]),
+            paths::control(row.plot.entity, mode),
+            &rerun::Scalars::new([(row.get)(state) * row.plot.factor]),
         )?;
     }
     Ok(())
@@ -588,9 +574,9 @@ pub fn log_event(
     message: &str,
     warning: bool,
 ) -> Result<(), RecordingStreamError> {
-    rec.set_duration_secs("sim_time", t_s);
+    rec.set_duration_secs(paths::TIMELINE, t_s);
     let level = if warning { "WARN" } else { "INFO" };
-    rec.log("events", &TextLog::new(message).with_level(level))
+    rec.log(paths::EVENTS, &TextLog::new(message).with_level(level))
 }
 
 fn scene_markdown(scene: &Scene, shown: &Shown) -> String {
@@ -687,9 +673,9 @@ pub fn log_scene_text(
     scene: &Scene,
     shown: &Shown,
 ) -> Result<(), RecordingStreamError> {
-    rec.set_duration_secs("sim_time", 0.0);
+    rec.set_duration_secs(paths::TIMELINE, 0.0);
     rec.log(
-        "info",
+        paths::INFO,
         &TextDocument::from_markdown(scene_markdown(scene, shown)),
     )
 }
@@ -750,6 +736,6 @@ pub fn log_summary(
         ));
     }
     let t_end = runs.iter().map(|(_, m)| m.sim_time_s).fold(0.0, f64::max);
-    rec.set_duration_secs("sim_time", t_end);
-    rec.log("info", &TextDocument::from_markdown(md))
+    rec.set_duration_secs(paths::TIMELINE, t_end);
+    rec.log(paths::INFO, &TextDocument::from_markdown(md))
 }

@@ -9,6 +9,7 @@
 //! `ghost` (the undeflected spindle), `forces`, and `contact/…` (shown only in the
 //! close-up: its wheel, arrows at its own scale, the contact length and the labels).
 
+use super::paths;
 use glam::{DQuat, DVec3, Quat};
 use rerun::components::FillMode;
 use rerun::{
@@ -17,11 +18,12 @@ use rerun::{
 };
 
 use super::plots;
-use super::pose::{CLOSE_UP_MAGNIFICATION, ForcePeaks, Imposed, Layout, MachinePose, Placement};
+use super::pose::{CLOSE_UP_MAGNIFICATION, ForcePeaks, Layout, MachinePose, Placement};
 use super::relief::{self, Relief, WheelRing};
 use super::style::{color, lane_x};
 use crate::scene::{Mode, Scene, SurfaceIndex};
-use crate::sim::{Exaggeration, Sample};
+use crate::session::{Exaggeration, LiveStats};
+use crate::sim::Sample;
 
 /// The parts' glTF binaries, as `parts::generate` writes them into `assets/`.
 const PARTS: [(&str, &[u8]); 16] = [
@@ -63,9 +65,9 @@ pub fn part_bytes(name: &str) -> Option<&'static [u8]> {
     PARTS.iter().find(|(n, _)| *n == name).map(|(_, b)| *b)
 }
 
-/// The bytes of the parts one machine of `mode` logs for `scene` (each placement's).
-pub fn parts_bytes(scene: &Scene, mode: Mode) -> usize {
-    Layout::new(scene, mode)
+/// The bytes of the parts one machine logs for `scene` (each placement's).
+pub fn parts_bytes(scene: &Scene) -> usize {
+    Layout::new(scene)
         .placements
         .iter()
         .filter_map(|p| part_bytes(p.part))
@@ -111,15 +113,13 @@ pub struct Machine {
     /// runs released and vibrating from then (`since_s`).
     in_force: Mode,
     since_s: Option<f64>,
-    scene: Scene,
     layout: Layout,
-    imposed: Imposed,
     exaggeration: Exaggeration,
     peaks: ForcePeaks,
     relief: Relief,
     ring: WheelRing,
-    /// The relative motion's running mean over the pass: pass, sum, count.
-    pass_mean: (u32, f64, usize),
+    /// The pass of the last sample (the relief's pass ends with it).
+    pass: Option<u32>,
     /// The model keeps the surface as a profile, sent after each pass.
     true_profile: bool,
     frame_every_s: f64,
@@ -135,18 +135,16 @@ impl Machine {
     /// [`plots::BATCH_WALL`] of wall time.
     pub fn new(scene: &Scene, mode: Mode, exaggeration: Exaggeration, watched: bool) -> Self {
         Self {
-            root: format!("machine/{}", mode.name()),
+            root: paths::machine(mode),
             mode,
             in_force: mode,
             since_s: None,
-            scene: scene.clone(),
-            layout: Layout::new(scene, mode),
-            imposed: Imposed::new(scene, mode),
+            layout: Layout::new(scene),
             exaggeration,
             peaks: ForcePeaks::default(),
             relief: Relief::new(scene),
             ring: WheelRing::default(),
-            pass_mean: (0, 0.0, 0),
+            pass: None,
             true_profile: scene.process.surface == SurfaceIndex::Position,
             frame_every_s: 1.0 / MIN_FRAMES_PER_S,
             next_frame_s: 0.0,
@@ -164,14 +162,8 @@ impl Machine {
         self.next_label_s = 0.0;
     }
 
-    /// The exciter now runs at `f_hz` (its imposed motion follows).
-    pub fn set_exciter_frequency(&mut self, f_hz: f64) {
-        self.scene.exciter.frequency_hz = f_hz;
-        self.imposed.set_frequency(f_hz);
-    }
-
     /// The vibration is switched on or off at `t_s`: the machine in force changes,
-    /// with its exciter arrow, its imposed motion and its name ("conventional
+    /// with its exciter arrow and its name ("conventional
     /// grinding, vibration on from 0.9 s"). The frames so far go out first, as a
     /// batch's frames all have the same arrows.
     pub fn set_vibration(
@@ -191,10 +183,9 @@ impl Machine {
         self.flush(rec)?;
         self.in_force = in_force;
         self.since_s = Some(t_s);
-        self.imposed = Imposed::new(&self.scene, in_force);
         self.arrows_started = false;
         self.next_label_s = 0.0;
-        rec.set_duration_secs("sim_time", t_s);
+        rec.set_duration_secs(paths::TIMELINE, t_s);
         self.log_name(rec)
     }
 
@@ -209,7 +200,7 @@ impl Machine {
                 } else {
                     "off"
                 },
-                crate::sim::shown_factor((t * 1e3).round() / 1e3)
+                crate::session::shown_factor((t * 1e3).round() / 1e3)
             ),
             _ => format!("{} grinding", self.mode.name()),
         }
@@ -240,7 +231,7 @@ impl Machine {
 
     /// The parts, where the scene puts them, and what never changes.
     pub fn log_static(&self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
-        rec.log_static("machine", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        rec.log_static(paths::MACHINE, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         rec.log_static(
             self.root.clone(),
             &Transform3D::from_translation_rotation(
@@ -250,7 +241,7 @@ impl Machine {
         )?;
         // The workpiece's top face, where the relief and the block hang.
         rec.log_static(
-            self.path("table/osc/surface"),
+            self.path(paths::SURFACE),
             &Transform3D::from_translation(v3(self.layout.work_top_m)),
         )?;
         for p in &self.layout.placements {
@@ -270,7 +261,7 @@ impl Machine {
                 .with_colors([[255, 255, 255, 90]])
                 .with_fill_mode(FillMode::MajorWireframe),
         )?;
-        rec.set_duration_secs("sim_time", 0.0);
+        rec.set_duration_secs(paths::TIMELINE, 0.0);
         self.log_name(rec)?;
         self.log_rim(rec)?;
         self.log_legend(rec)
@@ -346,7 +337,7 @@ impl Machine {
                 triangles.push([k - 1, k + 1, k]);
             }
         }
-        let legend = self.path("table/osc/surface/legend");
+        let legend = self.path(paths::SURFACE_LEGEND);
         rec.log_static(
             legend.clone(),
             &Mesh3D::new(positions)
@@ -402,24 +393,21 @@ impl Machine {
         &mut self,
         rec: &RecordingStream,
         s: &Sample,
+        stats: &LiveStats,
     ) -> Result<(), RecordingStreamError> {
-        if self.pass_mean.0 != s.pass || self.pass_mean.2 == 0 {
-            if self.pass_mean.2 > 0 {
-                self.relief.pass_ended();
-            }
-            self.pass_mean = (s.pass, 0.0, 0);
+        if self.pass.is_some_and(|p| p != s.pass) {
+            self.relief.pass_ended();
         }
-        self.pass_mean.1 += s.z_rel_m;
-        self.pass_mean.2 += 1;
+        self.pass = Some(s.pass);
         self.relief.sample(s);
         self.ring.sample(s);
         self.peaks.observe(s);
         if s.t_s >= self.next_slow_s || s.t_s >= self.next_frame_s {
-            rec.set_duration_secs("sim_time", s.t_s);
+            rec.set_duration_secs(paths::TIMELINE, s.t_s);
         }
         if s.t_s >= self.next_frame_s {
             self.next_frame_s = s.t_s + self.frame_every_s;
-            self.log_frame(rec, s)?;
+            self.log_frame(rec, s, s.z_rel_m - stats.z_rel_pass_mean_m)?;
             if self.frames.due() {
                 self.flush(rec)?;
             }
@@ -431,7 +419,7 @@ impl Machine {
                 .turn(s.t_s, quat(DQuat::from_rotation_y(s.wheel_angle_rad)));
             let factor = self.exaggeration.relief;
             self.relief
-                .log(rec, &self.path("table/osc/surface"), s.t_s, factor, false)?;
+                .log(rec, &self.path(paths::SURFACE), s.t_s, factor, false)?;
             if self.ring.due(s.t_s) {
                 // In the close-up's magnified frame.
                 let m = CLOSE_UP_MAGNIFICATION;
@@ -468,25 +456,30 @@ impl Machine {
             return Ok(());
         }
         self.relief.profile(pass, spacing_m, cut_m);
-        rec.set_duration_secs("sim_time", t_s);
+        rec.set_duration_secs(paths::TIMELINE, t_s);
         self.relief.log(
             rec,
-            &self.path("table/osc/surface"),
+            &self.path(paths::SURFACE),
             t_s,
             self.exaggeration.relief,
             true,
         )
     }
 
-    fn log_frame(&mut self, rec: &RecordingStream, s: &Sample) -> Result<(), RecordingStreamError> {
-        let dynamic = s.z_rel_m - self.pass_mean.1 / self.pass_mean.2.max(1) as f64;
+    /// Sends the poses at `s`, the relative motion's dynamic part being
+    /// `z_rel_dynamic_m`.
+    fn log_frame(
+        &mut self,
+        rec: &RecordingStream,
+        s: &Sample,
+        z_rel_dynamic_m: f64,
+    ) -> Result<(), RecordingStreamError> {
         let pose = MachinePose::new(
             &self.layout,
             self.in_force,
             s,
-            &self.imposed.at(s),
             &self.exaggeration,
-            dynamic,
+            z_rel_dynamic_m,
             &self.peaks,
         );
         self.frames.push(s.t_s, &pose);
@@ -533,11 +526,9 @@ impl Machine {
         // The close-up's frame is magnified: its marks are drawn at m times their size.
         let m = CLOSE_UP_MAGNIFICATION;
         let r = self.layout.wheel_radius_m;
-        let d = 2.0 * r;
-        let depth = s.depth_m.max(0.0);
         // Up-grinding: the contact runs from the lowest point of the wheel towards
         // the uncut stock, on the −x side (l_c = √(a·d_s)).
-        let contact_length = (depth * d).sqrt();
+        let contact_length = s.contact_length_m;
         let y = 0.5 * self.layout.wheel_width_m + 0.001;
         let arc: Vec<[f32; 3]> = (0..=16)
             .map(|i| {
@@ -655,7 +646,8 @@ impl Frames {
         let path = |tail: &str| format!("{root}/{tail}");
         if !self.times_s.is_empty() {
             let times = std::mem::take(&mut self.times_s);
-            let time = || rerun::TimeColumn::new_duration_secs("sim_time", times.iter().copied());
+            let time =
+                || rerun::TimeColumn::new_duration_secs(paths::TIMELINE, times.iter().copied());
             for (tail, poses) in [
                 ("table", &mut self.table),
                 ("table/osc", &mut self.oscillating_table),
@@ -696,7 +688,10 @@ impl Frames {
         }
         if !self.turn_times_s.is_empty() {
             let time = || {
-                rerun::TimeColumn::new_duration_secs("sim_time", self.turn_times_s.iter().copied())
+                rerun::TimeColumn::new_duration_secs(
+                    paths::TIMELINE,
+                    self.turn_times_s.iter().copied(),
+                )
             };
             for tail in ["spindle/rotor", "contact/wheel/rotor"] {
                 let columns = Transform3D::update_fields()

@@ -3,7 +3,8 @@
 use rerun::{RecordingStream, Scalars, TimeColumn};
 
 use crate::scene::Mode;
-use crate::sim::{LiveStats, Sample};
+use crate::session::LiveStats;
+use crate::sim::Sample;
 
 /// Samples gathered before a batch goes out, at most: every batch is a chunk of the
 /// recording, and each chunk costs memory until the file's footer is written, so a
@@ -89,7 +90,7 @@ pub const CONTROL: &str = "control";
 /// Entity path of a plotted series of a run by its leaf: a mode's name, or
 /// [`CONTROL`].
 pub fn run_path(name: &str, run: &str) -> String {
-    format!("plots/{name}/{run}")
+    format!("{}/{name}/{run}", super::paths::PLOTS)
 }
 
 /// Buffered series of one run.
@@ -100,8 +101,6 @@ pub struct Series {
     values: Vec<Vec<f64>>,
     mean: Vec<f64>,
     dynamic: Vec<f64>,
-    /// The pass and the sum and count of its z_rel so far.
-    pass_z_rel: (u32, f64, usize),
     beta_times: Vec<f64>,
     beta: Vec<f64>,
     /// When the last batch went out.
@@ -121,7 +120,6 @@ impl Series {
                 .collect(),
             mean: Vec::with_capacity(BATCH),
             dynamic: Vec::with_capacity(BATCH),
-            pass_z_rel: (0, 0.0, 0),
             beta_times: Vec::new(),
             beta: Vec::new(),
             flushed: std::time::Instant::now(),
@@ -142,13 +140,8 @@ impl Series {
             v.push((q.value)(s));
         }
         self.mean.push(stats.mean_fn_n);
-        if self.pass_z_rel.0 != s.pass {
-            self.pass_z_rel = (s.pass, 0.0, 0);
-        }
-        self.pass_z_rel.1 += s.z_rel_m;
-        self.pass_z_rel.2 += 1;
-        let mean = self.pass_z_rel.1 / self.pass_z_rel.2 as f64;
-        self.dynamic.push((s.z_rel_m - mean) * 1e6);
+        self.dynamic
+            .push((s.z_rel_m - stats.z_rel_pass_mean_m) * 1e6);
         if let Some(beta) = stats.beta {
             self.beta_times.push(s.t_s);
             self.beta.push(beta);
@@ -158,7 +151,9 @@ impl Series {
     pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {
         self.flushed = std::time::Instant::now();
         if !self.times.is_empty() {
-            let time = || TimeColumn::new_duration_secs("sim_time", self.times.iter().copied());
+            let time = || {
+                TimeColumn::new_duration_secs(super::paths::TIMELINE, self.times.iter().copied())
+            };
             for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
                 let column = Scalars::new(std::mem::take(v)).columns_of_unit_batches()?;
                 rec.send_columns(run_path(q.name, self.run), [time()], column)?;
@@ -173,10 +168,12 @@ impl Series {
             self.times.clear();
         }
         if !self.beta.is_empty() {
-            let time =
-                TimeColumn::new_duration_secs("sim_time", std::mem::take(&mut self.beta_times));
+            let time = TimeColumn::new_duration_secs(
+                super::paths::TIMELINE,
+                std::mem::take(&mut self.beta_times),
+            );
             let column = Scalars::new(std::mem::take(&mut self.beta)).columns_of_unit_batches()?;
-            rec.send_columns(format!("plots/{BETA}"), [time], column)?;
+            rec.send_columns(format!("{}/{BETA}", super::paths::PLOTS), [time], column)?;
         }
         Ok(())
     }
@@ -240,9 +237,13 @@ impl Difference {
         }
         let times = std::mem::take(&mut self.times);
         for ((name, _), values) in DIFFERENCES.iter().zip(&mut self.values) {
-            let time = TimeColumn::new_duration_secs("sim_time", times.iter().copied());
+            let time = TimeColumn::new_duration_secs(super::paths::TIMELINE, times.iter().copied());
             let column = Scalars::new(std::mem::take(values)).columns_of_unit_batches()?;
-            rec.send_columns(format!("plots/{DIFFERENCE}/{name}"), [time], column)?;
+            rec.send_columns(
+                format!("{}/{DIFFERENCE}/{name}", super::paths::PLOTS),
+                [time],
+                column,
+            )?;
         }
         Ok(())
     }

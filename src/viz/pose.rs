@@ -9,12 +9,12 @@
 //! spindle's (origin at its centre of gravity, on the axis).
 
 use glam::{DQuat, DVec3};
-use nalgebra::Complex;
 
-use crate::model::{Model, NQ, Vec8, dof};
+use crate::model::{NQ, dof};
 use crate::parts::nominal;
 use crate::scene::{Mode, Scene};
-use crate::sim::{Exaggeration, Sample};
+use crate::session::Exaggeration;
+use crate::sim::Sample;
 
 /// Force arrows in the machine view and in the contact close-up: one scale each, for
 /// every force (m per N).
@@ -56,9 +56,6 @@ pub struct Layout {
     /// The workpiece's top face centre, in the oscillating table's frame.
     pub work_top_m: DVec3,
     pub placements: Vec<Placement>,
-    /// The model's points: the wheel at the contact, along x and z (`Structure`).
-    wheel_x: Vec8,
-    wheel_z: Vec8,
 }
 
 fn placed(path: &'static str, part: &'static str, translation: DVec3, scale: DVec3) -> Placement {
@@ -71,8 +68,7 @@ fn placed(path: &'static str, part: &'static str, translation: DVec3, scale: DVe
 }
 
 impl Layout {
-    pub fn new(scene: &Scene, mode: Mode) -> Self {
-        let structure = crate::model::Structure::new(scene, mode);
+    pub fn new(scene: &Scene) -> Self {
         let (l1, l2) = (scene.oscillating_table.l1_m, scene.oscillating_table.l2_m);
         let s = &scene.spindle;
         let (l3, l4, l5) = (s.l3_m, s.l4_m, s.l5_m);
@@ -182,55 +178,7 @@ impl Layout {
             pivot_m: pivot,
             work_top_m: DVec3::new(l1, 0.0, l2),
             placements,
-            wheel_x: structure.wheel_x,
-            wheel_z: structure.wheel_z,
         }
-    }
-}
-
-/// The motion the exciter imposes: the idle machine's steady response to F_w2 at
-/// the exciter's frequency (the response the paper's 9 µm amplitude is set by). The
-/// viewer draws it with its own factor, and the rest of each coordinate's motion
-/// with the deflections'.
-#[derive(Debug, Clone)]
-pub struct Imposed {
-    /// Displacement per newton of F_w2 at the frequency (complex, m/N or rad/N).
-    per_newton: [Complex<f64>; NQ],
-    structure: crate::model::Structure,
-    /// The generalised force of a unit F_w2 (with its reaction, if the scene has it).
-    load: Vec8,
-}
-
-impl Imposed {
-    pub fn new(scene: &Scene, mode: Mode) -> Self {
-        let model = Model::new(scene, mode);
-        let mut imposed = Self {
-            per_newton: [Complex::new(0.0, 0.0); NQ],
-            structure: model.structure().clone(),
-            load: *model.exciter_load(),
-        };
-        imposed.set_frequency(scene.exciter.frequency_hz);
-        imposed
-    }
-
-    /// The exciter now runs at `f_hz`.
-    pub fn set_frequency(&mut self, f_hz: f64) {
-        let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f_hz);
-        let x = self.structure.response(s, &self.load);
-        for (p, xi) in self.per_newton.iter_mut().zip(x.iter()) {
-            *p = if xi.is_finite() {
-                *xi
-            } else {
-                Complex::new(0.0, 0.0)
-            };
-        }
-    }
-
-    /// The imposed displacement of every coordinate at a sample: with F_w2 = A·sin φ,
-    /// `Im{H·A·e^{iφ}}`, the phasor `A·e^{iφ} = A cos φ + i·A sin φ`.
-    pub fn at(&self, s: &Sample) -> [f64; NQ] {
-        let phasor = Complex::new(s.f_w2_quadrature_n, s.f_w2_n);
-        self.per_newton.map(|h| (h * phasor).im)
     }
 }
 
@@ -341,20 +289,15 @@ const UNBALANCE: [u8; 3] = [160, 60, 200];
 const GYROSCOPIC: [u8; 3] = [40, 180, 170];
 const EXCITER: [u8; 3] = [200, 60, 60];
 
-fn dvec(q: &[f64; NQ], v: &Vec8) -> f64 {
-    q.iter().zip(v.iter()).map(|(a, b)| a * b).sum()
-}
-
 impl MachinePose {
     /// The poses at sample `s` of `mode`'s machine: each coordinate drawn as the
-    /// imposed motion `imposed` times its factor plus the rest of its deviation times
-    /// the deflections' factor; `z_rel_dynamic_m` is the relative motion less its
-    /// running mean over the pass.
+    /// exciter's imposed motion (`s.imposed_q`) times its factor plus the rest of its
+    /// deviation times the deflections' factor; `z_rel_dynamic_m` is the relative
+    /// motion less its running mean over the pass.
     pub fn new(
         layout: &Layout,
         mode: Mode,
         s: &Sample,
-        imposed: &[f64; NQ],
         x: &Exaggeration,
         z_rel_dynamic_m: f64,
         peaks: &ForcePeaks,
@@ -362,6 +305,7 @@ impl MachinePose {
         let mut q = s.q;
         q[dof::U1] -= s.drive_m;
         q[dof::U2] -= s.drive_m;
+        let imposed = &s.imposed_q;
         let mut drawn = [0.0; NQ];
         for i in 0..NQ {
             drawn[i] = x.imposed_motion * imposed[i] + x.deflections * (q[i] - imposed[i]);
@@ -398,9 +342,9 @@ impl MachinePose {
         // Arrows stand in front of the wheel's outer face, where the camera sees them.
         let front = 0.5 * layout.wheel_width_m + 0.02;
         let wheel_centre = DVec3::new(
-            x.deflections * dvec(&q, &layout.wheel_x),
+            x.deflections * s.wheel_x_m,
             front,
-            layout.spindle_z_m + x.deflections * dvec(&q, &layout.wheel_z),
+            layout.spindle_z_m + x.deflections * s.wheel_z_m,
         );
         let rim = wheel_centre - DVec3::new(0.0, 0.0, r);
         let stinger = table.translation
@@ -446,27 +390,7 @@ impl MachinePose {
                 EXCITER,
             ));
         }
-        let kc = CONTACT_FORCE_SCALE_M_PER_N * m;
-        // The close-up's arrows stand just in front of the wheel's face, at its rim.
-        let bottom = contact_wheel + m * DVec3::new(0.0, 0.5 * layout.wheel_width_m + 0.0005, -r);
-        let contact_arrows = vec![
-            ForceArrow::new(
-                "F_n",
-                bottom,
-                DVec3::new(0.0, 0.0, s.f_n_n),
-                kc,
-                1.0,
-                GRINDING,
-            ),
-            ForceArrow::new(
-                "F_t",
-                bottom,
-                DVec3::new(s.f_t_n, 0.0, 0.0),
-                kc,
-                1.0,
-                TANGENTIAL,
-            ),
-        ];
+        let contact_arrows = contact_arrows(layout, s, contact_wheel);
         Self {
             table,
             oscillating_table,
@@ -477,6 +401,34 @@ impl MachinePose {
             contact_arrows,
         }
     }
+}
+
+/// F_n and F_t in the close-up at [`CONTACT_FORCE_SCALE_M_PER_N`], in its magnified
+/// frame, just in front of the wheel's face at its rim.
+fn contact_arrows(layout: &Layout, s: &Sample, contact_wheel: DVec3) -> Vec<ForceArrow> {
+    let m = CLOSE_UP_MAGNIFICATION;
+    let r = layout.wheel_radius_m;
+    let kc = CONTACT_FORCE_SCALE_M_PER_N * m;
+    // The close-up's arrows stand just in front of the wheel's face, at its rim.
+    let bottom = contact_wheel + m * DVec3::new(0.0, 0.5 * layout.wheel_width_m + 0.0005, -r);
+    vec![
+        ForceArrow::new(
+            "F_n",
+            bottom,
+            DVec3::new(0.0, 0.0, s.f_n_n),
+            kc,
+            1.0,
+            GRINDING,
+        ),
+        ForceArrow::new(
+            "F_t",
+            bottom,
+            DVec3::new(s.f_t_n, 0.0, 0.0),
+            kc,
+            1.0,
+            TANGENTIAL,
+        ),
+    ]
 }
 
 #[cfg(test)]
@@ -503,7 +455,8 @@ mod tests {
             "f_w1x_n": 0.0, "f_w1z_n": 0.0, "f_w2_n": 0.0, "f_w2_quadrature_n": 0.0,
             "f_gx_n": 0.0, "f_gz_n": 0.0, "depth_m": 0.0, "set_depth_m": 0.0,
             "v_w_m_per_s": 0.1, "surface_m": 0.0, "wheel_wear_m": 0.0,
-            "wheel_angle_rad": 0.0
+            "wheel_angle_rad": 0.0, "imposed_q": zeros, "wheel_x_m": 0.0,
+            "wheel_z_m": 0.0, "contact_length_m": 0.0
         }))
         .expect("a sample");
         s.q[dof::U1] = along_m;
@@ -514,14 +467,13 @@ mod tests {
     #[test]
     fn zero_deflection_gives_the_nominal_pose() {
         let sc = scene();
-        let layout = Layout::new(&sc, Mode::Vibratory);
+        let layout = Layout::new(&sc);
         let x = Exaggeration::default();
         for along in [0.0, 0.0125, 0.025] {
             let pose = MachinePose::new(
                 &layout,
                 Mode::Vibratory,
                 &at_rest(along),
-                &[0.0; NQ],
                 &x,
                 0.0,
                 &ForcePeaks::default(),
@@ -550,7 +502,7 @@ mod tests {
     #[test]
     fn each_coordinate_is_drawn_with_its_own_factor() {
         let sc = scene();
-        let layout = Layout::new(&sc, Mode::Vibratory);
+        let layout = Layout::new(&sc);
         let x = Exaggeration {
             deflections: 1000.0,
             imposed_motion: 10.0,
@@ -559,13 +511,11 @@ mod tests {
         let mut s = at_rest(0.01);
         s.q[dof::U2] += 9e-6;
         s.q[dof::Z4] = 2e-6;
-        let mut imposed = [0.0; NQ];
-        imposed[dof::U2] = 8e-6;
+        s.imposed_q[dof::U2] = 8e-6;
         let pose = MachinePose::new(
             &layout,
             Mode::Vibratory,
             &s,
-            &imposed,
             &x,
             0.0,
             &ForcePeaks::default(),
@@ -602,31 +552,5 @@ mod tests {
         assert_eq!(small.label, "gyroscopic 3.00e-3 N (drawn ×10000)");
         assert_eq!(magnification(25.0, 2e-3), 1.0);
         assert_eq!(magnification(0.0, 2e-3), 1.0);
-    }
-
-    #[test]
-    fn the_imposed_motion_is_the_idle_machines_steady_response() {
-        let sc = scene();
-        let imposed = Imposed::new(&sc, Mode::Vibratory);
-        let model = Model::new(&sc, Mode::Vibratory);
-        let amplitude = model.exciter_n();
-        // Over one period the table's motion relative to the grinder table peaks at
-        // the requested 9 µm.
-        let peak = (0..400)
-            .map(|k| {
-                let phase = std::f64::consts::TAU * f64::from(k) / 400.0;
-                let mut s = at_rest(0.0);
-                s.f_w2_n = amplitude * phase.sin();
-                s.f_w2_quadrature_n = amplitude * phase.cos();
-                let q = imposed.at(&s);
-                (q[dof::U2] - q[dof::U1]).abs()
-            })
-            .fold(0.0, f64::max);
-        let wanted = sc
-            .exciter
-            .displacement_amplitude_um
-            .expect("the paper sets it")
-            * 1e-6;
-        assert!((peak / wanted - 1.0).abs() < 1e-4, "{peak:e} vs {wanted:e}");
     }
 }

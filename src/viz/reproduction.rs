@@ -1,6 +1,7 @@
 //! The reproduction in the viewer: each case is its own entity subtree under
 //! `reproduce/`, with a layout that shows them one tab each.
 
+use super::paths;
 use std::path::Path;
 
 use rerun::blueprint::{Blueprint, Tabs, TextDocumentView, TimeSeriesView, Vertical};
@@ -134,7 +135,7 @@ fn log_all(rec: &RecordingStream, rep: &Reproduction) -> Result<(), rerun::Recor
             send(
                 rec,
                 &format!("reproduce/paper/{name}/{}", mode.name()),
-                "sim_time",
+                paths::TIMELINE,
                 pts,
                 mode.name(),
                 color,

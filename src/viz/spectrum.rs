@@ -4,12 +4,13 @@
 //! harmonics, and the chatter frequency the stability analysis predicts at the
 //! pass's own depth), and a lane per mode with each pass's verdict.
 
+use super::paths;
 use rerun::{BarChart, RecordingStream, RecordingStreamError, StateChange, TextDocument, TextLog};
 
 use super::style::color;
-use crate::analysis::stability::{self, RootFigures};
-use crate::scene::{ControlState, Mode, Scene};
-use crate::sim::PassMetrics;
+use crate::scene::Mode;
+use crate::session::{Motions, PassReport};
+use crate::sim::Sample;
 use crate::sim::spectrum::{RATE_HZ, Record, SHOWN_TO_HZ, Spectra, Spectrum};
 
 /// The live spectrum is taken over this much of the latest simulated time, every
@@ -22,8 +23,6 @@ const MARK_WIDTH_HZ: f32 = 2.5;
 const CHATTER_MARK_WIDTH_HZ: f32 = 5.0;
 /// Marks rise this much above the largest line, so that their tops show.
 const MARK_OVERSHOOT: f64 = 1.12;
-/// A pass out of contact for more than this share is "contact lost" in its lane.
-const CONTACT_LOST_SHARE: f64 = 0.01;
 
 const WHEEL_GREY: [u8; 3] = [150, 150, 150];
 const EXCITER_GREEN: [u8; 3] = [40, 170, 60];
@@ -54,14 +53,22 @@ pub fn path(window: Window, signal: &str, mode: Mode) -> String {
     format!("spectrum/{}/{signal}/{}", window.name(), mode.name())
 }
 
+/// The chatter a pass's report predicts at its own depth, as the marks show it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Predicted {
+    pub frequency_hz: f64,
+    pub gain_per_pass: f64,
+    pub depth_um: f64,
+}
+
 /// The lines marked in a spectrum: the wheel's rotation frequency and the
 /// exciter's (while it runs), each with its harmonics, and each mode's chatter
 /// frequency predicted at its last pass's depth.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Marks {
     pub wheel_hz: f64,
     pub exciter_hz: Option<f64>,
-    pub chatter: [Option<RootFigures>; 2],
+    pub chatter: [Option<Predicted>; 2],
 }
 
 /// The harmonics of `f` up to [`SHOWN_TO_HZ`] (none for a non-positive `f`).
@@ -90,7 +97,7 @@ impl Marks {
                 "chatter",
                 CHATTER_RED,
                 self.chatter[index(mode)]
-                    .map(|a| a.chatter_frequency_hz)
+                    .map(|a| a.frequency_hz)
                     .into_iter()
                     .collect(),
             ),
@@ -114,7 +121,7 @@ impl Marks {
                 Some(a) => format!(
                     " {} {:.1} Hz, ×{:.3}/pass at {:.3} µm",
                     mode.name(),
-                    a.chatter_frequency_hz,
+                    a.frequency_hz,
                     a.gain_per_pass,
                     a.depth_um
                 ),
@@ -144,25 +151,26 @@ fn index(mode: Mode) -> usize {
     }
 }
 
-impl SpectrumLog {
-    pub fn new(scene: &Scene) -> Self {
-        let live = || Record::new((LIVE_WINDOW_S * RATE_HZ) as usize);
+fn live_record() -> Record {
+    Record::new((LIVE_WINDOW_S * RATE_HZ) as usize)
+}
+
+impl Default for SpectrumLog {
+    fn default() -> Self {
         Self {
-            marks: Marks {
-                wheel_hz: crate::model::wheel_speed_rad_per_s(scene) / (2.0 * std::f64::consts::PI),
-                exciter_hz: None,
-                chatter: [None; 2],
-            },
+            marks: Marks::default(),
             modes: Vec::new(),
-            live: [live(), live()],
+            live: [live_record(), live_record()],
             next_live_s: [0.0; 2],
         }
     }
+}
 
+impl SpectrumLog {
     /// A mode's run (re)starts: its live window starts empty.
     pub fn begin(&mut self, mode: Mode, offset_s: f64) {
         let i = index(mode);
-        self.live[i] = Record::new((LIVE_WINDOW_S * RATE_HZ) as usize);
+        self.live[i] = live_record();
         self.next_live_s[i] = offset_s + LIVE_EVERY_S;
         self.marks.chatter[i] = None;
         if !self.modes.contains(&mode) {
@@ -171,72 +179,68 @@ impl SpectrumLog {
         }
     }
 
-    /// The controls in force changed: the wheel speed and the exciter move marks.
-    pub fn controls(&mut self, mode: Mode, state: &ControlState, wheel_diameter_mm: f64) {
-        self.marks.wheel_hz =
-            state.wheel_speed_m_per_s / (std::f64::consts::PI * wheel_diameter_mm * 1e-3);
-        if mode == Mode::Vibratory || state.vibration {
-            self.marks.exciter_hz = state.vibration.then_some(state.exciter_frequency_hz);
-        }
-    }
-
-    /// Adds a sample to the live window and logs its spectra when due.
+    /// Adds a sample (the recording's time in `s.t_s`) to the live window, with the
+    /// motions the marks follow, and logs its spectra when due.
     pub fn sample(
         &mut self,
         rec: &RecordingStream,
         mode: Mode,
-        t_s: f64,
-        z_rel_um: f64,
-        f_n_n: f64,
+        s: &Sample,
+        motions: &Motions,
     ) -> Result<(), RecordingStreamError> {
+        self.marks.wheel_hz = motions.wheel_hz;
+        // The exciter is marked by the run that has one: the vibratory run, or a
+        // conventional one whose vibration was switched on.
+        if mode == Mode::Vibratory || motions.exciter_hz.is_some() {
+            self.marks.exciter_hz = motions.exciter_hz;
+        }
         let i = index(mode);
-        self.live[i].push(t_s, [z_rel_um, f_n_n]);
-        if t_s < self.next_live_s[i] {
+        self.live[i].push(s.t_s, [s.z_rel_m * 1e6, s.f_n_n]);
+        if s.t_s < self.next_live_s[i] {
             return Ok(());
         }
-        self.next_live_s[i] = t_s + LIVE_EVERY_S;
+        self.next_live_s[i] = s.t_s + LIVE_EVERY_S;
         if self.live[i].len() < self.live[i].capacity() {
             return Ok(());
         }
         if let Some(spectra) = self.live[i].spectra() {
-            rec.set_duration_secs("sim_time", t_s);
+            rec.set_duration_secs(paths::TIMELINE, s.t_s);
             self.log(rec, Window::Live, mode, &spectra)?;
         }
         Ok(())
     }
 
-    /// A pass is over: its spectra, the analysis at its own depth (which moves the
-    /// chatter mark, and is returned) and its verdict. `(mode, machine)`: the run, and
-    /// the machine in force at the pass's end, which the analysis takes (a run whose
-    /// vibration was switched on is analysed as vibratory from then). `t_offset_s`
-    /// shifts the run's time onto the recording's after a restart.
+    /// A pass is over: its spectra, the chatter its report predicts at its own depth
+    /// (which moves the mark), its verdict and its note. `t_offset_s` shifts the run's
+    /// time onto the recording's after a restart.
     pub fn pass(
         &mut self,
         rec: &RecordingStream,
-        (mode, machine): (Mode, Mode),
-        metrics: &PassMetrics,
-        spectra: &Spectra,
-        scene: &Scene,
+        mode: Mode,
+        report: &PassReport,
         t_offset_s: f64,
-    ) -> Result<Option<RootFigures>, RecordingStreamError> {
-        let analysis = pass_analysis(scene, machine, metrics);
-        self.marks.chatter[index(mode)] = analysis;
-        rec.set_duration_secs("sim_time", metrics.start_s + t_offset_s);
+    ) -> Result<(), RecordingStreamError> {
+        let metrics = &report.metrics;
+        self.marks.chatter[index(mode)] = report.root().map(|a| Predicted {
+            frequency_hz: a.chatter_frequency_hz,
+            gain_per_pass: a.gain_per_pass,
+            depth_um: a.depth_um,
+        });
+        rec.set_duration_secs(paths::TIMELINE, metrics.start_s + t_offset_s);
         rec.log(
-            format!("verdict/{}", mode.name()),
-            &StateChange::single(verdict(metrics, analysis.as_ref())),
+            paths::verdict(mode),
+            &StateChange::single(report.verdict.text()),
         )?;
-        rec.set_duration_secs("sim_time", metrics.end_s + t_offset_s);
+        rec.set_duration_secs(paths::TIMELINE, metrics.end_s + t_offset_s);
         rec.log(
-            "events",
-            &TextLog::new(pass_note(mode, metrics, analysis.as_ref())).with_level("INFO"),
+            paths::EVENTS,
+            &TextLog::new(report.note(mode)).with_level("INFO"),
         )?;
         rec.log(
-            "spectrum/key",
+            paths::SPECTRUM_KEY,
             &TextDocument::from_markdown(self.marks.key(&self.modes)),
         )?;
-        self.log(rec, Window::Pass, mode, spectra)?;
-        Ok(analysis)
+        self.log(rec, Window::Pass, mode, &report.spectra)
     }
 
     /// Logs `spectra` of `mode` over `window` and their marks at the current time.
@@ -296,75 +300,4 @@ fn mark(at: &[f64], top: f64, width_hz: f32, rgb: [u8; 3]) -> BarChart {
         )
         .with_widths(std::iter::repeat_n(width_hz, at.len()))
         .with_color(rgb)
-}
-
-/// The stability analysis at a pass's own mean depth, if the pass cut and the scene
-/// has a pass loop to analyse.
-fn pass_analysis(scene: &Scene, mode: Mode, p: &PassMetrics) -> Option<RootFigures> {
-    let depth_m = p.mean_depth_um * 1e-6;
-    (depth_m > 1e-10)
-        .then(|| stability::at_depth(scene, mode, depth_m).ok())
-        .flatten()
-}
-
-/// The verdict lane's text for a pass.
-pub fn verdict(p: &PassMetrics, analysis: Option<&RootFigures>) -> String {
-    if p.out_of_contact_share > CONTACT_LOST_SHARE {
-        return format!(
-            "contact lost ({:.0} % of the pass)",
-            100.0 * p.out_of_contact_share
-        );
-    }
-    match analysis {
-        Some(a) if a.gain_per_pass > 1.0 => {
-            format!("chatter grows ×{:.3} per pass", a.gain_per_pass)
-        }
-        Some(a) => format!("stable (×{:.3} per pass)", a.gain_per_pass),
-        // The analysis refuses some scenes (a reciprocating table): say so, not "no cut".
-        None if p.mean_depth_um > 0.0 => "cuts (the scene has no stability analysis)".into(),
-        None => "no cut".into(),
-    }
-}
-
-/// The event line at a pass's end: what it rang at against what was predicted.
-fn pass_note(mode: Mode, p: &PassMetrics, analysis: Option<&RootFigures>) -> String {
-    let rang = p.dominant_frequency_hz.map_or_else(
-        || "no spectrum".into(),
-        |f| {
-            format!(
-                "rings at {f:.1} Hz ({:.3} µm)",
-                p.dominant_amplitude_um.unwrap_or(0.0)
-            )
-        },
-    );
-    let predicted = analysis.map_or_else(String::new, |a| {
-        format!(
-            "; at its mean depth {:.3} µm the rightmost root is ×{:.4} per pass at {:.1} Hz",
-            a.depth_um, a.gain_per_pass, a.chatter_frequency_hz
-        )
-    });
-    let lost = if p.contact_losses > 0 {
-        format!(
-            "; lost contact {} times, {:.1} % of the pass",
-            p.contact_losses,
-            100.0 * p.out_of_contact_share
-        )
-    } else {
-        String::new()
-    };
-    format!(
-        "{}: pass {} ({}) {rang}{predicted}{lost}; {}",
-        mode.name(),
-        p.pass,
-        pass_figures(p),
-        verdict(p, analysis)
-    )
-}
-
-/// A pass's figures a reader compares with its control's.
-pub fn pass_figures(p: &PassMetrics) -> String {
-    format!(
-        "RMS z_rel {:.3} µm, mean F_n {:.2} N",
-        p.rms_z_rel_um, p.mean_fn_n
-    )
 }

@@ -16,8 +16,7 @@ use rerun::{
 };
 
 use super::{APP_ID, VizError, log_error};
-use crate::analysis::stability::chart::Chart;
-use crate::analysis::stability::{Root, Stability};
+use crate::report::stability::{ChartFigure, Figures, SpectrumPoint};
 use crate::report::svg::diverging;
 
 const BLUE: [u8; 3] = [31, 120, 180];
@@ -64,17 +63,12 @@ fn blueprint(chart: bool) -> Blueprint {
     .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
 }
 
-/// Writes the analysis (and the chart, if any) into one .rrd.
-pub fn save_stability(
-    r: &Stability,
-    chart: Option<&Chart>,
-    summary_md: &str,
-    file: &Path,
-) -> Result<(), VizError> {
+/// Writes the analysis's figures (the chart's too, if any) into one .rrd.
+pub fn save_stability(figures: &Figures, summary_md: &str, file: &Path) -> Result<(), VizError> {
     let rec = RecordingStreamBuilder::new(APP_ID)
-        .with_blueprint(blueprint(chart.is_some()))
+        .with_blueprint(blueprint(figures.chart.is_some()))
         .save(file)?;
-    log_all(&rec, r, chart, summary_md).map_err(log_error)?;
+    log_all(&rec, figures, summary_md).map_err(log_error)?;
     rec.flush_blocking().map_err(VizError::Flush)
 }
 
@@ -92,30 +86,24 @@ fn bars(at: &[f64], heights: &[f64], width: f64, rgb: [u8; 3]) -> BarChart {
 
 fn log_all(
     rec: &RecordingStream,
-    r: &Stability,
-    chart: Option<&Chart>,
+    figures: &Figures,
     summary_md: &str,
 ) -> Result<(), RecordingStreamError> {
     rec.log_static(
         "stability/summary",
         &TextDocument::from_markdown(summary_md),
     )?;
-    let freqs: Vec<f64> = r.spectrum.iter().map(|p| p.frequency_hz).collect();
+    let freqs: Vec<f64> = figures.spectrum.iter().map(|p| p.frequency_hz).collect();
     let step = freqs.get(1).zip(freqs.first()).map_or(1.0, |(b, a)| b - a);
-    let gains: Vec<f64> = r.spectrum.iter().map(|p| p.gain_per_pass).collect();
+    let gains: Vec<f64> = figures.spectrum.iter().map(|p| p.gain_per_pass).collect();
     rec.log_static(
         "stability/gain/max_pass_transfer",
         &bars(&freqs, &gains, step, BLUE),
     )?;
-    let multiplier = |root: &Root| (root.re * r.workpiece_delay_s).exp();
-    let (root_f, root_g): (Vec<f64>, Vec<f64>) = r
-        .roots
-        .iter()
-        .map(|root| (root.frequency_hz, multiplier(root)))
-        .unzip();
+    let (root_f, root_g): (Vec<f64>, Vec<f64>) = figures.roots.iter().copied().unzip();
     rec.log_static("stability/gain/roots", &bars(&root_f, &root_g, 4.0, RED))?;
-    log_nyquist(rec, r)?;
-    if let Some(c) = chart {
+    log_nyquist(rec, &figures.spectrum)?;
+    if let Some(c) = &figures.chart {
         log_chart(rec, c)?;
     }
     Ok(())
@@ -123,9 +111,11 @@ fn log_all(
 
 /// P(iω) with the axes through the origin and the unit circle, in the usual
 /// orientation (the 2D view's y axis points down: −Im is drawn).
-fn log_nyquist(rec: &RecordingStream, r: &Stability) -> Result<(), RecordingStreamError> {
-    let curve: Vec<[f32; 2]> = r
-        .spectrum
+fn log_nyquist(
+    rec: &RecordingStream,
+    spectrum: &[SpectrumPoint],
+) -> Result<(), RecordingStreamError> {
+    let curve: Vec<[f32; 2]> = spectrum
         .iter()
         .map(|p| [p.re as f32, -p.im as f32])
         .collect();
@@ -149,8 +139,7 @@ fn log_nyquist(rec: &RecordingStream, r: &Stability) -> Result<(), RecordingStre
             .with_radii([0.004])
             .with_labels(["|P| = 1"]),
     )?;
-    let reach = r
-        .spectrum
+    let reach = spectrum
         .iter()
         .map(|p| p.re.abs().max(p.im.abs()))
         .fold(1.2, f64::max) as f32;
@@ -206,49 +195,97 @@ fn ticks(a: f64, b: f64) -> Vec<f64> {
     (first..=last).map(|k| k as f64 * step).collect()
 }
 
+/// Where a chart's parameter values stand in the image, whose cells are `scale`
+/// pixels wide and tall.
+struct ChartPixels<'a> {
+    c: &'a ChartFigure,
+    scale: f32,
+    w: f32,
+    h: f32,
+}
+
+impl ChartPixels<'_> {
+    /// Image pixels of a value along an axis: cell centres lie at (i + ½)·scale.
+    fn place(&self, v: f64, axis: &[f64]) -> f32 {
+        match (axis.first(), axis.last()) {
+            (Some(&a), Some(&b)) if axis.len() > 1 && a != b => {
+                (((v - a) / (b - a)) * (axis.len() - 1) as f64 + 0.5) as f32 * self.scale
+            }
+            _ => 0.5 * self.scale,
+        }
+    }
+    fn x(&self, v: f64) -> f32 {
+        self.place(v, &self.c.xs)
+    }
+    fn y(&self, v: f64) -> f32 {
+        self.h - self.place(v, &self.c.ys)
+    }
+    /// The length of a tick, which the labels keep their distances in.
+    fn tick(&self) -> f32 {
+        0.02 * self.w.max(self.h)
+    }
+}
+
+/// The smallest and largest finite gain of a chart.
+fn gain_range(c: &ChartFigure) -> (f64, f64) {
+    c.gains
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|g| g.is_finite())
+        .fold((f64::MAX, f64::MIN), |(a, b), g| (a.min(g), b.max(g)))
+}
+
 /// The chart as an image on its own axes: each cell a block of pixels, a frame,
 /// ticks with their values along both parameters, the axis titles, a colour key,
 /// and the scene's operating point marked and labelled.
-fn log_chart(rec: &RecordingStream, c: &Chart) -> Result<(), RecordingStreamError> {
-    let (nx, ny) = (c.x.values.len(), c.y.values.len());
-    let (lo, hi) = c
-        .points
-        .iter()
-        .map(|p| p.gain_per_pass)
-        .filter(|g| g.is_finite())
-        .fold((f64::MAX, f64::MIN), |(a, b), g| (a.min(g), b.max(g)));
+fn log_chart(rec: &RecordingStream, c: &ChartFigure) -> Result<(), RecordingStreamError> {
+    let (nx, ny) = (c.xs.len(), c.ys.len());
+    let (lo, hi) = gain_range(c);
     // Row 0 of the image is the top: the largest y value.
-    let scale = ((CHART_PX as usize) / nx.max(ny)).max(1);
+    let scale = ((CHART_PX as usize) / nx.max(ny).max(1)).max(1);
     let (w, h) = (nx * scale, ny * scale);
     let mut rgb = Vec::with_capacity(3 * w * h);
     for py in 0..h {
         let row = ny - 1 - py / scale;
         for px in 0..w {
-            rgb.extend(diverging(
-                c.points[row * nx + px / scale].gain_per_pass,
-                lo,
-                hi,
-                1.0,
-            ));
+            rgb.extend(diverging(c.gains[row][px / scale], lo, hi, 1.0));
         }
     }
     rec.log_static(
         "stability/chart/gain",
         &Image::from_rgb24(rgb, [w as u32, h as u32]),
     )?;
-    // Image pixels of a parameter value: cell centres lie at (i + ½)·scale.
-    let (w, h, s) = (w as f32, h as f32, scale as f32);
-    let place = |v: f64, axis: &[f64]| -> f32 {
-        match (axis.first(), axis.last()) {
-            (Some(&a), Some(&b)) if axis.len() > 1 && a != b => {
-                (((v - a) / (b - a)) * (axis.len() - 1) as f64 + 0.5) as f32 * s
-            }
-            _ => 0.5 * s,
-        }
+    let pixels = ChartPixels {
+        c,
+        scale: scale as f32,
+        w: w as f32,
+        h: h as f32,
     };
-    let px = |v: f64| place(v, &c.x.values);
-    let py = |v: f64| h - place(v, &c.y.values);
-    let tick = 0.02 * w.max(h);
+    log_chart_axes(rec, &pixels)?;
+    log_chart_key(rec, &pixels, lo, hi)?;
+    let (w, h, s, tick) = (pixels.w, pixels.h, pixels.scale, pixels.tick());
+    rec.log_static(
+        "stability/chart/operating_point",
+        &Points2D::new([[pixels.x(c.scene.0), pixels.y(c.scene.1)]])
+            .with_radii([0.35 * s.max(6.0)])
+            .with_colors([[0, 0, 0]]),
+    )?;
+    rec.log_static(
+        "stability/chart/operating_point_label",
+        &Points2D::new([[0.5 * w, h + 8.5 * tick]])
+            .with_radii([0.01])
+            .with_colors([AXIS])
+            .with_labels([format!(
+                "● the scene: {} = {}, {} = {}",
+                c.x_key, c.scene.0, c.y_key, c.scene.1
+            )]),
+    )
+}
+
+/// The chart's frame, ticks with their values, and axis titles.
+fn log_chart_axes(rec: &RecordingStream, p: &ChartPixels) -> Result<(), RecordingStreamError> {
+    let (w, h, tick) = (p.w, p.h, p.tick());
     let mut lines: Vec<Vec<[f32; 2]>> =
         vec![vec![[0.0, 0.0], [w, 0.0], [w, h], [0.0, h], [0.0, 0.0]]];
     let mut at: Vec<[f32; 2]> = Vec::new();
@@ -259,24 +296,24 @@ fn log_chart(rec: &RecordingStream, c: &Chart) -> Result<(), RecordingStreamErro
             v.last().copied().unwrap_or(0.0),
         )
     };
-    let (x0, x1) = first_last(&c.x.values);
-    let (y0, y1) = first_last(&c.y.values);
+    let (x0, x1) = first_last(&p.c.xs);
+    let (y0, y1) = first_last(&p.c.ys);
     for v in ticks(x0, x1) {
-        let x = px(v);
+        let x = p.x(v);
         lines.push(vec![[x, h], [x, h + tick]]);
         at.push([x, h + 2.5 * tick]);
         labels.push(format!("{v}"));
     }
     for v in ticks(y0, y1) {
-        let y = py(v);
+        let y = p.y(v);
         lines.push(vec![[0.0, y], [-tick, y]]);
         at.push([-3.0 * tick, y]);
         labels.push(format!("{v}"));
     }
     at.push([0.5 * w, h + 5.5 * tick]);
-    labels.push(c.x.parameter.label().to_string());
+    labels.push(p.c.x_label.to_string());
     at.push([-3.0 * tick, -2.5 * tick]);
-    labels.push(format!("↑ {}", c.y.parameter.label()));
+    labels.push(format!("↑ {}", p.c.y_label));
     rec.log_static(
         "stability/chart/axes",
         &LineStrips2D::new(lines)
@@ -289,8 +326,17 @@ fn log_chart(rec: &RecordingStream, c: &Chart) -> Result<(), RecordingStreamErro
             .with_radii([0.01])
             .with_colors([AXIS])
             .with_labels(labels),
-    )?;
-    // The colour key beside the chart: decaying (blue) to growing (red), white at 1.
+    )
+}
+
+/// The colour key beside the chart: decaying (blue) to growing (red), white at 1.
+fn log_chart_key(
+    rec: &RecordingStream,
+    p: &ChartPixels,
+    lo: f64,
+    hi: f64,
+) -> Result<(), RecordingStreamError> {
+    let (w, h, tick) = (p.w, p.h, p.tick());
     let key_h = 32usize;
     let mut key = Vec::with_capacity(3 * 2 * key_h);
     for row in 0..key_h {
@@ -327,25 +373,5 @@ fn log_chart(rec: &RecordingStream, c: &Chart) -> Result<(), RecordingStreamErro
             .with_radii([0.01])
             .with_colors([AXIS])
             .with_labels(key_labels),
-    )?;
-    rec.log_static(
-        "stability/chart/operating_point",
-        &Points2D::new([[px(c.scene_x), py(c.scene_y)]])
-            .with_radii([0.35 * s.max(6.0)])
-            .with_colors([[0, 0, 0]]),
-    )?;
-    rec.log_static(
-        "stability/chart/operating_point_label",
-        &Points2D::new([[0.5 * w, h + 8.5 * tick]])
-            .with_radii([0.01])
-            .with_colors([AXIS])
-            .with_labels([format!(
-                "● the scene: {} = {}, {} = {}",
-                c.x.parameter.key(),
-                c.scene_x,
-                c.y.parameter.key(),
-                c.scene_y
-            )]),
-    )?;
-    Ok(())
+    )
 }

@@ -52,14 +52,18 @@ impl Parameter {
         }
     }
 
-    /// A label with its unit, for plots.
+    /// A label with its unit, for plots: a control's legend, as the recording plots
+    /// it (`scene::CONTROLS`).
     pub fn label(self) -> &'static str {
+        let control = |name: &'static str| {
+            crate::scene::ControlRow::named(name).map_or(name, |r| r.plot.legend)
+        };
         match self {
-            Parameter::WheelSpeedMPerS => "wheel speed v_s (m/s)",
-            Parameter::WorkSpeedMPerMin => "work speed v_0 (m/min)",
-            Parameter::DepthUm => "set depth a (µm)",
-            Parameter::ExciterFrequencyHz => "exciter frequency f (Hz)",
-            Parameter::ExciterAmplitudeUm => "exciter amplitude (µm)",
+            Parameter::WheelSpeedMPerS => control("wheel_speed_m_per_s"),
+            Parameter::WorkSpeedMPerMin => control("feed_m_per_min"),
+            Parameter::DepthUm => control("depth_of_cut_mm"),
+            Parameter::ExciterFrequencyHz => control("exciter_frequency_hz"),
+            Parameter::ExciterAmplitudeUm => control("exciter_amplitude_um"),
             Parameter::BearingDampingFactor => "bearing damping (× scene)",
         }
     }

@@ -576,50 +576,6 @@ pub fn at_depth(scene: &Scene, mode: Mode, depth_m: f64) -> Result<RootFigures, 
     })
 }
 
-/// One pass of a run beside the analysis at its own depth.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct PassStability {
-    pub pass: u32,
-    /// The analysis at the pass's mean depth of cut (`None` for a pass that cut
-    /// nothing: no operating point).
-    #[serde(flatten)]
-    pub analysis: Option<RootFigures>,
-    /// What the run shows in the pass: its dominant frequency (z_rel, above 5 Hz)
-    /// and the share of it out of contact.
-    pub run_dominant_frequency_hz: Option<f64>,
-    pub run_out_of_contact_share: f64,
-}
-
-/// The analysis at the mean depth of each pass of a run of `scene` in `mode`, on
-/// all cores.
-pub fn per_pass(
-    scene: &Scene,
-    mode: Mode,
-    passes: &[crate::sim::PassMetrics],
-) -> Result<Vec<PassStability>, StabilityError> {
-    use rayon::prelude::*;
-    passes
-        .par_iter()
-        .map(|p| {
-            let depth_m = p.mean_depth_um * 1e-6;
-            let analysis = if depth_m > MIN_PASS_DEPTH_M {
-                Some(at_depth(scene, mode, depth_m)?)
-            } else {
-                None
-            };
-            Ok(PassStability {
-                pass: p.pass,
-                analysis,
-                run_dominant_frequency_hz: p.dominant_frequency_hz,
-                run_out_of_contact_share: p.out_of_contact_share,
-            })
-        })
-        .collect()
-}
-
-/// A pass whose mean depth is below this (0.1 nm) cut nothing to linearise about.
-const MIN_PASS_DEPTH_M: f64 = 1e-10;
-
 /// The characteristic root nearest `f_hz`: of D(s) for the LTI process, or the
 /// Floquet root of the harmonic map for the vibratory process with its exciter on.
 pub fn root_near(process: &Process, f_hz: f64) -> Result<Root, StabilityError> {
