@@ -67,7 +67,7 @@ impl ControlRow {
         let v = (self.get)(state);
         match self.kind {
             Kind::Switch { .. } => (if v >= 0.5 { "on" } else { "off" }).into(),
-            Kind::Number { unit, .. } => format!("{} {unit}", limits::shown(v)),
+            Kind::Number { unit, .. } => with_unit(v, unit),
         }
     }
 
@@ -82,9 +82,9 @@ impl ControlRow {
                 unit,
                 ..
             } => format!(
-                "{lower}/{raise} {} -/+{} {unit}",
+                "{lower}/{raise} {} -/+{}",
                 self.label,
-                limits::shown(step)
+                with_unit(step, unit)
             ),
         }
     }
@@ -103,6 +103,15 @@ impl ControlRow {
             }
             _ => None,
         }
+    }
+}
+
+/// A value with its unit as people write it: "140 Hz", "0.4" (no unit).
+fn with_unit(v: f64, unit: &str) -> String {
+    if unit.is_empty() {
+        limits::shown(v)
+    } else {
+        format!("{} {unit}", limits::shown(v))
     }
 }
 
@@ -376,9 +385,9 @@ impl Control {
         let limit = limits::limit(scene_key).ok_or_else(|| format!("{scene_key} has no limit"))?;
         if !limit.contains(v) {
             return Err(format!(
-                "{} {} {unit} is outside {} ({})",
+                "{} {} is outside {} ({})",
                 row.label,
-                limits::shown(v),
+                with_unit(v, unit),
                 limit.describe(),
                 limit.reason
             ));
@@ -386,9 +395,9 @@ impl Control {
         // A control changes a running, grinding process: some must stay positive.
         if positive && v <= 0.0 {
             return Err(format!(
-                "{} must be > 0 while grinding, got {} {unit}",
+                "{} must be > 0 while grinding, got {}",
                 row.label,
-                limits::shown(v)
+                with_unit(v, unit)
             ));
         }
         Ok(())
@@ -403,9 +412,9 @@ impl Control {
                 waits_for_next_pass,
                 ..
             } => format!(
-                "{} {} {unit}{}",
+                "{} {}{}",
                 self.row().label,
-                limits::shown(self.value()),
+                with_unit(self.value(), unit),
                 if waits_for_next_pass {
                     " (from the next pass)"
                 } else {
