@@ -87,7 +87,36 @@ fn every_shipped_scene_gives_the_metrics_of_its_fixture() {
     assert!(names.len() >= 8, "{names:?}");
     for name in names {
         let scene = common::scene(&name);
-        check(&name.replace(".toml", ".json"), &metrics(&scene));
+        let value = metrics(&scene);
+        no_amplitude_beyond_its_samples(&name, &value);
+        check(&name.replace(".toml", ".json"), &value);
+    }
+}
+
+/// No pass reports a line larger than its own motion: the dominant line's amplitude
+/// is at most the pass's peak-to-peak z_rel (a sinusoid of amplitude A spans 2A).
+fn no_amplitude_beyond_its_samples(name: &str, v: &Value) {
+    let mut passes = Vec::new();
+    for run in [
+        &v["passes"],
+        &v["conventional"]["passes"],
+        &v["vibratory"]["passes"],
+    ] {
+        passes.extend(run.as_array().into_iter().flatten());
+    }
+    assert!(!passes.is_empty(), "{name}: no passes");
+    for p in passes {
+        let (Some(a), Some(range)) = (
+            p["dominant_amplitude_um"].as_f64(),
+            p["p2p_z_rel_um"].as_f64(),
+        ) else {
+            continue;
+        };
+        assert!(
+            a <= range,
+            "{name}, pass {}: a line of {a} µm in {range} µm",
+            p["pass"]
+        );
     }
 }
 

@@ -91,6 +91,7 @@ bad_scene! {
     a_value_of_1e308_is_echoed_short => "bearing-stiffness-of-1e308.toml",
     a_caption_with_an_unknown_placeholder_is_rejected => "caption-unknown-placeholder.toml",
     a_caption_before_the_start_is_rejected => "caption-before-the-start.toml",
+    a_hertz_exponent_outside_its_physical_range_is_rejected => "hertz-exponent-of-1e-300.toml",
 }
 
 /// No error line is longer than 300 characters, whatever the value that caused it

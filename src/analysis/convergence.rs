@@ -58,6 +58,9 @@ pub struct QuantityConvergence {
     /// starts (where the surface history jumps), over the windows whose difference
     /// is not negligible; `None` for per-run figures.
     pub lowest_ratio_at_pass_starts: Option<f64>,
+    /// The pass start of that window (s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lowest_ratio_pass_start_s: Option<f64>,
 }
 
 impl QuantityConvergence {
@@ -72,6 +75,29 @@ impl QuantityConvergence {
         self.lowest_ratio_at_pass_starts
             .map_or_else(|| "–".to_string(), |r| format!("{r:.1}"))
     }
+
+    /// Where the quantity does not converge, in words: over the run, or around a
+    /// pass start (every ratio it reports counts).
+    pub fn not_converging(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.difference_1 > 0.0 && self.ratio <= CONVERGING_RATIO {
+            out.push(format!(
+                "{}: ratio {:.2} over the run (largest difference at {:.4} s)",
+                self.quantity, self.ratio, self.at_s
+            ));
+        }
+        if let (Some(r), Some(t)) = (
+            self.lowest_ratio_at_pass_starts,
+            self.lowest_ratio_pass_start_s,
+        ) && r <= CONVERGING_RATIO
+        {
+            out.push(format!(
+                "{}: ratio {r:.2} around the pass start at {t:.4} s",
+                self.quantity
+            ));
+        }
+        out
+    }
 }
 
 /// The whole study.
@@ -82,8 +108,11 @@ pub struct Convergence {
     pub method: &'static str,
     pub levels: Vec<Level>,
     pub quantities: Vec<QuantityConvergence>,
-    /// Every quantity's differences fall by at least 1.5 per level.
+    /// Every ratio reported, over the run and around the pass starts, shows the
+    /// differences falling by more than 1.5 per level.
     pub converging: bool,
+    /// Where they do not, in words (empty when converging).
+    pub not_converging: Vec<String>,
 }
 
 /// The scene's solver settings refined `level` times.
@@ -186,17 +215,18 @@ fn quantity(quantity: &'static str, d1: (f64, f64), d2: f64) -> QuantityConverge
         at_s: d1.1,
         error_estimate,
         lowest_ratio_at_pass_starts: None,
+        lowest_ratio_pass_start_s: None,
     }
 }
 
 /// The lowest ratio `d1/d2` in the windows around `starts`, among windows whose `d1`
-/// is not negligible against `largest`.
+/// is not negligible against `largest`, and its window's start.
 fn lowest_ratio_near(
     times: &[f64],
     series: [&[f64]; 3],
     starts: &[f64],
     largest: f64,
-) -> Option<f64> {
+) -> Option<(f64, f64)> {
     starts
         .iter()
         .filter_map(|&start| {
@@ -207,9 +237,12 @@ fn lowest_ratio_near(
             let ts = &times[from..to];
             let d1 = largest_difference(ts, &series[0][from..to], &series[1][from..to]).0;
             let d2 = largest_difference(ts, &series[1][from..to], &series[2][from..to]).0;
-            (d1 > NEGLIGIBLE * largest).then(|| if d2 > 0.0 { d1 / d2 } else { f64::INFINITY })
+            (d1 > NEGLIGIBLE * largest).then(|| {
+                let ratio = if d2 > 0.0 { d1 / d2 } else { f64::INFINITY };
+                (ratio, start)
+            })
         })
-        .reduce(f64::min)
+        .reduce(|a, b| if b.0 < a.0 { b } else { a })
 }
 
 /// When each pass ends (the next one starts), from the pass durations.
@@ -287,7 +320,10 @@ pub fn study(scene: &Scene, progress: Option<&Progress>) -> Result<Convergence, 
         let d1 = largest_difference(times, a, b);
         let d2 = largest_difference(times, b, c).0;
         let mut q = quantity(name, d1, d2);
-        q.lowest_ratio_at_pass_starts = lowest_ratio_near(times, [a, b, c], starts, d1.0);
+        if let Some((ratio, start)) = lowest_ratio_near(times, [a, b, c], starts, d1.0) {
+            q.lowest_ratio_at_pass_starts = Some(ratio);
+            q.lowest_ratio_pass_start_s = Some(start);
+        }
         quantities.push(q);
     }
     // Per-pass RMS of the relative z motion, the largest change over the passes.
@@ -306,9 +342,10 @@ pub fn study(scene: &Scene, progress: Option<&Progress>) -> Result<Convergence, 
             (b1 - b2).abs(),
         ));
     }
-    let converging = quantities
+    let not_converging: Vec<String> = quantities
         .iter()
-        .all(|q| q.difference_1 == 0.0 || q.ratio > CONVERGING_RATIO);
+        .flat_map(QuantityConvergence::not_converging)
+        .collect();
     Ok(Convergence {
         mode: scene.mode.name(),
         method: match scene.solver.method {
@@ -317,6 +354,7 @@ pub fn study(scene: &Scene, progress: Option<&Progress>) -> Result<Convergence, 
         },
         levels,
         quantities,
-        converging,
+        converging: not_converging.is_empty(),
+        not_converging,
     })
 }

@@ -64,9 +64,14 @@ fn converge(args: &ConvergeArgs) -> Result<()> {
     }
     say!()?;
     if c.converging {
-        say!("converging: the error of the scene's settings is estimated above")?;
+        say!(
+            "converging: every ratio above, over the run and at the pass starts, exceeds 1.5; the error of the scene's settings is estimated above"
+        )?;
     } else {
-        say!("NOT converging: refine the step or tolerances before trusting these figures")?;
+        say!("NOT converging: refine the step or tolerances before trusting these figures:")?;
+        for why in &c.not_converging {
+            say!("  {why}")?;
+        }
     }
     Ok(())
 }

@@ -277,25 +277,58 @@ fn write_audio(
     file: &Path,
     scene: &Scene,
     traces: &[(vibrogrind::scene::Mode, vibrogrind::sim::audio::ForceTrace)],
-) -> Result<()> {
+) -> Result<Vec<WrittenSound>> {
     let rate_hz = vibrogrind::sim::audio::rate_hz(scene);
+    let mut written = Vec::new();
     for (mode, trace) in traces {
+        let stem = file
+            .file_stem()
+            .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
         let path = if traces.len() == 1 {
             file.to_path_buf()
         } else {
-            let stem = file
-                .file_stem()
-                .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
             file.with_file_name(format!("{stem}-{}.wav", mode.name()))
         };
-        let sound = trace.write(&path, rate_hz)?;
+        let sound = trace.sound(rate_hz)?;
+        sound.write(&path)?;
+        let (looped, repeats) = sound.looped();
+        let looped_stem = path
+            .file_stem()
+            .map_or_else(|| stem.clone(), |s| s.to_string_lossy().into_owned());
+        let looped_path = path.with_file_name(format!("{looped_stem}-each-pass-x{repeats}.wav"));
+        looped.write(&looped_path)?;
         eprintln!(
-            "sound of the {} run saved to {} ({:.2} s at {} Hz)",
+            "sound of the {} run saved to {} ({:.2} s at {} Hz, real time) and {} (each pass played {repeats} times, {:.1} s); the level of each pass:",
             mode.name(),
             path.display(),
-            sound.samples.len() as f64 / f64::from(sound.rate_hz),
-            sound.rate_hz
+            sound.duration_s(),
+            sound.rate_hz,
+            looped_path.display(),
+            looped.duration_s()
         );
+        for p in &sound.passes {
+            eprintln!(
+                "  pass {}: {:.1} dBFS, F_n's fluctuation {:.3} N RMS",
+                p.pass, p.level_dbfs, p.fluctuation_rms_n
+            );
+        }
+        written.push(WrittenSound {
+            mode: *mode,
+            file: path.display().to_string(),
+            looped_file: looped_path.display().to_string(),
+            repeats,
+            passes: sound.passes,
+        });
     }
-    Ok(())
+    Ok(written)
+}
+
+/// A sound written by `--audio`, as `summary --json` reports it.
+#[derive(serde::Serialize)]
+struct WrittenSound {
+    mode: vibrogrind::scene::Mode,
+    file: String,
+    looped_file: String,
+    repeats: usize,
+    passes: Vec<vibrogrind::sim::audio::PassLevel>,
 }

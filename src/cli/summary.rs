@@ -72,7 +72,7 @@ fn summary(args: &SummaryArgs) -> Result<()> {
     // captions are the figures the recording shows.
     let reports = session::reports(&scene, &modes, true, Some(bar.progress()), |_, s| {
         if args.audio.is_some() {
-            trace.push(s.t_s, s.f_n_n);
+            trace.push(s.t_s, s.f_n_n, s.pass);
         }
         if let Some(out) = out.as_mut()
             && failure.is_none()
@@ -88,14 +88,16 @@ fn summary(args: &SummaryArgs) -> Result<()> {
     if let Some(out) = out {
         out.finish()?;
     }
-    if let Some(file) = &args.audio {
-        super::write_audio(file, &scene, &[(modes[0], trace)])?;
-    }
+    let sounds = match &args.audio {
+        Some(file) => super::write_audio(file, &scene, &[(modes[0], trace)])?,
+        None => Vec::new(),
+    };
     if json {
-        say!(
-            "{}",
-            serde_json::to_string_pretty(&to_json(&scene, &reports)?)?
-        )?;
+        let mut object = to_json(&scene, &reports)?;
+        if !sounds.is_empty() {
+            object["audio"] = serde_json::to_value(&sounds)?;
+        }
+        say!("{}", serde_json::to_string_pretty(&object)?)?;
         return Ok(());
     }
     for (k, run) in reports.runs.iter().enumerate() {

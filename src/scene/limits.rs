@@ -396,10 +396,10 @@ pub const LIMITS: &[Limit] = &[
     limit!(
         "contact.hertz_exponent",
         "",
-        0.0,
-        false,
+        0.5,
+        true,
         1.0,
-        "ρ < 1 of eq. 17; 2/3 for Hertz's point contact",
+        "ρ of eq. 17, δ ∝ F^ρ: 1/2 for rough surfaces (Greenwood & Williamson 1966), 2/3 for Hertz's point contact (Johnson 1985), 1 for a linear spring",
         |s| Some(s.contact.hertz_exponent)
     ),
     limit!(

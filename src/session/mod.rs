@@ -191,7 +191,9 @@ pub fn with_force_traces<E>(
                                 traces.len() - 1
                             }
                         };
-                        traces[k].1.push(sample.t_s + offset_s, sample.f_n_n);
+                        traces[k]
+                            .1
+                            .push(sample.t_s + offset_s, sample.f_n_n, sample.pass);
                     }
                     _ => {}
                 }

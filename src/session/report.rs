@@ -130,6 +130,77 @@ impl Verdict {
     }
 }
 
+/// The run's own line at the chatter frequency the analysis predicts for a pass: its
+/// amplitude fitted over the whole pass (a constant, a trend and the line, no
+/// window), which is the root's part of the motion and grows by that root's
+/// multiplier; the pass's Hann peak mixes in the roots 1/τ_p on either side and grows
+/// faster (docs/model.md §8.8). A line 1/τ_p or more away barely leaks into the fit
+/// over one pass; a forced line closer than half that cannot be told apart from it,
+/// and is named.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ChatterLine {
+    /// The predicted root's frequency (Hz).
+    pub frequency_hz: f64,
+    /// The run's amplitude of z_rel at that frequency over the pass (µm).
+    pub amplitude_um: f64,
+    /// A forced line within half a root spacing 1/(2τ_p) of it, which one pass
+    /// cannot tell apart from it (Hz).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forced_line_within_hz: Option<f64>,
+    /// This pass's amplitude over the last pass's: the root's growth, to set beside
+    /// the last pass's gain per pass.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub growth: Option<f64>,
+}
+
+/// The forced lines of a run on `machine` with the parameters `in_force`: the
+/// wheel's rotation and the exciter's (while it runs), with their harmonics up to
+/// the spectra's top.
+pub fn forced_lines_hz(in_force: &Scene, machine: Mode) -> Vec<f64> {
+    let harmonics = |f: f64| {
+        (1..)
+            .map(move |k| f64::from(k) * f)
+            .take_while(|h| *h <= crate::sim::spectrum::SHOWN_TO_HZ)
+    };
+    let mut lines: Vec<f64> = harmonics(crate::model::wheel_frequency_hz(in_force)).collect();
+    if machine == Mode::Vibratory && in_force.exciter.frequency_hz > 0.0 {
+        lines.extend(harmonics(in_force.exciter.frequency_hz));
+    }
+    lines
+}
+
+impl ChatterLine {
+    /// The line at `root`'s frequency in the pass of `metrics` and `spectra`.
+    fn of(
+        metrics: &PassMetrics,
+        spectra: &Spectra,
+        root: &RootFigures,
+        forced: &[f64],
+    ) -> Option<Self> {
+        let f = root.chatter_frequency_hz;
+        let resolved = 0.5 / metrics.duration_s.max(1e-9);
+        // Fitting the wheel's harmonics beside it does not help: near the root they
+        // are wheel-regeneration roots of their own, which the fit would load with the
+        // neighbouring workpiece roots (tried: −2.5 % against the gain, +2 % without).
+        let within = forced
+            .iter()
+            .copied()
+            .filter(|g| (g - f).abs() < resolved)
+            .min_by(|a, b| (a - f).abs().total_cmp(&(b - f).abs()));
+        let amplitude_um = crate::sim::spectrum::line_amplitude(
+            &spectra.z_rel_record_um,
+            crate::sim::spectrum::RATE_HZ,
+            f,
+        )?;
+        Some(Self {
+            frequency_hz: f,
+            amplitude_um,
+            forced_line_within_hz: within,
+            growth: None,
+        })
+    }
+}
+
 /// One pass of a run, as everything that shows it reads it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PassReport {
@@ -145,6 +216,11 @@ pub struct PassReport {
     /// Every grit's chip over the pass, where the grit kinematics apply (not on a
     /// reciprocating table, nor for a control run).
     pub chips: Option<ChipStats>,
+    /// The run's line at the predicted chatter frequency, where there is a root.
+    pub chatter: Option<ChatterLine>,
+    /// Where the pass rings at neither a forced line nor the predicted root: what it
+    /// rings at, in words.
+    pub remark: Option<String>,
 }
 
 impl PassReport {
@@ -158,12 +234,19 @@ impl PassReport {
     ) -> Self {
         let analysis = PassAnalysis::of(in_force, machine, metrics.mean_depth_um);
         let verdict = Verdict::of(&metrics, &analysis);
+        let forced = forced_lines_hz(in_force, machine);
+        let chatter = analysis
+            .root()
+            .and_then(|root| ChatterLine::of(&metrics, &spectra, root, &forced));
+        let remark = remark(&metrics, analysis.root(), &forced);
         Self {
             controls: ControlState::of(in_force, machine),
             machine,
             analysis,
             verdict,
             chips,
+            chatter,
+            remark,
             metrics,
             spectra,
         }
@@ -201,8 +284,12 @@ impl PassReport {
         } else {
             String::new()
         };
+        let remark = self
+            .remark
+            .as_ref()
+            .map_or_else(String::new, |r| format!("; {r}"));
         format!(
-            "{}: pass {} ({}) {rang}{predicted}{lost}; {}",
+            "{}: pass {} ({}) {rang}{predicted}{lost}; {}{remark}",
             mode.name(),
             p.pass,
             pass_figures(p),
@@ -223,6 +310,9 @@ impl PassReport {
             verdict: Verdict,
             verdict_text: String,
             chips: &'a Option<ChipStats>,
+            chatter: &'a Option<ChatterLine>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            remark: &'a Option<String>,
         }
         serde_json::to_value(Json {
             metrics: &self.metrics,
@@ -232,8 +322,30 @@ impl PassReport {
             verdict: self.verdict,
             verdict_text: self.verdict.text(),
             chips: &self.chips,
+            chatter: &self.chatter,
+            remark: &self.remark,
         })
         .unwrap_or(serde_json::Value::Null)
+    }
+}
+
+/// What a pass rings at where that is neither a forced line (within half a bin of
+/// one) nor within half a root spacing 1/(2τ_p) of the predicted root.
+fn remark(p: &PassMetrics, root: Option<&RootFigures>, forced: &[f64]) -> Option<String> {
+    let f = p.dominant_frequency_hz?;
+    let half = 0.5 / p.duration_s.max(1e-9);
+    if forced.iter().any(|g| (g - f).abs() < half) {
+        return None;
+    }
+    match root {
+        Some(r) if (r.chatter_frequency_hz - f).abs() < half => None,
+        Some(r) => Some(format!(
+            "rings at {f:.1} Hz: neither a forced line nor within 1/(2τ_p) = {half:.1} Hz of the predicted root at {:.1} Hz",
+            r.chatter_frequency_hz
+        )),
+        None => Some(format!(
+            "rings at {f:.1} Hz, which is no forced line (the analysis predicts no root here)"
+        )),
     }
 }
 

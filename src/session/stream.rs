@@ -937,13 +937,21 @@ fn send_completed_pass(lane: &mut Lane, tx: &Sender<Frame>) -> bool {
         return true;
     };
     let chips = lane.chips.as_mut().map(ChipTracker::take_pass);
-    let report = PassReport::new(
+    let mut report = PassReport::new(
         metrics,
         spectra,
         &lane.in_force.scene,
         lane.in_force.mode,
         chips,
     );
+    // The chatter line's growth over the last pass's.
+    if let (Some(line), Some(before)) = (
+        report.chatter.as_mut(),
+        lane.reports.last().and_then(|r| r.chatter),
+    ) && before.amplitude_um > 0.0
+    {
+        line.growth = Some(line.amplitude_um / before.amplitude_um);
+    }
     // The chatter predicted at the pass's own depth is the fastest motion to draw.
     if let Some(a) = report.root() {
         lane.motions.chatter_hz = Some(a.chatter_frequency_hz);

@@ -3,13 +3,18 @@
 //! real time (chatter, beating and the exciter can be heard; Rerun has no audio).
 //!
 //! The force is resampled onto a uniform grid (the solver's steps are not uniform at
-//! breaking points), high-passed at [`HIGH_PASS_HZ`] to take away the static force
-//! and the pass-to-pass staircase, and normalised so that the [`LOUD_QUANTILE`] of
-//! its magnitude is at [`LOUD_LEVEL`] of full scale (the rare clicks where contact is
-//! made or lost clip instead of making the rest inaudible).
+//! breaking points), its jump at each pass start taken out (a step the high-pass
+//! would turn into a click; each pass keeps its own fluctuation), high-passed at
+//! [`HIGH_PASS_HZ`] to take away the static force and the spark-out's slow fall, and
+//! normalised so that the [`LOUD_QUANTILE`] of its magnitude is at [`LOUD_LEVEL`] of
+//! full scale (the clicks where contact is made or lost clip instead of making the
+//! rest inaudible). [`Sound::looped`] plays each pass over and over for at least
+//! [`LOOPED_PASS_S`], so that a pass of 0.15 s can be heard; each pass's level is in
+//! [`Sound::passes`].
 
 use std::path::Path;
 
+use serde::Serialize;
 use thiserror::Error;
 
 /// Below this the fluctuation is not sound (the static force, the passes).
@@ -39,24 +44,48 @@ pub fn rate_hz(scene: &crate::scene::Scene) -> u32 {
         .clamp(1.0, f64::from(u32::MAX)) as u32
 }
 
-/// The normal force of one run, sample after sample.
+/// The normal force of one run, sample after sample, with its passes.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ForceTrace {
     times_s: Vec<f64>,
     f_n: Vec<f64>,
+    /// Where each pass starts: the sample's index, the pass, and the force's jump
+    /// there (after − before).
+    passes: Vec<(usize, u32, f64)>,
 }
 
-/// A sound: its rate and its samples in −1..1.
+/// How loud a pass of a sound is: over the pass, the RMS of the force's fluctuation
+/// (N, high-passed) and of the samples, in decibels against full scale.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PassLevel {
+    pub pass: u32,
+    pub from_s: f64,
+    pub to_s: f64,
+    pub fluctuation_rms_n: f64,
+    pub level_dbfs: f64,
+}
+
+/// A sound: its rate, its samples in −1..1 and each pass's level.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sound {
     pub rate_hz: u32,
     pub samples: Vec<f32>,
+    pub passes: Vec<PassLevel>,
+    /// Where each pass starts in the samples.
+    starts: Vec<usize>,
 }
 
+/// A pass looped to at least this long in the looped sound (s).
+pub const LOOPED_PASS_S: f64 = 1.5;
+/// The crossfade at a loop's seam (s): long enough to hide the seam, short against
+/// the chatter's period of a few milliseconds.
+const SEAM_S: f64 = 0.01;
+
 impl ForceTrace {
-    /// Takes in F_n at `t_s` (times must not go back; a sample at the time of the last
-    /// one replaces it).
-    pub fn push(&mut self, t_s: f64, f_n_n: f64) {
+    /// Takes in F_n at `t_s` in `pass` (times must not go back; a sample at the time
+    /// of the last one replaces it, as the other side of a pass start).
+    pub fn push(&mut self, t_s: f64, f_n_n: f64, pass: u32) {
+        let before = self.f_n.last().copied();
         match self.times_s.last() {
             Some(&last) if t_s <= last => {
                 if let Some(f) = self.f_n.last_mut() {
@@ -68,6 +97,11 @@ impl ForceTrace {
                 self.f_n.push(f_n_n);
             }
         }
+        if self.passes.last().is_none_or(|p| p.1 != pass) {
+            let at = self.f_n.len() - 1;
+            let jump = before.filter(|_| at > 0).map_or(0.0, |b| f_n_n - b);
+            self.passes.push((at, pass, jump));
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -78,12 +112,29 @@ impl ForceTrace {
         self.times_s.is_empty()
     }
 
-    /// The sound at `rate_hz`: resampled linearly, high-passed and normalised.
+    /// The sound at `rate_hz`: resampled linearly, the force's jump at each pass start
+    /// taken out (a step the high-pass would turn into a click; each pass keeps its
+    /// own fluctuation), high-passed and normalised.
     pub fn sound(&self, rate_hz: u32) -> Result<Sound, AudioError> {
         let n = self.len();
         if n < 2 {
             return Err(AudioError::TooShort(n));
         }
+        // The force made continuous: each pass start's jump taken out of what follows.
+        let mut offset = 0.0;
+        let mut next = 1;
+        let continuous: Vec<f64> = self
+            .f_n
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                while self.passes.get(next).is_some_and(|p| p.0 <= i) {
+                    offset += self.passes[next].2;
+                    next += 1;
+                }
+                f - offset
+            })
+            .collect();
         let (t0, t1) = (self.times_s[0], self.times_s[n - 1]);
         let dt = 1.0 / f64::from(rate_hz);
         let count = ((t1 - t0) / dt).floor() as usize + 1;
@@ -96,35 +147,136 @@ impl ForceTrace {
             }
             let (ta, tb) = (self.times_s[j], self.times_s[j + 1]);
             let k = ((t - ta) / (tb - ta)).clamp(0.0, 1.0);
-            uniform.push(self.f_n[j] + k * (self.f_n[j + 1] - self.f_n[j]));
+            uniform.push(continuous[j] + k * (continuous[j + 1] - continuous[j]));
         }
         let filtered = high_pass(&uniform, HIGH_PASS_HZ, f64::from(rate_hz));
+        let samples = normalise(&filtered);
+        let index_of = |t: f64| (((t - t0) / dt).round().max(0.0) as usize).min(count);
+        let mut starts: Vec<usize> = self
+            .passes
+            .iter()
+            .map(|p| index_of(self.times_s[p.0]))
+            .collect();
+        starts.dedup();
+        let passes = self
+            .passes
+            .iter()
+            .zip(&starts)
+            .enumerate()
+            .map(|(k, (p, &from))| {
+                let to = starts.get(k + 1).copied().unwrap_or(count);
+                let rms = |x: &mut dyn Iterator<Item = f64>| {
+                    let (sum, m) = x.fold((0.0, 0usize), |(s, m), v| (s + v * v, m + 1));
+                    (sum / m.max(1) as f64).sqrt()
+                };
+                let level = rms(&mut samples[from..to].iter().map(|&v| f64::from(v)));
+                PassLevel {
+                    pass: p.1,
+                    from_s: t0 + from as f64 * dt,
+                    to_s: t0 + to as f64 * dt,
+                    fluctuation_rms_n: rms(&mut filtered[from..to].iter().copied()),
+                    level_dbfs: 20.0 * level.max(1e-12).log10(),
+                }
+            })
+            .collect();
         Ok(Sound {
             rate_hz,
-            samples: normalise(&filtered),
+            samples,
+            passes,
+            starts,
         })
     }
+}
 
-    /// Writes the sound at `rate_hz` as a 16-bit mono WAV.
-    pub fn write(&self, path: &Path, rate_hz: u32) -> Result<Sound, AudioError> {
-        let sound = self.sound(rate_hz)?;
+impl Sound {
+    /// The sound with each pass looped to at least [`LOOPED_PASS_S`], its seams
+    /// crossfaded over [`SEAM_S`]; and how many times each pass plays.
+    pub fn looped(&self) -> (Sound, usize) {
+        let rate = f64::from(self.rate_hz);
+        let seam = ((SEAM_S * rate) as usize).max(1);
+        let shortest = self
+            .starts
+            .iter()
+            .zip(self.starts.iter().skip(1).chain([&self.samples.len()]))
+            .map(|(a, b)| b - a)
+            .filter(|&len| len > 2 * seam)
+            .min()
+            .unwrap_or(self.samples.len());
+        // A repeat after the first adds its length less the seam it shares.
+        let period = shortest.saturating_sub(seam).max(1);
+        let repeats = 1
+            + (((LOOPED_PASS_S * rate - shortest as f64) / period as f64).ceil()).max(0.0) as usize;
+        let mut samples = Vec::new();
+        let mut starts = Vec::new();
+        let mut passes = Vec::new();
+        for (k, &from) in self.starts.iter().enumerate() {
+            let to = self
+                .starts
+                .get(k + 1)
+                .copied()
+                .unwrap_or(self.samples.len());
+            let part = &self.samples[from..to];
+            starts.push(samples.len());
+            for r in 0..repeats {
+                let body = if part.len() > 2 * seam && r + 1 < repeats {
+                    &part[..part.len() - seam]
+                } else {
+                    part
+                };
+                if r == 0 || part.len() <= 2 * seam {
+                    samples.extend_from_slice(body);
+                    continue;
+                }
+                // The end of the last repeat fades into the start of this one.
+                let tail: Vec<f32> = part[part.len() - seam..].to_vec();
+                for (i, (a, b)) in tail.iter().zip(&body[..seam]).enumerate() {
+                    let w = (i as f32 + 0.5) / seam as f32;
+                    samples.push(a * (1.0 - w) + b * w);
+                }
+                samples.extend_from_slice(&body[seam..]);
+            }
+            if let Some(level) = self.passes.get(k) {
+                passes.push(PassLevel {
+                    from_s: starts[k] as f64 / rate,
+                    to_s: samples.len() as f64 / rate,
+                    ..*level
+                });
+            }
+        }
+        (
+            Sound {
+                rate_hz: self.rate_hz,
+                samples,
+                passes,
+                starts,
+            },
+            repeats,
+        )
+    }
+
+    /// Writes the sound as a 16-bit mono WAV.
+    pub fn write(&self, path: &Path) -> Result<(), AudioError> {
         let failed = |source| AudioError::Write {
             path: path.display().to_string(),
             source,
         };
         let spec = hound::WavSpec {
             channels: 1,
-            sample_rate: sound.rate_hz,
+            sample_rate: self.rate_hz,
             bits_per_sample: 16,
             sample_format: hound::SampleFormat::Int,
         };
         let mut writer = hound::WavWriter::create(path, spec).map_err(failed)?;
-        for &s in &sound.samples {
+        for &s in &self.samples {
             let value = (f64::from(s) * f64::from(i16::MAX)).round() as i16;
             writer.write_sample(value).map_err(failed)?;
         }
-        writer.finalize().map_err(failed)?;
-        Ok(sound)
+        writer.finalize().map_err(failed)
+    }
+
+    /// Its length (s).
+    pub fn duration_s(&self) -> f64 {
+        self.samples.len() as f64 / f64::from(self.rate_hz)
     }
 }
 
@@ -178,7 +330,7 @@ mod tests {
         let n = (rate_hz * seconds) as usize;
         for i in 0..=n {
             let time = i as f64 / rate_hz;
-            t.push(time, f(time));
+            t.push(time, f(time), 0);
         }
         t
     }
@@ -215,10 +367,52 @@ mod tests {
         assert!(after.abs() < 0.05, "{after}");
     }
 
+    /// A jump of the force at each pass start makes no click: the largest step from
+    /// sample to sample stays that of the tone, and each pass keeps its level.
+    #[test]
+    fn a_pass_starts_jump_makes_no_click() {
+        let mut t = ForceTrace::default();
+        let rate = 10_000.0;
+        for pass in 0..4u32 {
+            // Each pass its own static force, and a tone twice as loud as the last.
+            let amplitude = 0.05 * f64::from(1 << pass);
+            for i in 0..=1500 {
+                let time = f64::from(pass) * 0.15 + f64::from(i) / rate;
+                let tone = amplitude * (std::f64::consts::TAU * 180.0 * time).sin();
+                t.push(time, 10.0 - 2.0 * f64::from(pass) + tone, pass);
+            }
+        }
+        let sound = t.sound(10_000).expect("a sound");
+        let largest_step = sound
+            .samples
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0f32, f32::max);
+        // The loudest tone moves by 2π·180/10⁴ of its amplitude per sample.
+        let tone_step = LOUD_LEVEL as f32 * (std::f32::consts::TAU * 180.0 / 10_000.0);
+        assert!(
+            largest_step < 1.2 * tone_step,
+            "{largest_step} vs {tone_step}"
+        );
+        let levels: Vec<f64> = sound.passes.iter().map(|p| p.level_dbfs).collect();
+        for w in levels.windows(2).skip(1) {
+            assert!((w[1] - w[0] - 6.02).abs() < 0.5, "{levels:?}");
+        }
+        let (looped, repeats) = sound.looped();
+        assert_eq!(repeats, 11);
+        for p in &looped.passes {
+            let long = p.to_s - p.from_s;
+            assert!(
+                (LOOPED_PASS_S..LOOPED_PASS_S + 0.15).contains(&long),
+                "{p:?}"
+            );
+        }
+    }
+
     #[test]
     fn too_few_samples_are_refused() {
         let mut t = ForceTrace::default();
-        t.push(0.0, 1.0);
+        t.push(0.0, 1.0, 0);
         assert!(matches!(t.sound(10_000), Err(AudioError::TooShort(1))));
     }
 }

@@ -454,6 +454,17 @@ impl Simulation {
                 ),
             ));
         }
+        // The wheel against the work, in contact or not: a machine whose deflection
+        // runs beyond ten times that depth limit has gone wrong too.
+        let relative = s.z_rel_m.abs().max(s.x_rel_m.abs());
+        if !relative.is_finite() || relative > 10.0 * self.guard.depth_m {
+            return Err(self.diverged(
+                t,
+                format!(
+                    "the wheel has moved {relative:.3e} m against the work, beyond a thousand times the set depth"
+                ),
+            ));
+        }
         Ok(())
     }
 

@@ -142,11 +142,51 @@ fn detrend(values: &[f64]) -> Vec<f64> {
 }
 
 /// The two signals whose spectra are taken: the relative z motion (µm) and the
-/// normal force (N).
+/// normal force (N), and the relative motion itself on the even grid (for
+/// [`line_amplitude`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Spectra {
     pub z_rel_um: Spectrum,
     pub f_n_n: Spectrum,
+    /// z_rel (µm) at [`RATE_HZ`] over the record.
+    #[serde(skip)]
+    pub z_rel_record_um: Vec<f64>,
+}
+
+/// The amplitude of the line at `f_hz` in `values` (evenly sampled at `rate_hz`): a
+/// least-squares fit over the whole record, without a window, of a constant, a trend
+/// and the line. Over a pass it is what one characteristic root contributes, which
+/// grows from pass to pass by the root's multiplier, and lines a whole number of
+/// cycles per record away do not leak into it; a Hann window's peak mixes in the
+/// roots 1/τ_p on either side (docs/model.md §8.8). `None` for too few points.
+pub fn line_amplitude(values: &[f64], rate_hz: f64, f_hz: f64) -> Option<f64> {
+    let n = values.len();
+    let lines = [f_hz];
+    let unknowns = 2 + 2 * lines.len();
+    if n < 2 * unknowns {
+        return None;
+    }
+    let mid = 0.5 * (n as f64 - 1.0);
+    let column = |j: usize, i: usize| -> f64 {
+        let t = (i as f64 - mid) / rate_hz;
+        match j {
+            0 => 1.0,
+            1 => t,
+            _ => {
+                let phase = std::f64::consts::TAU * lines[(j - 2) / 2] * t;
+                if j.is_multiple_of(2) {
+                    phase.cos()
+                } else {
+                    phase.sin()
+                }
+            }
+        }
+    };
+    let a = nalgebra::DMatrix::from_fn(n, unknowns, |i, j| column(j, i));
+    let b = nalgebra::DVector::from_column_slice(values);
+    let normal = a.transpose() * &a;
+    let x = normal.cholesky()?.solve(&(a.transpose() * b));
+    Some(x[2].hypot(x[3]))
 }
 
 impl Spectra {
@@ -229,9 +269,11 @@ impl Record {
     /// The spectra of the points held; `None` for fewer than four.
     pub fn spectra(&self) -> Option<Spectra> {
         let channel = |i: usize| -> Vec<f64> { self.values.iter().map(|v| v[i]).collect() };
+        let z_rel = channel(0);
         Some(Spectra {
-            z_rel_um: Spectrum::of(&channel(0), RATE_HZ)?,
+            z_rel_um: Spectrum::of(&z_rel, RATE_HZ)?,
             f_n_n: Spectrum::of(&channel(1), RATE_HZ)?,
+            z_rel_record_um: z_rel,
         })
     }
 }
@@ -301,6 +343,33 @@ mod tests {
         }
         let p = r.spectra().unwrap().dominant().unwrap();
         assert!((p.frequency_hz - 100.0).abs() < 0.05, "{p:?}");
+    }
+
+    /// The line fit finds a sinusoid's amplitude on a trend, beside a line three times
+    /// stronger one root spacing (one cycle per record) away, which a Hann window's
+    /// peak would mix in by a quarter.
+    #[test]
+    fn the_line_fit_reads_one_line_beside_its_neighbour() {
+        let n = (0.15 * RATE_HZ) as usize;
+        let record = n as f64 / RATE_HZ;
+        let values: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / RATE_HZ;
+                0.05 * (std::f64::consts::TAU * 186.5 * t + 0.3).sin()
+                    + 0.15 * (std::f64::consts::TAU * (186.5 + 1.0 / record) * t).sin()
+                    + 3.0
+                    - 2.0 * t
+            })
+            .collect();
+        let a = line_amplitude(&values, RATE_HZ, 186.5).unwrap();
+        assert!((a / 0.05 - 1.0).abs() < 0.01, "{a}");
+        let hann = Spectrum::of(&values, RATE_HZ).unwrap();
+        let k = (186.5 / hann.bin_hz).round() as usize;
+        assert!(
+            (hann.amplitude[k] / 0.05 - 1.0).abs() > 0.2,
+            "{}",
+            hann.amplitude[k]
+        );
     }
 
     /// A record keeps only its last `capacity` points.
