@@ -100,27 +100,61 @@ impl DepthSweep {
         )
     }
 
-    /// The most that change moves at any depth when the step is halved: the
-    /// refinement error of the sweep's figures at `freq`.
-    pub fn refinement_error(&self, freq: usize) -> f64 {
-        (0..self.depths_um.len())
-            .map(|d| {
-                let refined = change(
-                    self.conventional_refined[d].actual_depth_um,
-                    self.vibratory_refined[freq][d].actual_depth_um,
-                );
-                (self.depth_change(freq, d) - refined).abs()
-            })
+    /// The share of the pass the vibratory run at `freq` and `depth` spent out of
+    /// contact: above [`INTERMITTENT`] it cuts intermittently.
+    pub fn out_of_contact(&self, freq: usize, depth: usize) -> f64 {
+        self.vibratory[freq][depth]
+            .passes
+            .iter()
+            .map(|p| p.out_of_contact_share)
             .fold(0.0, f64::max)
     }
 
-    /// The largest share of a pass out of contact among the vibratory runs at
-    /// `freq`: above [`INTERMITTENT`] they cut intermittently.
-    pub fn out_of_contact(&self, freq: usize) -> f64 {
-        self.vibratory[freq]
-            .iter()
-            .flat_map(|m| m.passes.iter().map(|p| p.out_of_contact_share))
-            .fold(0.0, f64::max)
+    /// How much the change of the actual depth at `freq` and `depth` moves when the
+    /// step is halved: its refinement error.
+    pub fn point_error(&self, freq: usize, depth: usize) -> f64 {
+        let refined = change(
+            self.conventional_refined[depth].actual_depth_um,
+            self.vibratory_refined[freq][depth].actual_depth_um,
+        );
+        (self.depth_change(freq, depth) - refined).abs()
+    }
+
+    /// Every point of the sweep, frequency by frequency.
+    pub fn points(&self) -> Vec<RemovalPoint> {
+        let mut out = Vec::new();
+        for (f, &frequency_hz) in self.frequencies_hz.iter().enumerate() {
+            for (d, &depth_um) in self.depths_um.iter().enumerate() {
+                out.push(RemovalPoint {
+                    frequency_hz,
+                    depth_um,
+                    change: self.depth_change(f, d),
+                    error: self.point_error(f, d),
+                    out_of_contact: self.out_of_contact(f, d),
+                });
+            }
+        }
+        out
+    }
+}
+
+/// One point of the depth sweep: what vibration changes in the actual depth there,
+/// how sure that is, and how much of the pass the wheel spent out of contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RemovalPoint {
+    pub frequency_hz: f64,
+    pub depth_um: f64,
+    /// Vibratory over conventional, less one.
+    pub change: f64,
+    /// Its refinement error (the run again at half the step).
+    pub error: f64,
+    pub out_of_contact: f64,
+}
+
+impl RemovalPoint {
+    /// Vibration removes more here: by more than [`SIGNIFICANT`] and its error.
+    pub fn removes_more(&self) -> bool {
+        self.change > SIGNIFICANT.max(self.error)
     }
 }
 
@@ -139,10 +173,12 @@ pub struct BetaMap {
     pub conventional_final_rms_z_um: f64,
 }
 
+/// How the model stands to a claim of the paper, by the rule of its row (the
+/// report states every rule).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Verdict {
     Agrees,
-    AgreesQualitatively,
+    AgreesInPart,
     Disagrees,
 }
 
@@ -150,8 +186,18 @@ impl Verdict {
     pub fn text(self) -> &'static str {
         match self {
             Verdict::Agrees => "agrees",
-            Verdict::AgreesQualitatively => "agrees qualitatively",
+            Verdict::AgreesInPart => "agrees in part",
             Verdict::Disagrees => "disagrees",
+        }
+    }
+
+    /// A claim judged point by point: it agrees where every point shows it, in part
+    /// where some do, and disagrees where none does.
+    pub fn by_points(showing: usize, of: usize) -> Self {
+        match showing {
+            0 => Verdict::Disagrees,
+            n if n == of => Verdict::Agrees,
+            _ => Verdict::AgreesInPart,
         }
     }
 }
@@ -200,6 +246,8 @@ pub struct Reproduction {
     /// The paper's conventional process run for 3 s (20 passes): long enough for its
     /// slow chatter to show in the spectrum of each pass.
     pub long_conventional: RunMetrics,
+    /// Its chatter pass by pass: the line at the rightmost root beside the gain.
+    pub long_passes: Vec<LongPass>,
     /// One grit's chip in the middle of the first pass of the paper's two runs
     /// (Fig. 5), with the vibratory run's chips over one exciter period (the report
     /// gives them; the nodes are too many for the JSON).
@@ -234,9 +282,12 @@ pub struct StabilityStudy {
     /// Paper conventional, paper vibratory, what-if conventional, what-if vibratory,
     /// and the paper's vibratory run at 143.3 Hz.
     pub cases: Vec<StabilityCase>,
-    /// Gain per pass over exciter frequency × amplitude at the paper's settings.
+    /// Gain per pass over exciter frequency × amplitude at the paper's settings (in
+    /// the report's CSVs, not its JSON).
+    #[serde(skip)]
     pub exciter_chart: Chart,
     /// Gain per pass over work speed × exciter amplitude at 140 Hz.
+    #[serde(skip)]
     pub work_speed_chart: Chart,
     /// What each model option of docs/model.md §9 changes at the paper's settings.
     pub options: Vec<OptionEffect>,
@@ -280,6 +331,7 @@ enum Done {
     Frf(Frf),
     Run(Run),
     Metrics(RunMetrics),
+    Session(Box<crate::session::RunReport>),
 }
 
 impl Job {
@@ -507,9 +559,17 @@ impl Plan {
                 Done::Metrics(metrics(&s, mode)?)
             }
             Job::LongRun => {
+                // Run as a session, for the line at the root in each pass.
                 let mut s = self.base.clone();
                 s.t_end_s = LONG_RUN_S;
-                Done::Metrics(metrics(&s, Mode::Conventional)?)
+                let reports =
+                    crate::session::reports(&s, &[Mode::Conventional], false, None, |_, _| {})?;
+                let run = reports
+                    .runs
+                    .into_iter()
+                    .next()
+                    .ok_or(ReproduceError::Incomplete)?;
+                Done::Session(Box::new(run))
             }
             Job::WheelLife(mode) => Done::Metrics(metrics(&self.life_scene(), mode)?),
             Job::MapReference => Done::Metrics(metrics(&self.base, Mode::Conventional)?),
@@ -719,10 +779,16 @@ fn assemble(
     }
     let conventional: Run = runs.0.ok_or_else(missing)?;
     let vibratory: Run = runs.1.ok_or_else(missing)?;
-    let long_conventional = long.ok_or_else(missing)?;
+    let long = long.ok_or_else(missing)?;
     let pass_stability_conventional = per_pass(plan, Mode::Conventional, &conventional.metrics);
     let pass_stability_vibratory = per_pass(plan, Mode::Vibratory, &vibratory.metrics);
-    let pass_stability_long = per_pass(plan, Mode::Conventional, &long_conventional);
+    let pass_stability_long = long
+        .passes
+        .iter()
+        .map(|p| PassStability::new(&p.metrics, &p.analysis))
+        .collect();
+    let long_passes = long_passes(&long.passes);
+    let long_conventional = long.metrics;
     let beta_map = beta_map(plan, map_rows, &reference);
     // The grit kinematics take a tenth of a second: run here, not as jobs.
     let t_grit_s = 0.5 * crate::model::workpiece_delay_s(&plan.base);
@@ -739,6 +805,7 @@ fn assemble(
         conventional,
         vibratory,
         long_conventional,
+        long_passes,
         pass_stability_conventional,
         pass_stability_vibratory,
         pass_stability_long,
@@ -783,7 +850,7 @@ struct Collected {
     what_if: (Option<RunMetrics>, Option<RunMetrics>),
     reference: Option<RunMetrics>,
     half_period: Option<RunMetrics>,
-    long: Option<RunMetrics>,
+    long: Option<crate::session::RunReport>,
     /// `[depth]` and `[frequency][depth]`, at the sweep's step and at half of it.
     sweep_conv: Vec<Option<RunMetrics>>,
     sweep_vib: Vec<Vec<Option<RunMetrics>>>,
@@ -839,7 +906,7 @@ impl Collected {
                     Mode::Vibratory => vib[*freq][*depth] = Some(m),
                 }
             }
-            (Job::LongRun, Done::Metrics(m)) => self.long = Some(m),
+            (Job::LongRun, Done::Session(run)) => self.long = Some(*run),
             (Job::MapReference, Done::Metrics(m)) => self.reference = Some(m),
             (Job::WhatIf(Mode::Conventional), Done::Metrics(m)) => self.what_if.0 = Some(m),
             (Job::WhatIf(Mode::Vibratory), Done::Metrics(m)) => self.what_if.1 = Some(m),
@@ -902,24 +969,18 @@ fn gain_range(passes: &[PassStability]) -> (f64, f64, f64) {
     )
 }
 
-/// What a run's per-pass spectra show of its chatter: the passes whose dominant line
-/// lies above 100 Hz (not the wheel's 47.7 Hz rotation), the range of their
-/// frequencies, the amplitude of that line in the first and last of them and its
-/// growth per pass; and the range of the wheel line where it dominates.
+/// What a short run's per-pass spectra show of its chatter: how many trailing
+/// passes have their dominant line above 100 Hz (not the wheel's 47.7 Hz rotation)
+/// and its amplitude in the last; and the range of the wheel line where it dominates.
 #[derive(Debug, Clone, Copy, Default)]
-struct ChatterLine {
+struct DominantLines {
     passes: usize,
-    first_pass: u32,
-    lo_hz: f64,
-    hi_hz: f64,
-    first_amplitude_um: f64,
     last_amplitude_um: f64,
-    growth_per_pass: f64,
     wheel_lo_um: f64,
     wheel_hi_um: f64,
 }
 
-fn chatter_line(m: &RunMetrics) -> ChatterLine {
+fn dominant_lines(m: &RunMetrics) -> DominantLines {
     let line = |p: &&PassMetrics| {
         p.dominant_frequency_hz
             .zip(p.dominant_amplitude_um)
@@ -947,20 +1008,121 @@ fn chatter_line(m: &RunMetrics) -> ChatterLine {
         .filter(|(_, f, _)| *f <= 100.0)
         .map(|(_, _, a)| a)
         .collect();
-    let (Some(first), Some(last)) = (chatter.first(), chatter.last()) else {
-        return ChatterLine::default();
+    let Some(last) = chatter.last() else {
+        return DominantLines::default();
     };
-    let spans = f64::from(last.0 - first.0).max(1.0);
-    ChatterLine {
+    DominantLines {
         passes: chatter.len(),
-        first_pass: first.0,
-        lo_hz: chatter.iter().map(|c| c.1).fold(f64::INFINITY, f64::min),
-        hi_hz: chatter.iter().map(|c| c.1).fold(0.0, f64::max),
-        first_amplitude_um: first.2,
         last_amplitude_um: last.2,
-        growth_per_pass: (last.2 / first.2).powf(1.0 / spans),
         wheel_lo_um: wheel.iter().copied().fold(f64::INFINITY, f64::min),
         wheel_hi_um: wheel.iter().copied().fold(0.0, f64::max),
+    }
+}
+
+/// One pass of the 3 s run: its line at the rightmost root (fitted over the pass,
+/// as a session reports it) beside the gain the pass before predicts for it.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct LongPass {
+    pub pass: u32,
+    pub mean_depth_um: f64,
+    pub out_of_contact_share: f64,
+    pub root_hz: f64,
+    pub line_amplitude_um: f64,
+    /// The line's amplitude over the last pass's, and the gain per pass the last
+    /// pass's analysis gives.
+    pub line_growth: Option<f64>,
+    pub predicted_gain: Option<f64>,
+    /// The Hann-windowed peak of the pass, for comparison.
+    pub dominant_hz: Option<f64>,
+    pub dominant_amplitude_um: Option<f64>,
+}
+
+/// The complete passes of the 3 s run (the last, cut short by the run's end, has a
+/// coarser spectrum).
+fn long_passes(passes: &[crate::session::PassReport]) -> Vec<LongPass> {
+    let full = passes
+        .iter()
+        .map(|p| p.metrics.duration_s)
+        .fold(0.0, f64::max);
+    let mut out = Vec::new();
+    for (k, p) in passes.iter().enumerate() {
+        let (Some(root), Some(line)) = (p.root(), p.chatter) else {
+            continue;
+        };
+        if p.metrics.duration_s < 0.99 * full {
+            continue;
+        }
+        out.push(LongPass {
+            pass: p.metrics.pass,
+            mean_depth_um: p.metrics.mean_depth_um,
+            out_of_contact_share: p.metrics.out_of_contact_share,
+            root_hz: root.chatter_frequency_hz,
+            line_amplitude_um: line.amplitude_um,
+            line_growth: line.growth,
+            predicted_gain: k
+                .checked_sub(1)
+                .and_then(|j| passes[j].root())
+                .map(|r| r.gain_per_pass),
+            dominant_hz: p.metrics.dominant_frequency_hz,
+            dominant_amplitude_um: p.metrics.dominant_amplitude_um,
+        });
+    }
+    out
+}
+
+/// How the 3 s run's line at the root grows over the passes of the run's second half
+/// where the wheel keeps contact (in the first, the roots the entry into the cut
+/// seeded beside it still mix into the fit): the range of its growth, its largest
+/// departure from the gain the pass before predicts, and the largest growth of the
+/// Hann-windowed peak.
+struct LongGrowth {
+    first_pass: u32,
+    last_pass: u32,
+    first_um: f64,
+    last_um: f64,
+    growth_lo: f64,
+    growth_hi: f64,
+    off_gain: f64,
+    hann_hi: f64,
+}
+
+impl LongGrowth {
+    fn of(passes: &[LongPass]) -> Self {
+        let mut g = Self {
+            first_pass: 0,
+            last_pass: 0,
+            first_um: f64::NAN,
+            last_um: f64::NAN,
+            growth_lo: f64::INFINITY,
+            growth_hi: f64::NEG_INFINITY,
+            off_gain: 0.0,
+            hann_hi: f64::NEG_INFINITY,
+        };
+        let second_half = passes.len() / 2;
+        for (k, p) in passes.iter().enumerate().skip(second_half) {
+            let (Some(growth), Some(gain)) = (p.line_growth, p.predicted_gain) else {
+                continue;
+            };
+            if p.out_of_contact_share > 0.0 {
+                continue;
+            }
+            if g.first_pass == 0 {
+                g.first_pass = p.pass;
+                g.first_um = p.line_amplitude_um;
+            }
+            g.last_pass = p.pass;
+            g.last_um = p.line_amplitude_um;
+            g.growth_lo = g.growth_lo.min(growth);
+            g.growth_hi = g.growth_hi.max(growth);
+            g.off_gain = g.off_gain.max((growth / gain - 1.0).abs());
+            let before = k
+                .checked_sub(1)
+                .and_then(|j| passes[j].dominant_amplitude_um);
+            if let Some((a, b)) = p.dominant_amplitude_um.zip(before) {
+                g.hann_hi = g.hann_hi.max(a / b);
+            }
+        }
+        g
     }
 }
 
@@ -974,13 +1136,11 @@ fn change(a: f64, b: f64) -> f64 {
     (b - a) / a
 }
 
-/// A frequency agrees within this much, and qualitatively within `FREQ_ROUGH`.
+/// A frequency agrees within this much, and in part within `FREQ_ROUGH` of the paper's.
 pub const FREQ_CLOSE_HZ: f64 = 5.0;
 pub const FREQ_ROUGH: f64 = 0.2;
 /// A difference between the modes counts when it exceeds this fraction.
 pub const SIGNIFICANT: f64 = 0.01;
-/// Switching the gyroscopic term off is negligible below this change of the final RMS.
-pub const GYRO_NEGLIGIBLE: f64 = 0.05;
 
 /// Figures of a scene's spindle that the reasons quote, computed from its parameters.
 struct SpindleFigures {
@@ -1038,7 +1198,7 @@ fn frf_claims(r: &Reproduction) -> Vec<Claim> {
         let verdict = if d <= FREQ_CLOSE_HZ {
             Verdict::Agrees
         } else if d <= FREQ_ROUGH * paper_hz {
-            Verdict::AgreesQualitatively
+            Verdict::AgreesInPart
         } else {
             Verdict::Disagrees
         };
@@ -1079,19 +1239,8 @@ fn conventional_claim(r: &Reproduction) -> Claim {
             .fold((f64::INFINITY, 0.0f64), |(a, b), d| (a.min(d), b.max(d)))
     };
     let (d_lo, d_hi) = depth_range(&r.pass_stability_conventional);
-    let long = chatter_line(&r.long_conventional);
-    let short = chatter_line(&r.conventional.metrics);
-    // How far the long run's chatter line lies from the root at each pass's depth.
-    let offset = r
-        .pass_stability_long
-        .iter()
-        .filter(|p| p.pass >= long.first_pass)
-        .filter_map(|p| {
-            p.run_dominant_frequency_hz
-                .zip(p.analysis)
-                .map(|(f, a)| (f - a.chatter_frequency_hz).abs())
-        })
-        .fold(0.0, f64::max);
+    let short = dominant_lines(&r.conventional.metrics);
+    let long = LongGrowth::of(&r.long_passes);
     let half_spacing = 0.5 / pc.analysis.workpiece_delay_s;
     let why_rms = format!(
         "The run's own RMS ratio (last complete pass over the first spark-out pass, {gc:.2} \
@@ -1100,27 +1249,39 @@ fn conventional_claim(r: &Reproduction) -> Claim {
          so over the six spark-out passes of a 1 s run it reaches {:.3} µm (the run's \
          dominant line in {} of them), below the unbalance line at the wheel's rotation \
          ({:.1} Hz, {:.3}–{:.3} µm) of which the RMS of the total motion is made. Run for 3 s \
-         (20 passes), the same process rings at {:.1}–{:.1} Hz from pass {} on, at most \
-         {offset:.1} Hz from the root at each pass's depth (the roots lie 1/τ_p apart, so a \
-         pass resolves them to {half_spacing:.1} Hz), and that line grows from {:.3} to \
-         {:.3} µm, ×{:.3} per pass (docs/model.md §8.8).",
+         ({} passes), the run's own line at the rightmost root, fitted over each whole pass, \
+         grows from {:.3} µm in pass {} to {:.3} µm in pass {}, ×{:.4}–×{:.4} per pass \
+         over the run's second half in contact, within {:.2} % of the gain the pass before \
+         predicts (the table of the 3 s run below; in the first half the roots the entry \
+         into the cut seeded beside it still mix into the fit). The Hann-windowed peak of a pass reads up to ×{:.3}: it mixes in the \
+         neighbouring roots, {half_spacing:.1} Hz either side within a pass's resolution, \
+         which the entry into the cut seeded as strongly and which grow more slowly \
+         (docs/model.md §8.8).",
         short.last_amplitude_um,
         short.passes,
         crate::model::wheel_frequency_hz(&r.base_scene),
         short.wheel_lo_um,
         short.wheel_hi_um,
-        long.lo_hz,
-        long.hi_hz,
+        r.long_conventional.passes.len(),
+        long.first_um,
         long.first_pass,
-        long.first_amplitude_um,
-        long.last_amplitude_um,
-        long.growth_per_pass,
+        long.last_um,
+        long.last_pass,
+        long.growth_lo,
+        long.growth_hi,
+        100.0 * long.off_gain,
+        long.hann_hi,
     );
     Claim {
         claim: "conventional: the relative z vibration grows pass by pass (Figs. 9a, 11a)",
         paper: "grows, with beating".into(),
         model: format!(
-            "rightmost root at the passes' own depths ({d_lo:.2}–{d_hi:.2} µm): ×{conv_lo:.4}–×{conv_hi:.4} per pass at {conv_hz:.1} Hz; at steady infeed at the set depth (5 µm, not reached in these runs) ×{:.4} at {:.1} Hz, twin runs ×{:.4}",
+            "the line at the rightmost root grows ×{:.4}–×{:.4} per pass in the 3 s run (passes {}–{}, within {:.2} % of the gain); that root at the passes' own depths ({d_lo:.2}–{d_hi:.2} µm): ×{conv_lo:.4}–×{conv_hi:.4} per pass at {conv_hz:.1} Hz; at steady infeed at the set depth (5 µm, not reached in these runs) ×{:.4} at {:.1} Hz, twin runs ×{:.4}",
+            long.growth_lo,
+            long.growth_hi,
+            long.first_pass,
+            long.last_pass,
+            100.0 * long.off_gain,
             per_pass(pc),
             pc.analysis.chatter_frequency_hz,
             pc.twin.gain_per_pass
@@ -1213,7 +1374,7 @@ fn vibratory_claim(r: &Reproduction) -> Claim {
         verdict: if vib_hi <= 1.0 {
             Verdict::Agrees
         } else if vib_hi < conv_hi * (1.0 - SIGNIFICANT) {
-            Verdict::AgreesQualitatively
+            Verdict::AgreesInPart
         } else {
             Verdict::Disagrees
         },
@@ -1256,42 +1417,101 @@ fn vibratory_claim(r: &Reproduction) -> Claim {
 /// The gyroscopic term's effect.
 fn gyroscopic_claim(r: &Reproduction) -> Claim {
     let base = spindle_figures(&r.base_scene);
-    let gyro = [
-        change(
-            r.conventional.metrics.final_rms_z_um(),
-            r.gyro_off_conventional.final_rms_z_um(),
-        ),
-        change(
-            r.vibratory.metrics.final_rms_z_um(),
-            r.gyro_off_vibratory.final_rms_z_um(),
-        ),
-    ];
-    let worst = gyro.iter().map(|g| g.abs()).fold(0.0, f64::max);
+    // The measures it is judged by, each of the whole run: mean F_n, the material
+    // removed, the RMS of z_rel over every pass, and the gain per pass at the set
+    // depth; a difference counts above SIGNIFICANT, as every difference of the report.
+    let measures = |on: &RunMetrics, off: &RunMetrics| {
+        [
+            change(on.mean_fn_n, off.mean_fn_n),
+            change(on.material_removed_mm3, off.material_removed_mm3),
+            change(run_rms_um(on), run_rms_um(off)),
+        ]
+    };
+    let conv = measures(&r.conventional.metrics, &r.gyro_off_conventional);
+    let vib = measures(&r.vibratory.metrics, &r.gyro_off_vibratory);
+    let mut off_scene = r.base_scene.with_mode(Mode::Conventional);
+    off_scene.spindle.gyroscopic = false;
+    let gain_off = stability::analyse(&off_scene, &stability::Options::default())
+        .map_or(f64::NAN, |s| s.gain_per_pass);
+    let gain_change = change(r.stability.cases[0].analysis.gain_per_pass, gain_off);
+    let worst = conv
+        .iter()
+        .chain(&vib)
+        .chain([&gain_change])
+        .map(|c| c.abs())
+        .fold(0.0, f64::max);
+    let names = ["mean F_n", "removal", "RMS of z_rel over the run"];
+    let mut above: Vec<String> = [("conventional", conv), ("vibratory", vib)]
+        .iter()
+        .flat_map(|(mode, m)| {
+            m.iter()
+                .zip(names)
+                .filter(|(c, _)| c.abs() > SIGNIFICANT)
+                .map(move |(c, n)| format!("{n} ({mode}, {:+.2} %)", 100.0 * c))
+        })
+        .collect();
+    if gain_change.abs() > SIGNIFICANT {
+        let on = r.stability.cases[0].analysis.gain_per_pass;
+        above.push(format!(
+            "the gain per pass ({:+.2} %: ×{on:.4} against ×{gain_off:.4}, so {:+.0} % over ten passes)",
+            100.0 * gain_change,
+            100.0 * ((gain_off / on).powi(10) - 1.0)
+        ));
+    }
+    let exceeds = if above.is_empty() {
+        "No measure does.".to_string()
+    } else {
+        format!("Above it: {}.", above.join("; "))
+    };
+    let words = |m: [f64; 3]| {
+        format!(
+            "mean F_n {:+.2} %, removal {:+.2} %, RMS of z_rel over the run {:+.2} %",
+            100.0 * m[0],
+            100.0 * m[1],
+            100.0 * m[2]
+        )
+    };
     Claim {
         claim: "the gyroscopic effect is not significant",
         paper: "no significant effect".into(),
         model: format!(
-            "switching it off changes the final RMS by {:+.2} % (conventional), {:+.2} % (vibratory)",
-            100.0 * gyro[0],
-            100.0 * gyro[1]
+            "switching it off changes, conventional: {}; vibratory: {}; the gain per pass at the set depth {:+.3} %",
+            words(conv),
+            words(vib),
+            100.0 * gain_change
         ),
-        verdict: if worst < GYRO_NEGLIGIBLE {
+        verdict: if worst.is_finite() && worst < SIGNIFICANT {
             Verdict::Agrees
         } else {
             Verdict::Disagrees
         },
         reason: format!(
-            "J·ω0/l4² = {:.0} N·s/m, small against {:.0}–{:.0} N·s/m of bearing damping: it \
-             hardly moves the forces or the removal, but the spark-out RMS it is judged by is \
-             small ({:.3} µm in the last complete pass), so a few nanometres of change reach \
-             the {:.0} % threshold of this verdict.",
+            "J·ω0/l4² = {:.0} N·s/m, small against {:.0}–{:.0} N·s/m of bearing damping. \
+             Judged, as every difference between two runs here, by whether any measure of \
+             the whole run changes by more than {:.0} %. {exceeds} (The RMS of the last pass \
+             alone, {:.3} µm, is too small a motion to judge by: switching the term off \
+             moves it {:+.2} %.)",
             base.gyroscopic_ns_per_m,
             base.damping_ns_per_m[0].min(base.damping_ns_per_m[1]),
             base.damping_ns_per_m[0].max(base.damping_ns_per_m[1]),
+            100.0 * SIGNIFICANT,
             r.conventional.metrics.final_rms_z_um(),
-            100.0 * GYRO_NEGLIGIBLE
+            100.0
+                * change(
+                    r.conventional.metrics.final_rms_z_um(),
+                    r.gyro_off_conventional.final_rms_z_um()
+                ),
         ),
     }
+}
+
+/// The RMS of z_rel about each pass's mean, over all the passes of a run (each
+/// weighted by its length).
+fn run_rms_um(m: &RunMetrics) -> f64 {
+    let (sum, time) = m.passes.iter().fold((0.0, 0.0), |(s, t), p| {
+        (s + p.rms_z_rel_um.powi(2) * p.duration_s, t + p.duration_s)
+    });
+    (sum / time).sqrt()
 }
 
 /// The dynamic relief over the depth sweep (Fig. 13).
@@ -1324,7 +1544,7 @@ fn beta_claim(r: &Reproduction) -> Claim {
         verdict: if (beta_mean - paper::BETA).abs() < 0.1 {
             Verdict::Agrees
         } else if beta_mean < 1.0 - 0.05 {
-            Verdict::AgreesQualitatively
+            Verdict::AgreesInPart
         } else {
             Verdict::Disagrees
         },
@@ -1374,45 +1594,24 @@ fn removal_claims(r: &Reproduction) -> Vec<Claim> {
         r.conventional.metrics.actual_depth_um,
         r.vibratory.metrics.actual_depth_um,
     );
+    let points = sweep.points();
     for intermittent in [false, true] {
-        let freqs: Vec<usize> = (0..sweep.frequencies_hz.len())
-            .filter(|&f| (sweep.out_of_contact(f) > INTERMITTENT) == intermittent)
+        let row: Vec<&RemovalPoint> = points
+            .iter()
+            .filter(|p| (p.out_of_contact > INTERMITTENT) == intermittent)
             .collect();
-        if freqs.is_empty() {
+        if row.is_empty() {
             continue;
         }
-        let changes: Vec<f64> = freqs
+        let more = row.iter().filter(|p| p.removes_more()).count();
+        let (lo, hi) = row
             .iter()
-            .flat_map(|&f| (0..sweep.depths_um.len()).map(move |d| (f, d)))
-            .map(|(f, d)| sweep.depth_change(f, d))
-            .collect();
-        let mean = changes.iter().sum::<f64>() / changes.len() as f64;
-        let negative = changes.iter().filter(|c| **c < 0.0).count();
-        let error = freqs
-            .iter()
-            .map(|&f| sweep.refinement_error(f))
-            .fold(0.0, f64::max);
-        let names: Vec<String> = freqs
-            .iter()
-            .map(|&f| format!("{:.0}", sweep.frequencies_hz[f]))
-            .collect();
-        let per_frequency: Vec<String> = freqs
-            .iter()
-            .map(|&f| {
-                let n = sweep.depths_um.len() as f64;
-                let m = (0..sweep.depths_um.len())
-                    .map(|d| sweep.depth_change(f, d))
-                    .sum::<f64>()
-                    / n;
-                format!(
-                    "{:.0} Hz {:+.2} % (out of contact up to {:.0} %, step halved: ±{:.1e} %)",
-                    sweep.frequencies_hz[f],
-                    100.0 * m,
-                    100.0 * sweep.out_of_contact(f),
-                    100.0 * sweep.refinement_error(f)
-                )
-            })
-            .collect();
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.change), b.max(p.change))
+            });
+        let mut frequencies: Vec<f64> = row.iter().map(|p| p.frequency_hz).collect();
+        frequencies.dedup();
+        let names: Vec<String> = frequencies.iter().map(|f| format!("{f:.0}")).collect();
         out.push(Claim {
             claim: if intermittent {
                 "vibration gives a higher actual depth of cut and more material removed (Figs. 14, 15): where the wheel cuts intermittently"
@@ -1421,36 +1620,32 @@ fn removal_claims(r: &Reproduction) -> Vec<Claim> {
             },
             paper: "higher, up to the full set depth above 200 Hz".into(),
             model: format!(
-                "{:+.2} % on average at {} Hz ({negative} of {} points lower), refinement error up to {:.1e} %",
-                100.0 * mean,
+                "more at {more} of {} points ({:+.1} to {:+.1} %; {} Hz, out of contact {} 1 % of the pass)",
+                row.len(),
+                100.0 * lo,
+                100.0 * hi,
                 names.join(", "),
-                changes.len(),
-                100.0 * error
+                if intermittent { "above" } else { "at most" }
             ),
-            // Higher on average beyond the threshold and the error, and at three points
-            // in four or more; higher on average only, qualitatively.
-            verdict: if mean > SIGNIFICANT.max(error) && 4 * negative <= changes.len() {
-                Verdict::Agrees
-            } else if mean > SIGNIFICANT.max(error) {
-                Verdict::AgreesQualitatively
-            } else {
-                Verdict::Disagrees
-            },
+            verdict: Verdict::by_points(more, row.len()),
             reason: format!(
-                "Per frequency, over the depths 5–40 µm at 35 m/s and 15 µm: {}. A change counts \
-                 above {:.0} % and above its refinement error (every run of the sweep again at \
-                 half the step), and fully where three points in four or more share it. {}In the paper's own scene (one 5 µm pass and spark-out, 9 µm at \
-                 140 Hz) vibration removes {:.4} µm against {:.4} µm ({:+.3} %).",
-                per_frequency.join("; "),
+                "Point by point (the depth sweep's table below): a point removes more where \
+                 its change exceeds {:.0} % and its own refinement error (the run again at half \
+                 the step); a point cuts intermittently where the wheel is out of contact for \
+                 more than {:.0} % of the pass. {}In the paper's own scene (one pass at the set \
+                 depth, then spark-out; the exciter as the paper sets it) vibration removes \
+                 {:.4} µm against {:.4} µm ({:+.3} %).",
                 100.0 * SIGNIFICANT,
+                100.0 * INTERMITTENT,
                 if intermittent {
                     format!(
                         "Where the wheel leaves the work for part of each period, the exciter's \
                          moment about the tilt axis (eq. 8, F_w2·l2) drives the oscillating \
                          table's tilt mode ({:.0} Hz) and moves the contact vertically by \
                          micrometres; the wavier cut removes more of the stock the deflected \
-                         machine left. The contact law is weakly singular at each loss of \
-                         contact, so these figures converge slowly (the error shown). ",
+                         machine left, the more the shallower the cut. The contact law is \
+                         weakly singular at each loss of contact, so these figures converge \
+                         slowly (the errors shown). ",
                         tilt_mode_hz(&r.base_scene)
                     )
                 } else {
@@ -1490,10 +1685,19 @@ fn g_ratio_claim(r: &Reproduction) -> Claim {
             Verdict::Disagrees
         },
         reason: format!(
-            "The wear law (Archard: wear ∝ F_n·v_s) follows the force, so the G-ratio improves \
-             only as much as β falls below 1: here by {:+.3} %, below the {:.0} % a difference \
-             between the modes must exceed to count.",
+            "G is the material removed over the wheel's wear, and the wear law (Archard: wear \
+             ∝ v_s·∫F_n dt) follows the force: over the life, vibration changes the removal \
+             by {:+.3} % and the wear by {:+.3} % (the mean F_n by {:+.3} %), so G by {:+.3} \
+             %, {} the {:.0} % a difference between the modes must exceed to count.",
+            100.0 * change(lc.material_removed_mm3, lv.material_removed_mm3),
+            100.0 * change(lc.wheel_wear_mm3, lv.wheel_wear_mm3),
+            100.0 * change(lc.mean_fn_n, lv.mean_fn_n),
             100.0 * g_gain,
+            if g_gain.abs() > SIGNIFICANT {
+                "above"
+            } else {
+                "below"
+            },
             100.0 * SIGNIFICANT
         ),
     }

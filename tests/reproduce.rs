@@ -128,6 +128,44 @@ fn every_claim_has_a_computed_verdict_and_a_reason_when_it_disagrees() {
         .filter(|c| c.claim.starts_with("vibration gives a higher actual depth"))
         .count();
     assert_eq!(depth_claims, 2);
+    // Each regime is judged point by point, by one rule whatever the grid.
+    let points = rep.depth_sweep.points();
+    for c in rep
+        .claims
+        .iter()
+        .filter(|c| c.claim.starts_with("vibration gives a higher actual depth"))
+    {
+        let intermittent = c.claim.ends_with("intermittently");
+        let row: Vec<_> = points
+            .iter()
+            .filter(|p| (p.out_of_contact > reproduce::INTERMITTENT) == intermittent)
+            .collect();
+        let more = row.iter().filter(|p| p.removes_more()).count();
+        assert_eq!(
+            c.verdict,
+            Verdict::by_points(more, row.len()),
+            "{}",
+            c.claim
+        );
+        let counted = format!("more at {more} of {} points", row.len());
+        assert!(c.model.starts_with(&counted), "{}", c.model);
+    }
+    // What grows in the conventional run is shown: the 3 s run's line at the root
+    // grows, pass by pass in contact, at the gain the pass before predicts.
+    let judged: Vec<_> = rep
+        .long_passes
+        .iter()
+        .filter(|p| p.pass >= 11 && p.out_of_contact_share == 0.0)
+        .filter_map(|p| Some((p.pass, p.line_growth? / p.predicted_gain? - 1.0)))
+        .collect();
+    assert!(judged.len() >= 5, "{judged:?}");
+    for (pass, off) in judged {
+        assert!(
+            off.abs() < 0.015,
+            "pass {pass}: {:+.2} % off the gain",
+            100.0 * off
+        );
+    }
     assert_eq!(rep.claims.len(), 9);
     // Both growth rows follow one rule: the rightmost root at the passes' own depths.
     let grows = |ps: &[vibrogrind::session::PassStability]| {

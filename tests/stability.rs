@@ -665,3 +665,74 @@ fn twin_runs_at_an_operating_depth_measure_the_root_there() {
         a.chatter_frequency_hz
     );
 }
+
+/// The contact filter at a short wave (issue 33): on a spindle four times as stiff
+/// and lightly damped, the plain contact chatters at 332 Hz, and the contact length
+/// (1.64 mm at 10 m/min) holds about three of its waves (ωT ≈ 20), of which the
+/// exact mean passes |F| = |sinc(ωT/2)| < 0.1. The simulator's mean, the difference
+/// of two reads of the surface's running integral, is that mean: twin runs seeded
+/// there decay as the analysis's root says, and 20 passes of infeed stay quiet where
+/// the plain contact chatters. (The 4-point quadrature over the window it replaces
+/// passed about 0.8 of this wave, and the run grew ×1.7 per pass.) Over the last l_c
+/// of each pass the workpiece's end shortens the window, which passes the wave less
+/// filtered; the analysis, which holds the full window all along, cannot see that,
+/// so the twins decay somewhat more slowly than its root (docs/model.md §9.1).
+#[test]
+fn the_contact_filter_passes_a_short_wave_as_the_analysis_does() {
+    use vibrogrind::scene::ContactFilter;
+    let mut plain = scene("paper-conventional.toml");
+    let sp = &mut plain.spindle;
+    (sp.k4x_n_per_m, sp.k5x_n_per_m) = (34.88e6, 34.88e6);
+    (sp.k4z_n_per_m, sp.k5z_n_per_m) = (28.8e6, 28.8e6);
+    (sp.c4x_ns_per_m, sp.c5x_ns_per_m) = (400.0, 400.0);
+    (sp.c4z_ns_per_m, sp.c5z_ns_per_m) = (400.0, 400.0);
+    plain.process.grinding_passes = 20;
+    plain.t_end_s = 20.0 * vibrogrind::model::workpiece_delay_s(&plain);
+    let mut filtered = plain.clone();
+    filtered.contact.filter = ContactFilter::Uniform;
+
+    let a_plain = stability::analyse(&plain, &Options::default()).unwrap();
+    let f_hz = a_plain.chatter_frequency_hz;
+    assert!(a_plain.gain_per_pass > 1.5 && (f_hz - 332.0).abs() < 5.0);
+    let p = Process::new(&filtered, Mode::Conventional, None).unwrap();
+    let f_there = p.contact_filter(Complex::new(0.0, 2.0 * std::f64::consts::PI * f_hz));
+    assert!(
+        f_there.norm() < 0.1,
+        "|F| = {} at {f_hz} Hz",
+        f_there.norm()
+    );
+
+    // Twin runs seeded at the short wave, over the passes before the wheel's own
+    // regeneration line at 7 × 47.7 Hz, which the seed also excites and which hardly
+    // decays, takes over the Fourier coefficient.
+    let opts = twin::TwinOptions {
+        passes: 6,
+        skip: 1,
+        seed_m: 1e-8,
+        ..twin::TwinOptions::default()
+    };
+    let t = &twin::measure(&filtered, Mode::Conventional, &[f_hz], &opts, None).unwrap()[0];
+    let analysis = t.analysis_gain_per_pass;
+    assert!(analysis < 0.5, "{t:?}");
+    assert!(
+        t.gain_per_pass > analysis && t.gain_per_pass < 1.3 * analysis,
+        "measured ×{} per pass against the analysis's ×{analysis}",
+        t.gain_per_pass
+    );
+
+    // The runs: the RMS of z_rel per pass. The plain contact chatters until the wheel
+    // leaves the work; the filtered one keeps to the unbalance's level.
+    let rms = |sc: &Scene| -> Vec<f64> {
+        let m = vibrogrind::jobs::Job::metrics(sc.clone(), Mode::Conventional)
+            .run()
+            .unwrap()
+            .metrics;
+        m.passes.iter().map(|p| p.rms_z_rel_um).collect()
+    };
+    let (r_plain, r_filtered) = (rms(&plain), rms(&filtered));
+    assert!(
+        r_filtered[19] < 1.05 * r_filtered[9],
+        "filtered: {r_filtered:?}"
+    );
+    assert!(r_plain[19] > 10.0 * r_filtered[19], "plain: {r_plain:?}");
+}

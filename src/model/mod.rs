@@ -75,6 +75,9 @@ pub mod aux {
     pub const SURFACE: usize = 0;
     /// W: radial wear of the wheel at the angle now in contact (m).
     pub const WHEEL_WEAR: usize = 1;
+    /// ∫ζ dt from t = 0 (m·s), kept by the history with the contact filter only: the
+    /// filter's mean over the contact length is the difference of two reads of it.
+    pub const SURFACE_INTEGRAL: usize = 2;
 }
 
 /// ω0 = 2·v_s / d_s, the wheel's angular speed (eq. 11).

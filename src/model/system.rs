@@ -6,7 +6,7 @@
 use std::cell::Cell;
 use std::f64::consts::PI;
 
-use super::filter::{contact_window_s, filtered};
+use super::filter::{SHORT_WINDOW_STEPS, contact_window_s, filtered, window_mean};
 use super::passes::drive_load;
 use super::structure::unit;
 use super::{
@@ -196,6 +196,9 @@ pub struct Model {
     wheel_delay_s: f64,
     /// d_s, for the contact length of the filter; `None` without the filter.
     contact_filter_diameter_m: Option<f64>,
+    /// Windows up to this long are averaged by quadrature of the surface, longer ones
+    /// from its running integral (see [`window_mean`]).
+    short_window_s: f64,
     /// Set depth of the current pass; the simulation changes it between passes.
     set_depth_m: f64,
     force_ratio: f64,
@@ -300,6 +303,7 @@ impl Model {
             wheel_delay_s: wheel_delay_s(scene),
             contact_filter_diameter_m: (scene.contact.filter == ContactFilter::Uniform)
                 .then_some(scene.wheel.diameter_mm * 1e-3),
+            short_window_s: SHORT_WINDOW_STEPS * scene.solver.step_s,
             set_depth_m: scene.process.depth_of_cut_mm * 1e-3,
             force_ratio: scene.process.force_ratio,
             unbalance_n: w.mass_kg * w.eccentricity_um * 1e-6 * omega0 * omega0,
@@ -551,9 +555,13 @@ impl Model {
                 let window_s = contact_window_s(free, d_s, self.passes.feed_m_per_s)
                     .min((self.passes.start_s - start).max(0.0));
                 self.set_depth_m
-                    + filtered(window_s, previous_surface, |x| {
-                        past.aux(start + x, aux::SURFACE)
-                    })
+                    + if window_s > self.short_window_s {
+                        window_mean(window_s, |x| past.aux(start + x, aux::SURFACE_INTEGRAL))
+                    } else {
+                        filtered(window_s, previous_surface, |x| {
+                            past.aux(start + x, aux::SURFACE)
+                        })
+                    }
             }
             _ => reach,
         };
@@ -781,7 +789,19 @@ impl DelaySystem for Model {
     }
 
     fn aux_dim(&self) -> usize {
-        2
+        if self.contact_filter_diameter_m.is_some() {
+            3
+        } else {
+            2
+        }
+    }
+
+    fn aux_integrals(&self) -> Vec<(usize, usize)> {
+        if self.contact_filter_diameter_m.is_some() {
+            vec![(aux::SURFACE, aux::SURFACE_INTEGRAL)]
+        } else {
+            Vec::new()
+        }
     }
 
     fn step_begins(&mut self, t: f64, h: f64, nodes: &[f64]) {
@@ -823,12 +843,22 @@ impl DelaySystem for Model {
     /// Before the first pass the surface is flat at its nominal height (or has the
     /// stock waviness of a twin run) and the wheel is true: ζ = 0, W = 0.
     fn initial_aux(&self, t: f64, j: usize) -> f64 {
-        if j != aux::SURFACE {
-            return 0.0;
+        match j {
+            aux::SURFACE => {
+                self.stock_height_m
+                    + self.stock_waviness.map_or(0.0, |w| {
+                        w.amplitude_m * (2.0 * PI * w.frequency_hz * t).sin()
+                    })
+            }
+            // ∫₀ᵗ of the surface above.
+            aux::SURFACE_INTEGRAL => {
+                self.stock_height_m * t
+                    + self.stock_waviness.map_or(0.0, |w| {
+                        let omega = 2.0 * PI * w.frequency_hz;
+                        w.amplitude_m * (1.0 - (omega * t).cos()) / omega
+                    })
+            }
+            _ => 0.0,
         }
-        self.stock_height_m
-            + self.stock_waviness.map_or(0.0, |w| {
-                w.amplitude_m * (2.0 * PI * w.frequency_hz * t).sin()
-            })
     }
 }

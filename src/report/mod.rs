@@ -106,6 +106,9 @@ pub fn write_report(r: &Reproduction, out: &Path) -> std::io::Result<()> {
     wheel_life(r, out)?;
     beta_map(r, out)?;
     let stability_md = stability::study_section(&r.stability, out)?;
+    // Every figure of the report as data, for scripts and the claims check.
+    let json = serde_json::to_string_pretty(r).map_err(std::io::Error::other)?;
+    write(out, "report.json", &json)?;
     write(out, "report.md", &markdown(r, &stability_md))
 }
 
@@ -643,19 +646,19 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
     put!(
         md,
         "\nThe defaults are never tuned to match. Each verdict follows one rule, the same \
-         for both modes: a frequency agrees within {} Hz and qualitatively within {} %; a \
-         waviness grows pass by pass where the rightmost characteristic root at the pass's \
-         own mean depth has a gain above 1 (docs/model.md §8, confirmed by twin runs; the \
-         runs' RMS ratios are quoted beside it, for both modes, and the reasons say why a \
-         1 s run cannot show the growth); a difference between the modes counts above {} % \
-         and above its refinement error (the actual depth is judged per regime: where the \
-         wheel keeps contact and where it leaves the work for more than {:.0} % of a pass); \
-         the gyroscopic term is negligible below {} % of the final-pass RMS.\n",
+         for both modes: a frequency agrees within {} Hz and in part within {} % of the \
+         paper's; a waviness grows pass by pass where the rightmost characteristic root at \
+         the pass's own mean depth has a gain above 1 (docs/model.md §8, confirmed by twin \
+         runs; the runs' RMS ratios are quoted beside it, for both modes, and the reasons \
+         say why a 1 s run cannot show the growth); a difference between two runs counts \
+         above {} % and above its refinement error. A claim made over many points (the \
+         depth sweep) is judged point by point: it agrees where every point shows it, in \
+         part where some do, and disagrees where none does; points where the wheel leaves \
+         the work for more than {:.0} % of the pass are judged as a regime of their own.\n",
         reproduce::FREQ_CLOSE_HZ,
         100.0 * reproduce::FREQ_ROUGH,
         100.0 * reproduce::SIGNIFICANT,
         100.0 * reproduce::INTERMITTENT,
-        100.0 * reproduce::GYRO_NEGLIGIBLE
     );
 
     accuracy_section(&mut md, r);
@@ -698,10 +701,18 @@ fn frf_section(md: &mut String, r: &Reproduction) {
 
 /// The paper's two runs (Figs. 9–11) and their passes.
 fn runs_section(md: &mut String, r: &Reproduction) {
+    let s = &r.base_scene;
     put!(*md, "## Conventional and vibratory runs (Figs. 9–11)\n");
     put!(
         *md,
-        "A_0 = 10 µm, v0 = 10 m/min, a_n = 5 µm, d_s = 200 mm; vibratory: 9 µm at 140 Hz. One pass at full depth, then spark-out to t = 1 s.\n"
+        "A_0 = {} µm, v0 = {} m/min, a_n = {} µm, d_s = {} mm; vibratory: {} µm at {} Hz. One pass at full depth, then spark-out to t = {} s.\n",
+        s.wheel.eccentricity_um,
+        s.process.feed_m_per_min,
+        1e3 * s.process.depth_of_cut_mm,
+        s.wheel.diameter_mm,
+        s.exciter.displacement_amplitude_um.unwrap_or(f64::NAN),
+        s.exciter.frequency_hz,
+        s.t_end_s
     );
     put!(
         *md,
@@ -718,13 +729,43 @@ fn runs_section(md: &mut String, r: &Reproduction) {
     let (cm, vm) = (&r.conventional.metrics, &r.vibratory.metrics);
     put!(
         *md,
-        "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the 5 µm set.\n",
+        "\nMean F_n {:.3} N (conventional), {:.3} N (vibratory): β = {:.5}. Depth removed {:.3} µm and {:.3} µm of the {} µm set.\n",
         cm.mean_fn_n,
         vm.mean_fn_n,
         vm.beta_against(cm),
         cm.actual_depth_um,
-        vm.actual_depth_um
+        vm.actual_depth_um,
+        1e3 * r.base_scene.process.depth_of_cut_mm
     );
+    put!(
+        *md,
+        "The conventional run again for 3 s: in each complete pass, the run's own line at \
+         the rightmost root (fitted over the whole pass) and its growth beside the gain \
+         the pass before predicts at its depth; the Hann-windowed peak of the pass beside \
+         it (docs/model.md §8.8).\n"
+    );
+    put!(
+        *md,
+        "| pass | mean depth (µm) | out of contact | root (Hz) | line at root (µm) | growth | predicted gain | Hann peak (Hz) | peak (µm) |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    let or_dash =
+        |v: Option<f64>, digits: usize| v.map_or("–".to_string(), |v| format!("{v:.digits$}"));
+    for p in &r.long_passes {
+        put!(
+            *md,
+            "| {} | {:.4} | {:.1} % | {:.2} | {:.4} | {} | {} | {} | {} |",
+            p.pass,
+            p.mean_depth_um,
+            100.0 * p.out_of_contact_share,
+            p.root_hz,
+            p.line_amplitude_um,
+            or_dash(p.line_growth, 4),
+            or_dash(p.predicted_gain, 4),
+            or_dash(p.dominant_hz, 1),
+            or_dash(p.dominant_amplitude_um, 4)
+        );
+    }
+    md.push('\n');
 }
 
 /// The depth-of-cut sweep (Figs. 12–15).
@@ -746,6 +787,34 @@ fn sweep_section(md: &mut String, r: &Reproduction) {
         *md,
         "![Fig. 12](fig12-specific-force.svg)\n\n![Fig. 13](fig13-beta.svg)\n\n![Fig. 14](fig14-actual-depth.svg)\n\n![Fig. 15](fig15-material.svg)\n"
     );
+    put!(
+        *md,
+        "The actual depth, vibratory against conventional, at each point (change, its \
+         refinement error, the share of the pass out of contact; **bold** where vibration \
+         removes more by the report's rule):\n"
+    );
+    let mut head = String::from("| set depth (µm) |");
+    let mut rule = String::from("|---|");
+    for f in &sw.frequencies_hz {
+        head.push_str(&format!(" {f:.0} Hz |"));
+        rule.push_str("---|");
+    }
+    put!(*md, "{head}\n{rule}");
+    let points = sw.points();
+    for (d, depth) in sw.depths_um.iter().enumerate() {
+        let mut line = format!("| {depth:.0} |");
+        for p in points.iter().skip(d).step_by(sw.depths_um.len()) {
+            let cell = format!("{:+.2} ± {:.2} %", 100.0 * p.change, 100.0 * p.error);
+            let cell = if p.removes_more() {
+                format!("**{cell}**")
+            } else {
+                cell
+            };
+            line.push_str(&format!(" {cell}, {:.1} % out |", 100.0 * p.out_of_contact));
+        }
+        put!(*md, "{line}");
+    }
+    md.push('\n');
 }
 
 /// The wheel's life (Fig. 16).

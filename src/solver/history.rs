@@ -74,6 +74,10 @@ pub struct History {
     hints: Vec<Cell<u64>>,
     /// Delayed reads (state components and aux values) so far, for `bench`.
     reads: Cell<u64>,
+    /// `(of, into)`: aux value `into` is kept as the running integral of aux value
+    /// `of`, so that a mean over a window of any length is exact (a difference of two
+    /// reads) for whatever the samples hold.
+    integrals: Vec<(usize, usize)>,
 }
 
 /// The interpolating polynomial of one aux component over one interval of the past,
@@ -141,7 +145,14 @@ impl History {
             last_slot: vec![Cell::new(0); m],
             hints: vec![Cell::new(0); m],
             reads: Cell::new(0),
+            integrals: Vec::new(),
         }
+    }
+
+    /// Keeps aux value `into` as the running integral of aux value `of` from the first
+    /// sample on (see [`super::DelaySystem::aux_integrals`]).
+    pub(super) fn integrate(&mut self, of: usize, into: usize) {
+        self.integrals.push((of, into));
     }
 
     /// Delayed reads so far.
@@ -172,6 +183,48 @@ impl History {
         }
         self.aux_t.push(t);
         self.aux_v.extend_from_slice(values);
+        self.update_integrals();
+    }
+
+    /// The running integrals at the newest samples. Each interval's integral is taken
+    /// again as samples arrive after it, until its stencil is centred (three samples
+    /// beyond it): a one-sided stencil, and at the start of a piece a short one, errs
+    /// where the surface turns sharply (a pass start), and the error would stay in
+    /// every later value. Delayed reads lie a pass back, long after that.
+    fn update_integrals(&mut self) {
+        let len = self.aux_t.len() - self.aux_start;
+        let first = len.saturating_sub(3).max(1);
+        for a in 0..self.integrals.len() {
+            let (of, into) = self.integrals[a];
+            if len == 1 {
+                // The first sample holds the initial function's integral.
+                continue;
+            }
+            for k in first..len {
+                let ts = &self.aux_t[self.aux_start..];
+                let vs = &self.aux_v[self.aux_start * self.m..];
+                let value = vs[(k - 1) * self.m + into] + self.interval_integral(ts, vs, k - 1, of);
+                self.aux_v[(self.aux_start + k) * self.m + into] = value;
+            }
+        }
+    }
+
+    /// The integral of aux value `j`'s interpolant over the interval from sample
+    /// `left` to the next: 3-point Gauss–Legendre, exact for the quintic.
+    fn interval_integral(&self, ts: &[f64], vs: &[f64], left: usize, j: usize) -> f64 {
+        // Nodes and weights on [0, 1] (Abramowitz & Stegun 25.4.29, mapped).
+        const NODES: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
+        const WEIGHTS: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
+        let h = ts[left + 1] - ts[left];
+        if h <= 0.0 {
+            return 0.0;
+        }
+        let p = self.build(ts, vs, left, left + 1, j);
+        h * NODES
+            .iter()
+            .zip(WEIGHTS)
+            .map(|(x, w)| w * p.at(ts[left] + x * h))
+            .sum::<f64>()
     }
 
     /// Records the right-hand value at `t`, where the system may have changed. A second
@@ -191,6 +244,8 @@ impl History {
             self.aux_t.push(t);
             self.aux_v.extend_from_slice(values);
         }
+        // An integral does not jump: over the pair's empty interval it adds nothing.
+        self.update_integrals();
         let len = self.aux_t.len();
         (len >= self.aux_start + 2 && self.aux_t[len - 2] == t)
             .then(|| &self.aux_v[(len - 2) * self.m..(len - 1) * self.m])
@@ -328,6 +383,20 @@ impl History {
             self.last_slot[j].set(slot);
             return p.at(t);
         }
+        let p = self.build(ts, vs, left, right, j);
+        let value = p.at(t);
+        // One near the newest samples may still change as samples are added.
+        if right + 2 * STENCIL_SCAN < ts.len() {
+            self.interpolants.borrow_mut()[slot] = Some(p);
+            self.last_slot[j].set(slot);
+        }
+        value
+    }
+
+    /// The interpolant of component `j` over the interval between samples `left` and
+    /// `right` of the live slices.
+    fn build(&self, ts: &[f64], vs: &[f64], left: usize, right: usize, j: usize) -> Interpolant {
+        let key = self.dropped + (self.aux_start + left) as u64;
         let (nodes, count) = Self::stencil(ts, left, right);
         // Twice the widest hit tolerance of a read between the two samples.
         let margin = 2.0 * HIT_TOLERANCE * ts[left].abs().max(ts[right].abs()).max(1.0);
@@ -364,13 +433,7 @@ impl History {
                 p.coefficients[a] = (p.coefficients[a] - p.coefficients[a - 1]) * row[a];
             }
         }
-        let value = p.at(t);
-        // One near the newest samples may still change as samples are added.
-        if right + 2 * STENCIL_SCAN < ts.len() {
-            self.interpolants.borrow_mut()[slot] = Some(p);
-            self.last_slot[j].set(slot);
-        }
-        value
+        p
     }
 
     /// The next sample beyond `from` in direction `step` (±1) that lies inside the
@@ -621,5 +684,46 @@ mod tests {
             clustered < 2.0 * uniform,
             "clustered {clustered:e} vs uniform {uniform:e}"
         );
+    }
+
+    /// A running integral makes the mean over a window exact for any wave the samples
+    /// hold (to the interpolation's error): a sine of unit amplitude sampled 30 times a period, averaged over windows of 3.2 periods
+    /// (ωT ≈ 20, where 4 quadrature points over the window are far too few), and the
+    /// integral does not jump where its integrand does.
+    #[test]
+    fn a_running_integral_gives_the_mean_over_any_window() {
+        let omega = 2.0 * std::f64::consts::PI * 332.0;
+        let h_s: f64 = 1.0 / (30.0 * 332.0);
+        let mut h = History::new(0.0, 1, 2, 10.0);
+        h.integrate(0, 1);
+        let jump = (0.5 / h_s).round() * h_s;
+        let wave = |t: f64| if t <= jump { (omega * t).sin() } else { 2.0 };
+        h.record_left(0.0, &[wave(0.0), 0.0]);
+        let n = (1.0 / h_s) as usize;
+        for k in 1..=n {
+            let t = k as f64 * h_s;
+            h.record_left(t, &[wave(t), f64::NAN]);
+            if t == jump {
+                // A jump pair where the wave steps to 2.
+                h.record_right(t, &[2.0, f64::NAN]);
+            }
+        }
+        let window = 20.0 / omega;
+        for a in [0.1, 0.123_456, 0.3] {
+            let mean = (h.aux(a + window, 1, Side::Left).unwrap()
+                - h.aux(a, 1, Side::Left).unwrap())
+                / window;
+            let exact = ((omega * a).cos() - (omega * (a + window)).cos()) / (omega * window);
+            // The quintic's error at 30 samples a period, (2π/30)⁶/6! ≈ 1e-7.
+            assert!(
+                (mean - exact).abs() < 1e-6,
+                "at {a}: {mean} against {exact}"
+            );
+        }
+        // Across the jump: the sine's integral up to it, then 2 per second.
+        let before = h.aux(jump, 1, Side::Left).unwrap();
+        assert_eq!(before, h.aux(jump, 1, Side::Right).unwrap());
+        let after = h.aux(jump + 0.1, 1, Side::Left).unwrap();
+        assert!((after - before - 0.2).abs() < 1e-12, "{}", after - before);
     }
 }

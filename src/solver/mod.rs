@@ -71,6 +71,13 @@ pub trait DelaySystem {
     fn aux_dim(&self) -> usize {
         0
     }
+    /// `(of, into)` pairs: the history keeps aux value `into` as the running integral
+    /// of aux value `of` (what `aux` writes there is replaced), so that the mean of
+    /// `of` over a window is the difference of two reads, exact for any window. Its
+    /// initial function must be the integral of `of`'s, so that the two meet at `t0`.
+    fn aux_integrals(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
     /// A jump in aux value `j` up to this size is not propagated as a breaking point
     /// (its images cost less than the solver's error).
     fn aux_jump_tolerance(&self, _j: usize) -> f64 {
@@ -274,6 +281,9 @@ impl<S: DelaySystem> Dopri5<S> {
         };
         let (m, ne) = (sys.aux_dim(), sys.event_dim());
         let mut history = History::new(t0, n, m, max_delay);
+        for (of, into) in sys.aux_integrals() {
+            history.integrate(of, into);
+        }
         // The initial function is the left-hand value at t0; the restart below adds
         // the right-hand one.
         let initial_aux: Vec<f64> = (0..m).map(|j| sys.initial_aux(t0, j)).collect();
