@@ -30,6 +30,9 @@ pub(super) struct FrfArgs {
     /// Write the table to this file instead of standard output.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Print one JSON object (both peaks and every point) instead of the table.
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
 }
 
 impl FrfArgs {
@@ -52,6 +55,10 @@ fn frequency_response(args: &FrfArgs) -> Result<()> {
     let result = frf::frequency_response(&scene, axis, &freqs, threads, Some(&bar.progress()));
     bar.finish();
     let result = result.with_context(|| format!("frequency response of {}", path.display()))?;
+    if args.json {
+        say!("{}", serde_json::to_string_pretty(&result)?)?;
+        return Ok(());
+    }
     let mut table = String::from("freq_hz,amp_sweep_m_per_n,amp_modal_m_per_n\n");
     for p in &result.points {
         table.push_str(&format!(

@@ -21,8 +21,14 @@ pub const LIVE_EVERY_S: f64 = 0.05;
 /// predicted chatter's is wider, as it often lies under the run's own line.
 const MARK_WIDTH_HZ: f32 = 2.5;
 const CHATTER_MARK_WIDTH_HZ: f32 = 5.0;
-/// Marks rise this much above the largest line, so that their tops show.
+/// Marks rise this much above the largest line, so that their tops show; the
+/// predicted chatter's rises higher, so that it stands out where it falls on a
+/// harmonic (in lesson-chatter-spectrum it lies 0.5 Hz from the wheel's 6th).
 const MARK_OVERSHOOT: f64 = 1.12;
+const CHATTER_MARK_OVERSHOOT: f64 = 1.35;
+/// A harmonic this close to the predicted chatter is named in the key (Hz): closer
+/// than a pass's resolution, the spectrum alone cannot tell the two apart.
+const COINCIDENT_HZ: f64 = 3.0;
 
 const WHEEL_GREY: [u8; 3] = [150, 150, 150];
 const EXCITER_GREEN: [u8; 3] = [40, 170, 60];
@@ -104,6 +110,32 @@ impl Marks {
         ]
     }
 
+    /// Where the predicted chatter falls on a harmonic, which one: the two are then
+    /// told apart by which grows from pass to pass, not by where they lie.
+    fn coincident(&self, chatter_hz: f64) -> String {
+        let near = |f: f64, name: &str| {
+            harmonics(f)
+                .iter()
+                .position(|h| (h - chatter_hz).abs() < COINCIDENT_HZ)
+                .map(|k| {
+                    let n = k + 1;
+                    let th = match (n % 10, n % 100) {
+                        (1, r) if r != 11 => "st",
+                        (2, r) if r != 12 => "nd",
+                        (3, r) if r != 13 => "rd",
+                        _ => "th",
+                    };
+                    format!(
+                        " (on the {name}'s {n}{th} harmonic, {:.1} Hz: the line that grows is the chatter)",
+                        n as f64 * f
+                    )
+                })
+        };
+        near(self.wheel_hz, "wheel")
+            .or_else(|| self.exciter_hz.and_then(|f| near(f, "exciter")))
+            .unwrap_or_default()
+    }
+
     /// The key of the spectra, with the figures of the marks now.
     fn key(&self, modes: &[Mode]) -> String {
         let mut md = format!(
@@ -119,11 +151,12 @@ impl Marks {
             .iter()
             .map(|&mode| match self.chatter[index(mode)] {
                 Some(a) => format!(
-                    " {} {:.1} Hz, ×{:.3}/pass at {:.3} µm",
+                    " {} {:.1} Hz, ×{:.3}/pass at {:.3} µm{}",
                     mode.name(),
                     a.frequency_hz,
                     a.gain_per_pass,
-                    a.depth_um
+                    a.depth_um,
+                    self.coincident(a.frequency_hz)
                 ),
                 None => format!(" {} – (no pass yet)", mode.name()),
             })
@@ -262,14 +295,14 @@ impl SpectrumLog {
                 .copied()
                 .fold(0.0, f64::max);
             for (name, rgb, at) in self.marks.bars(mode) {
-                let width = if name == "chatter" {
-                    CHATTER_MARK_WIDTH_HZ
+                let (width, overshoot) = if name == "chatter" {
+                    (CHATTER_MARK_WIDTH_HZ, CHATTER_MARK_OVERSHOOT)
                 } else {
-                    MARK_WIDTH_HZ
+                    (MARK_WIDTH_HZ, MARK_OVERSHOOT)
                 };
                 rec.log(
                     format!("{base}/{name}"),
-                    &mark(&at, MARK_OVERSHOOT * top, width, rgb),
+                    &mark(&at, overshoot * top, width, rgb),
                 )?;
             }
         }
@@ -300,4 +333,28 @@ fn mark(at: &[f64], top: f64, width_hz: f32, rgb: [u8; 3]) -> BarChart {
         )
         .with_widths(std::iter::repeat_n(width_hz, at.len()))
         .with_color(rgb)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The key names the harmonic the predicted chatter falls on, and only then.
+    #[test]
+    fn the_key_names_a_harmonic_under_the_chatter_mark() {
+        let marks = Marks {
+            wheel_hz: 47.75,
+            exciter_hz: Some(140.0),
+            chatter: [None, None],
+        };
+        assert!(
+            marks
+                .coincident(286.0)
+                .contains("wheel's 6th harmonic, 286.5 Hz"),
+            "{}",
+            marks.coincident(286.0)
+        );
+        assert!(marks.coincident(281.0).contains("exciter's 2nd harmonic"));
+        assert_eq!(marks.coincident(250.0), "");
+    }
 }
