@@ -172,7 +172,8 @@ struct Prose {
 impl Prose {
     fn of(path: &Path) -> Self {
         let file_text = std::fs::read_to_string(path).unwrap();
-        let kept = if path.extension().is_some_and(|e| e == "toml") {
+        let toml = path.extension().is_some_and(|e| e == "toml");
+        let kept = if toml {
             toml_prose(&file_text)
         } else {
             markdown_prose(&file_text)
@@ -182,7 +183,9 @@ impl Prose {
         let mut scanned = Vec::new();
         let mut space = true;
         for (i, c) in file_text.char_indices() {
-            if c.is_whitespace() {
+            // A comment's `#` is no part of its prose, so that a quote may run on
+            // over the comment's next line.
+            if c.is_whitespace() || (toml && c == '#' && kept[i]) {
                 if !space {
                     text.push(' ');
                     origin.push(i);

@@ -12,12 +12,52 @@ use super::load;
 #[derive(clap::Args)]
 pub(super) struct CheckArgs {
     scene: PathBuf,
+    /// Print the derived figures and the modes as one JSON object instead.
+    #[arg(long)]
+    json: bool,
 }
 
 impl CheckArgs {
     pub(super) fn run(&self) -> Result<()> {
-        check(&self.scene)
+        if self.json {
+            check_json(&self.scene)
+        } else {
+            check(&self.scene)
+        }
     }
+}
+
+/// The derived figures of [`check`], and each mode's frequency and energy shares by
+/// coordinate, with the table blocked and released.
+fn check_json(path: &Path) -> Result<()> {
+    let scene = load(path)?;
+    let model = Model::new(&scene, scene.mode);
+    let modes = |mode: Mode| -> Vec<serde_json::Value> {
+        Structure::new(&scene, mode)
+            .modes()
+            .iter()
+            .map(|m| {
+                let shares: serde_json::Map<String, serde_json::Value> = m
+                    .shares
+                    .iter()
+                    .map(|&(i, s)| (COORDINATE_WORDS[i].to_string(), s.into()))
+                    .collect();
+                serde_json::json!({ "frequency_hz": m.frequency_hz, "shares": shares })
+            })
+            .collect()
+    };
+    let v = serde_json::json!({
+        "scene": path.display().to_string(),
+        "workpiece_delay_s": model.workpiece_delay_s(),
+        "wheel_delay_s": model.wheel_delay_s(),
+        "omega0_rad_per_s": model.omega0_rad_per_s(),
+        "unbalance_n": model.unbalance_n(),
+        "exciter_n": Model::new(&scene, Mode::Vibratory).exciter_n(),
+        "modes_table_blocked": modes(Mode::Conventional),
+        "modes_table_released": modes(Mode::Vibratory),
+    });
+    say!("{}", serde_json::to_string_pretty(&v)?)?;
+    Ok(())
 }
 
 fn check(path: &Path) -> Result<()> {
