@@ -577,10 +577,8 @@ impl Expr<'_> {
     fn product(&mut self) -> Result<f64, String> {
         let mut v = self.power()?;
         loop {
-            if self.eat("**") {
-                // `**` is a power, not two products.
-                v = v.powf(self.unary()?);
-            } else if self.eat("*") {
+            // `**` is a power, which `power` has taken; a lone `*` is a product.
+            if self.eat("*") {
                 v *= self.power()?;
             } else if self.eat("/") {
                 v /= self.power()?;
@@ -590,10 +588,11 @@ impl Expr<'_> {
         }
     }
 
+    /// A power, right-associative: `2 ** 3 ** 2` is 2⁹.
     fn power(&mut self) -> Result<f64, String> {
         let base = self.unary()?;
         if self.eat("^") || self.eat("**") {
-            return Ok(base.powf(self.unary()?));
+            return Ok(base.powf(self.power()?));
         }
         Ok(base)
     }
@@ -779,23 +778,13 @@ fn scanned(reg: &Registry) -> Vec<(String, Prose)> {
 /// Where a quote stands in a file's prose (every occurrence), with its figures'
 /// ranges there.
 fn locate(prose: &Prose, quote: &str) -> Vec<Vec<std::ops::Range<usize>>> {
-    let (text, figures) = unbrace(quote);
-    let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
-    // The braces' ranges, in the whitespace-collapsed quote.
-    let (_, figures_collapsed) = {
-        let collapsed_quote = quote.split_whitespace().collect::<Vec<_>>().join(" ");
-        unbrace(&collapsed_quote)
-    };
-    debug_assert_eq!(figures.len(), figures_collapsed.len());
+    // The prose is whitespace-collapsed, so the quote is too before its braces go.
+    let collapsed = quote.split_whitespace().collect::<Vec<_>>().join(" ");
+    let (text, figures) = unbrace(&collapsed);
     prose
         .text
         .match_indices(&text)
-        .map(|(at, _)| {
-            figures_collapsed
-                .iter()
-                .map(|r| at + r.start..at + r.end)
-                .collect()
-        })
+        .map(|(at, _)| figures.iter().map(|r| at + r.start..at + r.end).collect())
         .collect()
 }
 
@@ -1049,6 +1038,8 @@ fn each_part_of_the_check_catches_what_breaks_it() {
     assert!((v - (20.0 + 4.0 - 1.0)).abs() < 1e-12, "{v}");
     assert!(Expr::eval("a:passes[5].g", &outputs).is_err());
     assert!((Expr::eval("1e-3*2", &outputs).unwrap() - 2e-3).abs() < 1e-18);
+    assert_eq!(Expr::eval("2 ** 3 ** 2", &outputs), Ok(512.0));
+    assert_eq!(Expr::eval("2 * 3 ^ 2", &outputs), Ok(18.0));
     // Markdown's code and links are not prose; a scene's comments and captions are.
     let md = markdown_prose("a `140 Hz` b [c](d 5 Hz) e\n```\n9 µm\n```\nf\n");
     let kept: String = "a `140 Hz` b [c](d 5 Hz) e\n```\n9 µm\n```\nf\n"
