@@ -113,6 +113,19 @@ fn the_sound_of_chatter_rings_at_the_runs_dominant_frequency() {
             "pass {}: heard {heard} Hz, the run's z_rel {dominant} Hz",
             p["pass"]
         );
+        // The strongest line `--audio` reports for the pass is the one in the file.
+        let reported = summary["audio"][0]["passes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|a| a["pass"] == p["pass"])
+            .map(|a| a["lines"][0]["frequency_hz"].as_f64().unwrap())
+            .unwrap();
+        assert!(
+            (reported - heard).abs() <= tolerance,
+            "pass {}: reported {reported} Hz, the file's peak {heard} Hz",
+            p["pass"]
+        );
         checked += 1;
     }
     assert!(checked >= 2, "{checked} late passes checked");

@@ -44,10 +44,6 @@ struct Registry {
     claim: Vec<Claim>,
     #[serde(default)]
     fixed: Vec<Fixed>,
-    /// Results that no command prints yet, each with what would check it: counted and
-    /// named on every run, so that the gap shows.
-    #[serde(default)]
-    unchecked: Vec<Fixed>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -905,16 +901,10 @@ fn every_published_figure_is_generated_registered_an_input_or_fixed() {
         );
     }
     let mut fixed = 0;
-    let mut unchecked = 0;
-    let listed = reg
-        .fixed
-        .iter()
-        .map(|f| (f, "fixed"))
-        .chain(reg.unchecked.iter().map(|f| (f, "unchecked")));
-    for (f, kind) in listed {
+    for f in &reg.fixed {
         let Some(prose) = prose_of(&f.file) else {
             problems.push(format!(
-                "{}: not a scanned file ({kind} «{}»)",
+                "{}: not a scanned file (fixed «{}»)",
                 f.file, f.quote
             ));
             continue;
@@ -922,17 +912,12 @@ fn every_published_figure_is_generated_registered_an_input_or_fixed() {
         let places = locate(prose, &f.quote);
         if places.is_empty() || f.why.trim().is_empty() {
             problems.push(format!(
-                "{}: the {kind} quote «{}» is not in the file, or gives no reason",
+                "{}: the fixed quote «{}» is not in the file, or gives no reason",
                 f.file,
                 unbrace(&f.quote).0
             ));
         }
-        let n = places.first().map_or(0, Vec::len);
-        if kind == "fixed" {
-            fixed += n;
-        } else {
-            unchecked += n;
-        }
+        fixed += places.first().map_or(0, Vec::len);
         covered
             .entry(f.file.clone())
             .or_default()
@@ -990,7 +975,7 @@ fn every_published_figure_is_generated_registered_an_input_or_fixed() {
         }
     }
     eprintln!(
-        "claims: {registered} figures registered, {fixed} fixed, {unchecked} results not yet checked by a command; {scanned_figures} figures with units scanned in {} files",
+        "claims: {registered} figures registered, {fixed} fixed; {scanned_figures} figures with units scanned in {} files",
         files.len()
     );
     assert!(

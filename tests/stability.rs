@@ -736,3 +736,18 @@ fn the_contact_filter_passes_a_short_wave_as_the_analysis_does() {
     );
     assert!(r_plain[19] > 10.0 * r_filtered[19], "plain: {r_plain:?}");
 }
+
+/// A twin run's seed must be a frequency: `--twin-at 0` is refused in one line that
+/// names the option, before any run.
+#[test]
+fn a_twin_seed_that_is_no_frequency_is_refused_in_one_line() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vibrogrind"))
+        .args(["stability", "--twin-at", "0"])
+        .arg(common::root().join("scenes/paper-conventional.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("--twin-at 0"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}

@@ -307,9 +307,17 @@ fn write_audio(
             looped.duration_s()
         );
         for p in &sound.passes {
+            let lines: Vec<String> = p
+                .lines
+                .iter()
+                .map(|l| format!("{:.1} Hz ({:.3} N)", l.frequency_hz, l.amplitude))
+                .collect();
             eprintln!(
-                "  pass {}: {:.1} dBFS, F_n's fluctuation {:.3} N RMS",
-                p.pass, p.level_dbfs, p.fluctuation_rms_n
+                "  pass {}: {:.1} dBFS, F_n's fluctuation {:.3} N RMS; strongest lines {}",
+                p.pass,
+                p.level_dbfs,
+                p.fluctuation_rms_n,
+                lines.join(", ")
             );
         }
         written.push(WrittenSound {

@@ -28,6 +28,10 @@ pub(super) struct StabilityArgs {
     /// Also measure the gain with twin runs of the simulator, at the depth analysed.
     #[arg(long)]
     twin: bool,
+    /// Seed the twin runs at this frequency in Hz instead of the fastest roots (give
+    /// it again for more: a line a run or an impact test rang at); implies --twin.
+    #[arg(long = "twin-at", value_name = "HZ")]
+    twin_at_hz: Vec<f64>,
     /// A chart axis, KEY=from:to:n (give two): wheel_speed_m_per_s,
     /// work_speed_m_per_min, depth_um, exciter_frequency_hz, exciter_amplitude_um,
     /// bearing_damping_factor.
@@ -46,6 +50,13 @@ impl StabilityArgs {
 }
 
 fn stability(args: &StabilityArgs) -> Result<()> {
+    if let Some(f) = args
+        .twin_at_hz
+        .iter()
+        .find(|f| !(f.is_finite() && **f > 0.0))
+    {
+        bail!("--twin-at {f}: a seed frequency must be a positive number of hertz");
+    }
     let scene = load(&args.scene)?;
     let opts = stability::Options {
         depth_m: args.depth_um.map(|d| d * 1e-6),
@@ -79,8 +90,8 @@ fn stability(args: &StabilityArgs) -> Result<()> {
         }
         std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let twins = if args.twin {
-        twin_runs(&scene, &result, &opts)?
+    let twins = if args.twin || !args.twin_at_hz.is_empty() {
+        twin_runs(&scene, &result, &opts, &args.twin_at_hz)?
     } else {
         Vec::new()
     };
@@ -103,7 +114,7 @@ fn stability(args: &StabilityArgs) -> Result<()> {
     if args.json {
         let mut v = serde_json::to_value(&result)?;
         v["passes"] = serde_json::to_value(&passes)?;
-        if args.twin {
+        if args.twin || !args.twin_at_hz.is_empty() {
             v["twin_runs"] = serde_json::to_value(&twins)?;
         }
         if let Some(c) = &chart {
@@ -117,12 +128,14 @@ fn stability(args: &StabilityArgs) -> Result<()> {
     print_studies(&result, &twins, chart.as_ref(), out.as_deref())
 }
 
-/// Twin runs of the simulator at the operating point analysed, seeded at its fastest
-/// roots (the vibratory process's Floquet root first).
+/// Twin runs of the simulator at the operating point analysed, seeded at `at_hz` or,
+/// if none are given, at its fastest roots (the vibratory process's Floquet root
+/// first).
 fn twin_runs(
     scene: &vibrogrind::scene::Scene,
     result: &Stability,
     opts: &stability::Options,
+    at_hz: &[f64],
 ) -> Result<Vec<twin::TwinRun>> {
     let mut freqs = vec![result.chatter_frequency_hz];
     freqs.extend(
@@ -133,6 +146,9 @@ fn twin_runs(
             .filter(|f| (f - result.chatter_frequency_hz).abs() > 0.5)
             .take(2),
     );
+    if !at_hz.is_empty() {
+        freqs = at_hz.to_vec();
+    }
     let bar = Bar::new(Unit::Items("twin runs"));
     let runs = twin::measure(
         scene,

@@ -17,6 +17,8 @@ use std::path::Path;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::sim::spectrum::{Peak, Spectrum};
+
 /// Below this the fluctuation is not sound (the static force, the passes).
 pub const HIGH_PASS_HZ: f64 = 20.0;
 /// The magnitude that sets the level, as a quantile of all of them.
@@ -54,16 +56,24 @@ pub struct ForceTrace {
     passes: Vec<(usize, u32, f64)>,
 }
 
-/// How loud a pass of a sound is: over the pass, the RMS of the force's fluctuation
-/// (N, high-passed) and of the samples, in decibels against full scale.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// How loud a pass of a sound is and what it holds: over the pass, the RMS of the
+/// force's fluctuation (N, high-passed) and of the samples, in decibels against full
+/// scale, and the strongest lines of the fluctuation (amplitudes in N).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PassLevel {
     pub pass: u32,
     pub from_s: f64,
     pub to_s: f64,
     pub fluctuation_rms_n: f64,
     pub level_dbfs: f64,
+    /// The [`LINES`] strongest lines from [`HIGH_PASS_HZ`] up to the spectra's
+    /// [`SHOWN_TO_HZ`](crate::sim::spectrum::SHOWN_TO_HZ), strongest first.
+    pub lines: Vec<Peak>,
 }
+
+/// How many of a pass's strongest lines are reported: what one hears (a hum and a
+/// tone or ring above it).
+pub const LINES: usize = 2;
 
 /// A sound: its rate, its samples in −1..1 and each pass's level.
 #[derive(Debug, Clone, PartialEq)]
@@ -170,12 +180,17 @@ impl ForceTrace {
                     (sum / m.max(1) as f64).sqrt()
                 };
                 let level = rms(&mut samples[from..to].iter().map(|&v| f64::from(v)));
+                let record_s = (to - from) as f64 / f64::from(rate_hz);
+                let lines = Spectrum::of(&filtered[from..to], f64::from(rate_hz))
+                    .map(|s| s.lines(HIGH_PASS_HZ, record_s, LINES))
+                    .unwrap_or_default();
                 PassLevel {
                     pass: p.1,
                     from_s: t0 + from as f64 * dt,
                     to_s: t0 + to as f64 * dt,
                     fluctuation_rms_n: rms(&mut filtered[from..to].iter().copied()),
                     level_dbfs: 20.0 * level.max(1e-12).log10(),
+                    lines,
                 }
             })
             .collect();
@@ -239,7 +254,7 @@ impl Sound {
                 passes.push(PassLevel {
                     from_s: starts[k] as f64 / rate,
                     to_s: samples.len() as f64 / rate,
-                    ..*level
+                    ..level.clone()
                 });
             }
         }

@@ -41,6 +41,11 @@ pub struct Spectrum {
     pub amplitude: Vec<f64>,
 }
 
+/// A line more than 60 dB below the strongest is not one of [`Spectrum::lines`]:
+/// beside the strongest it is not heard, and detrending a record leaves content at
+/// that level (test).
+pub const LINE_FLOOR: f64 = 1e-3;
+
 /// The largest line of a spectrum, interpolated between bins.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Peak {
@@ -90,18 +95,64 @@ impl Spectrum {
     /// spectrum holds nothing there (a signal that is a straight line).
     pub fn peak_above(&self, from_hz: f64) -> Option<Peak> {
         let first = (from_hz / self.bin_hz).ceil() as usize;
-        let a = &self.amplitude;
-        let (k, &top) = a
+        let (k, _) = self
+            .amplitude
             .iter()
             .enumerate()
             .skip(first.max(1))
             .max_by(|x, y| x.1.total_cmp(y.1))?;
+        self.refined(k)
+    }
+
+    /// The `count` strongest lines above `from_hz` of a spectrum taken over
+    /// `record_s`, strongest first, each interpolated between bins. A line is a local
+    /// maximum that a stronger line's Hann window cannot explain: not within its main
+    /// lobe (2/`record_s`), and above twice the envelope of its side lobes,
+    /// 1/(π·d·(d² − 1)) of its amplitude at d record-lengths⁻¹ away (Harris 1978,
+    /// "On the use of windows for harmonic analysis with the DFT", Proc. IEEE 66), nor
+    /// below [`LINE_FLOOR`] of the strongest.
+    pub fn lines(&self, from_hz: f64, record_s: f64, count: usize) -> Vec<Peak> {
+        let a = &self.amplitude;
+        let first = ((from_hz / self.bin_hz).ceil() as usize).max(1);
+        let mut maxima: Vec<usize> = (first..a.len().saturating_sub(1))
+            .filter(|&k| a[k] > a[k - 1] && a[k] >= a[k + 1])
+            .collect();
+        maxima.sort_by(|&x, &y| a[y].total_cmp(&a[x]));
+        let mut lines: Vec<Peak> = Vec::new();
+        for k in maxima {
+            if lines.len() == count {
+                break;
+            }
+            let Some(peak) = self.refined(k) else {
+                continue;
+            };
+            let own = |l: &Peak| {
+                let d = (l.frequency_hz - peak.frequency_hz).abs() * record_s;
+                d > 2.0
+                    && peak.amplitude
+                        > 2.0 * l.amplitude / (std::f64::consts::PI * d * (d * d - 1.0))
+            };
+            let audible = lines
+                .first()
+                .is_none_or(|s| peak.amplitude > LINE_FLOOR * s.amplitude);
+            if audible && lines.iter().all(own) {
+                lines.push(peak);
+            }
+        }
+        lines
+    }
+
+    /// The line whose top is bin `k`; `None` where the spectrum holds nothing.
+    fn refined(&self, k: usize) -> Option<Peak> {
+        let a = &self.amplitude;
+        let top = a[k];
         if top.is_nan() || top <= 0.0 {
             return None;
         }
         // The parabola through the logarithms of the three bins around the top: its
         // vertex is the line's frequency and its height the line's amplitude.
-        let (offset, log_amplitude) = match (a.get(k - 1), a.get(k + 1)) {
+        let left = k.checked_sub(1).and_then(|j| a.get(j));
+        let (offset, log_amplitude) = match (left, a.get(k + 1)) {
             (Some(&l), Some(&r)) if l > 0.0 && r > 0.0 => {
                 let (l, c, r) = (l.ln(), top.ln(), r.ln());
                 let curvature = l - 2.0 * c + r;
@@ -288,6 +339,29 @@ mod tests {
         (0..n)
             .map(|i| amplitude * (2.0 * std::f64::consts::PI * f_hz * i as f64 / RATE_HZ).sin())
             .collect()
+    }
+
+    /// Two lines 16 dB apart are both found, strongest first, at their frequencies and
+    /// amplitudes; a lone line's side lobes are not taken for lines of their own.
+    #[test]
+    fn the_strongest_lines_are_lines_and_not_side_lobes() {
+        let hum_and_ring: Vec<f64> = sine(47.7, 0.6, 0.15)
+            .iter()
+            .zip(sine(286.0, 0.1, 0.15))
+            .map(|(a, b)| a + b)
+            .collect();
+        let lines = Spectrum::of(&hum_and_ring, RATE_HZ)
+            .unwrap()
+            .lines(20.0, 0.15, 2);
+        assert_eq!(lines.len(), 2, "{lines:?}");
+        for (line, (f, a)) in lines.iter().zip([(47.7, 0.6), (286.0, 0.1)]) {
+            assert!((line.frequency_hz - f).abs() < 0.1, "{lines:?}");
+            assert!((line.amplitude / a - 1.0).abs() < 0.02, "{lines:?}");
+        }
+        let lone = Spectrum::of(&sine(140.0, 1.0, 0.15), RATE_HZ)
+            .unwrap()
+            .lines(20.0, 0.15, 2);
+        assert_eq!(lone.len(), 1, "a side lobe taken for a line: {lone:?}");
     }
 
     /// A sinusoid between bins, on a ramp and an offset, is found at its frequency
