@@ -67,3 +67,10 @@ shoot recordings/spectrum.rrd screenshots/spectrum.png
   --chart work_speed_m_per_min=1:19:19 --chart exciter_amplitude_um=0:30:16 \
   --out recordings/stability >/dev/null
 shoot recordings/stability/stability.rrd screenshots/stability-chart.png
+
+# Stability lobes: the boundary (gain 1) over table feed × depth of cut, on the
+# machine with four times the bearing damping, where it runs through the chart.
+"$bin" stability scenes/what-if-damped-bearings.toml \
+  --chart work_speed_m_per_min=1:30:117 --chart depth_um=0.25:20:80 \
+  --out recordings/stability-lobes >/dev/null
+shoot recordings/stability-lobes/stability.rrd screenshots/stability-lobes.png

@@ -356,7 +356,7 @@ fn a_chart_agrees_with_the_single_analysis_at_its_points() {
     let c = chart::chart(&sc, &x, &y, None).unwrap();
     assert_eq!(c.points.len(), 9);
     // The middle point is the scene at 5 µm and its own damping.
-    let mid = c.points[4];
+    let mid = &c.points[4];
     let mut at = sc.clone();
     at.process.depth_of_cut_mm = 0.005;
     let a = stability::analyse(&at, &Options::default()).unwrap();
@@ -371,6 +371,94 @@ fn a_chart_agrees_with_the_single_analysis_at_its_points() {
         .unwrap()
         .unwrap();
     assert_eq!(one.points, c.points);
+}
+
+/// The chart's boundary is where the analysis gives a gain of 1: at the points where
+/// it crosses a column of the chart (damping fixed, between two depths), the single
+/// analysis there gives 1 to within what linear interpolation between depths 1.9 µm
+/// apart leaves (0.2 %; the crossing edge's midpoint misses by 0.7 % at one of them).
+#[test]
+fn the_charts_boundary_is_where_the_gain_is_one() {
+    let sc = scene("paper-conventional.toml");
+    let x: ChartAxis = "bearing_damping_factor=0.5:4:8".parse().unwrap();
+    let y: ChartAxis = "depth_um=0.5:10:6".parse().unwrap();
+    let c = chart::chart(&sc, &x, &y, None).unwrap();
+    assert_eq!(c.failures().count(), 0);
+    let on_columns: Vec<(f64, f64)> = c
+        .boundary
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|p| x.values.iter().any(|v| (v - p.0).abs() < 1e-12))
+        .collect();
+    assert!(on_columns.len() >= 3, "{:?}", c.boundary);
+    for (factor, depth_um) in on_columns {
+        let mut at = sc.clone();
+        let b = &sc.spindle;
+        let s = &mut at.spindle;
+        s.c4x_ns_per_m = factor * b.c4x_ns_per_m;
+        s.c5x_ns_per_m = factor * b.c5x_ns_per_m;
+        s.c4z_ns_per_m = factor * b.c4z_ns_per_m;
+        s.c5z_ns_per_m = factor * b.c5z_ns_per_m;
+        at.process.depth_of_cut_mm = depth_um * 1e-3;
+        let g = stability::analyse(&at, &Options::default())
+            .unwrap()
+            .gain_per_pass;
+        assert!(
+            (g - 1.0).abs() < 0.002,
+            "gain ×{g} on the boundary at factor {factor}, {depth_um} µm"
+        );
+    }
+}
+
+/// The README's lobe chart: on the paper's machine every feed and depth of the chart
+/// chatters, so it has no boundary; with four times the bearing damping
+/// (what-if-damped-bearings.toml) the boundary runs through it, deep cuts at low
+/// feed stable and shallow ones chattering.
+#[test]
+fn the_lobe_chart_has_a_boundary_only_on_the_damped_machine() {
+    let feed: ChartAxis = "work_speed_m_per_min=1:30:12".parse().unwrap();
+    let depth: ChartAxis = "depth_um=0.25:20:10".parse().unwrap();
+    let paper = chart::chart(&scene("paper-conventional.toml"), &feed, &depth, None).unwrap();
+    assert!(paper.points.iter().all(|p| p.gain_per_pass > 1.0));
+    assert!(paper.boundary.is_empty());
+    let damped = chart::chart(&scene("what-if-damped-bearings.toml"), &feed, &depth, None).unwrap();
+    assert!(!damped.boundary.is_empty());
+    let at = |ix: usize, iy: usize| damped.points[iy * 12 + ix].gain_per_pass;
+    assert!(at(0, 9) < 1.0 && at(11, 0) > 1.0, "{:?}", damped.points);
+}
+
+/// A chart goes on past the points it cannot analyse: each is kept with its reason
+/// (here a set depth of 0 or below), and every other point has its gain, the same as
+/// on a chart without them.
+#[test]
+fn a_chart_names_its_failed_points_and_keeps_the_rest() {
+    let sc = scene("paper-conventional.toml");
+    let speeds: ChartAxis = "work_speed_m_per_min=5:15:3".parse().unwrap();
+    let with: ChartAxis = "depth_um=-2:4:4".parse().unwrap();
+    let c = chart::chart(&sc, &with, &speeds, None).unwrap();
+    let failed: Vec<_> = c.failures().collect();
+    assert_eq!(failed.len(), 6, "{failed:?}");
+    for p in &failed {
+        assert!(p.x <= 0.0 && p.gain_per_pass.is_nan(), "{p:?}");
+        assert!(
+            p.failure
+                .as_deref()
+                .unwrap()
+                .contains("operating depth must be positive"),
+            "{p:?}"
+        );
+    }
+    let without: ChartAxis = "depth_um=2:4:2".parse().unwrap();
+    let clean = chart::chart(&sc, &without, &speeds, None).unwrap();
+    let kept: Vec<f64> = c
+        .points
+        .iter()
+        .filter(|p| p.failure.is_none())
+        .map(|p| p.gain_per_pass)
+        .collect();
+    let wanted: Vec<f64> = clean.points.iter().map(|p| p.gain_per_pass).collect();
+    assert_eq!(kept, wanted);
 }
 
 #[test]

@@ -202,16 +202,39 @@ fn print_studies(
         )?;
     }
     if let Some(c) = chart {
-        let (lo, hi) = c.points.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
-            (a.min(p.gain_per_pass), b.max(p.gain_per_pass))
-        });
+        let (lo, hi) = c
+            .points
+            .iter()
+            .map(|p| p.gain_per_pass)
+            .filter(|g| g.is_finite())
+            .fold((f64::MAX, f64::MIN), |(a, b), g| (a.min(g), b.max(g)));
+        let (xk, yk) = (c.x.parameter.key(), c.y.parameter.key());
         say!(
-            "chart {} × {}: {} points in {:.2} s, gain per pass {lo:.4} … {hi:.4}",
-            c.x.parameter.key(),
-            c.y.parameter.key(),
+            "chart {xk} × {yk}: {} points in {:.2} s, gain per pass {lo:.4} … {hi:.4}; the boundary (gain 1) in {} pieces",
             c.points.len(),
-            c.wall_s
+            c.wall_s,
+            c.boundary.len()
         )?;
+        let failed: Vec<_> = c.failures().collect();
+        if !failed.is_empty() {
+            say!(
+                "{} of {} points failed (grey in the chart, `failure` in its CSV and JSON):",
+                failed.len(),
+                c.points.len()
+            )?;
+            const NAMED: usize = 5;
+            for p in failed.iter().take(NAMED) {
+                say!(
+                    "  {xk} = {}, {yk} = {}: {}",
+                    p.x,
+                    p.y,
+                    p.failure.as_deref().unwrap_or_default()
+                )?;
+            }
+            if failed.len() > NAMED {
+                say!("  and {} more", failed.len() - NAMED)?;
+            }
+        }
     }
     if let Some(dir) = out {
         say!(

@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use vibrogrind::report::svg::HeatMap;
+use vibrogrind::analysis::contour::level_line;
+use vibrogrind::report::stability::BOUNDARY_LABEL;
+use vibrogrind::report::svg::{Diverging, HeatMap};
 use vibrogrind::sweep::plan::Plan;
 use vibrogrind::sweep::slurm::{self, SlurmOptions};
 use vibrogrind::sweep::study::{self, RESULT_COLUMNS, Shard};
@@ -248,6 +250,21 @@ fn plot(dir: &Path, x: &str, y: &str, value: &str, out: Option<&Path>) -> Result
             ""
         }
     );
+    // β and the gain per pass have their meaning at 1: a diverging scale, and the
+    // line where they are 1.
+    let (diverging, contour_label) = match value {
+        "gain_per_pass" => (Some(Diverging::GAIN), BOUNDARY_LABEL),
+        "beta" => (
+            Some(Diverging::around(1.0, &values)),
+            "β = 1: the vibration leaves the force as it is",
+        ),
+        _ => (None, ""),
+    };
+    let contour = if diverging.is_some() {
+        level_line(&xs, &ys, &values, 1.0)
+    } else {
+        Vec::new()
+    };
     let map = HeatMap {
         title: &title,
         x_label: x,
@@ -257,8 +274,9 @@ fn plot(dir: &Path, x: &str, y: &str, value: &str, out: Option<&Path>) -> Result
         values,
         value_label: value,
         marker: None,
-        // β and the gain per pass have their meaning at 1.
-        diverging_at: matches!(value, "beta" | "gain_per_pass").then_some(1.0),
+        diverging,
+        contour,
+        contour_label,
     };
     let file: PathBuf = out.map_or_else(
         || dir.join(format!("{value}-{x}-{y}.svg")),

@@ -409,7 +409,9 @@ fn beta_map(r: &Reproduction, out: &Path) -> std::io::Result<()> {
             values: values.clone(),
             value_label: label,
             marker: None,
-            diverging_at: None,
+            diverging: None,
+            contour: Vec::new(),
+            contour_label: "",
         };
         write(out, name, &h.to_svg())
     };

@@ -3,8 +3,9 @@
 
 use std::path::Path;
 
-use super::svg::{HeatMap, Line, Plot};
+use super::svg::{Diverging, HeatMap, Line, Plot};
 use super::write;
+use crate::analysis::contour::Segment;
 use crate::analysis::stability::Stability;
 use crate::analysis::stability::chart::Chart;
 use crate::analysis::stability::twin::TwinRun;
@@ -30,15 +31,19 @@ pub struct ChartFigure {
     pub y_label: &'static str,
     pub xs: Vec<f64>,
     pub ys: Vec<f64>,
-    /// `[row of y][column of x]`.
+    /// `[row of y][column of x]`, NaN where the point's analysis failed.
     pub gains: Vec<Vec<f64>>,
+    /// Where the gain is 1, in the axes' units.
+    pub boundary: Vec<Segment>,
     /// The scene's own point.
     pub scene: (f64, f64),
 }
 
+/// What the boundary line means, in the legends of both the SVG and the recording.
+pub const BOUNDARY_LABEL: &str = "gain = 1, the stability boundary: red grows, blue decays";
+
 impl ChartFigure {
     pub fn new(c: &Chart) -> Self {
-        let nx = c.x.values.len().max(1);
         Self {
             title: format!("gain per pass ({} process)", c.mode),
             x_key: c.x.parameter.key(),
@@ -47,11 +52,8 @@ impl ChartFigure {
             y_label: c.y.parameter.label(),
             xs: c.x.values.clone(),
             ys: c.y.values.clone(),
-            gains: c
-                .points
-                .chunks(nx)
-                .map(|row| row.iter().map(|p| p.gain_per_pass).collect())
-                .collect(),
+            gains: c.gains(),
+            boundary: c.boundary.clone(),
             scene: (c.scene_x, c.scene_y),
         }
     }
@@ -67,7 +69,9 @@ impl ChartFigure {
             values: self.gains.clone(),
             value_label: "gain per pass",
             marker: Some(self.scene),
-            diverging_at: Some(1.0),
+            diverging: Some(Diverging::GAIN),
+            contour: self.boundary.clone(),
+            contour_label: BOUNDARY_LABEL,
         }
     }
 }
@@ -273,12 +277,33 @@ pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun])
     if let Some(c) = chart {
         put!(
             s,
-            "\nChart: {} × {} ({} points, {:.2} s).",
+            "\nChart: {} × {} ({} points, {:.2} s); {}.",
             c.x.parameter.key(),
             c.y.parameter.key(),
             c.points.len(),
-            c.wall_s
+            c.wall_s,
+            if c.boundary.is_empty() {
+                "no boundary inside it (the gain stays on one side of 1)"
+            } else {
+                "the black line is the boundary, where the gain is 1"
+            }
         );
+        const NAMED: usize = 20;
+        let failed = c.failures().count();
+        for p in c.failures().take(NAMED) {
+            put!(
+                s,
+                "* failed at {} = {}, {} = {}: {}",
+                c.x.parameter.key(),
+                p.x,
+                c.y.parameter.key(),
+                p.y,
+                p.failure.as_deref().unwrap_or_default()
+            );
+        }
+        if failed > NAMED {
+            put!(s, "* and {} more (the CSV names each)", failed - NAMED);
+        }
     }
     s
 }
@@ -362,12 +387,18 @@ fn write_chart_files(
     stem: &str,
 ) -> std::io::Result<()> {
     let (xk, yk) = (c.x.parameter.key(), c.y.parameter.key());
-    let mut csv =
-        format!("{xk},{yk},gain_per_pass,growth_rate_per_s,chatter_frequency_hz,build_up\n");
+    let mut csv = format!(
+        "{xk},{yk},gain_per_pass,growth_rate_per_s,chatter_frequency_hz,build_up,failure\n"
+    );
     for p in &c.points {
+        // A reason is quoted, its own quotes doubled (RFC 4180).
+        let failure = p
+            .failure
+            .as_deref()
+            .map_or(String::new(), |f| format!("\"{}\"", f.replace('"', "\"\"")));
         put!(
             csv,
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{failure}",
             p.x,
             p.y,
             p.gain_per_pass,
@@ -377,6 +408,13 @@ fn write_chart_files(
         );
     }
     write(out, &format!("{stem}.csv"), &csv)?;
+    // The boundary, piece by piece: for a chart over a speed and the depth, the
+    // stability lobes.
+    let mut lobes = format!("piece,{xk},{yk}\n");
+    for (k, [p, q]) in c.boundary.iter().enumerate() {
+        put!(lobes, "{k},{},{}\n{k},{},{}", p.0, p.1, q.0, q.1);
+    }
+    write(out, &format!("{stem}-boundary.csv"), &lobes)?;
     let nx = c.x.values.len();
     let rows = |f: fn(&crate::analysis::stability::chart::ChartPoint) -> f64| -> Vec<Vec<f64>> {
         c.points
@@ -394,7 +432,9 @@ fn write_chart_files(
         values: rows(|p| p.build_up.log10()),
         value_label: "log10 build-up",
         marker: Some((c.scene_x, c.scene_y)),
-        diverging_at: None,
+        diverging: None,
+        contour: Vec::new(),
+        contour_label: "",
     };
     write(out, &format!("{stem}-build-up.svg"), &build.to_svg())
 }

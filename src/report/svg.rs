@@ -1,6 +1,8 @@
 //! Small, dependency-free SVG charts for the reproduction report: line plots with
 //! axes, ticks, units and a legend, and heat maps.
 
+use crate::analysis::contour::Segment;
+
 /// One line of a plot.
 #[derive(Debug)]
 pub struct Line<'a> {
@@ -224,25 +226,77 @@ impl Plot<'_> {
     }
 }
 
-/// A colour diverging around `mid`: white there, towards blue at `lo` and red at
-/// `hi` (the gain-per-pass maps, around 1).
-pub fn diverging(v: f64, lo: f64, hi: f64, mid: f64) -> [u8; 3] {
-    let d = if v >= mid {
-        (v - mid) / (hi - mid).max(f64::MIN_POSITIVE)
-    } else {
-        (v - mid) / (mid - lo).max(f64::MIN_POSITIVE)
+/// The colour of a cell without a value (a point whose analysis failed): a mid grey,
+/// which the diverging scale, white at its middle, never gives.
+pub const MISSING_RGB: [u8; 3] = [150, 150, 150];
+
+/// A ratio's colour scale: white at `mid`, red above and blue below, by the logarithm
+/// of the ratio, so that ×2 and ×0.5 are as strong; full at `mid·full` and
+/// `mid/full` and beyond.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Diverging {
+    pub mid: f64,
+    pub full: f64,
+}
+
+impl Diverging {
+    /// The gain per pass: white at 1 (the stability boundary), full red at ×1.25 per
+    /// pass (a waviness growing ninefold in ten passes, chatter by any measure) and
+    /// full blue at ×0.8. A fixed scale, so that a pale cell is always near the
+    /// boundary, whatever else the map holds.
+    pub const GAIN: Diverging = Diverging {
+        mid: 1.0,
+        full: 1.25,
     };
-    let d = if d.is_finite() {
-        d.clamp(-1.0, 1.0)
-    } else {
-        0.0
-    };
-    let fade = |full: f64| (255.0 - (255.0 - full) * d.abs()) as u8;
-    if d >= 0.0 {
-        [fade(200.0), fade(30.0), fade(30.0)]
-    } else {
-        [fade(30.0), fade(80.0), fade(200.0)]
+
+    /// A scale around `mid` that `values` just fill (at least ±1 %).
+    pub fn around(mid: f64, values: &[Vec<f64>]) -> Diverging {
+        let reach = values
+            .iter()
+            .flatten()
+            .filter(|v| v.is_finite() && **v > 0.0)
+            .map(|v| (v / mid).ln().abs())
+            .fold(0.01f64, f64::max);
+        Diverging {
+            mid,
+            full: reach.exp(),
+        }
     }
+
+    /// Where `v` lies: −1 (full blue) … 0 (white) … 1 (full red); `None` without a
+    /// positive value.
+    pub fn position(&self, v: f64) -> Option<f64> {
+        let d = (v / self.mid).ln() / self.full.ln();
+        d.is_finite().then(|| d.clamp(-1.0, 1.0))
+    }
+
+    pub fn rgb(&self, v: f64) -> [u8; 3] {
+        let Some(d) = self.position(v) else {
+            return MISSING_RGB;
+        };
+        let fade = |full: f64| (255.0 - (255.0 - full) * d.abs()) as u8;
+        if d >= 0.0 {
+            [fade(200.0), fade(30.0), fade(30.0)]
+        } else {
+            [fade(30.0), fade(80.0), fade(200.0)]
+        }
+    }
+
+    /// The value at position `d` (−1 … 1).
+    pub fn value_at(&self, d: f64) -> f64 {
+        self.mid * self.full.powf(d)
+    }
+}
+
+/// Where `v` lies along `axis` in cells from its start (cell centres at the values,
+/// i + ½), or `None` outside the cells.
+fn cell_units(v: f64, axis: &[f64]) -> Option<f64> {
+    let (a, b) = (*axis.first()?, *axis.last()?);
+    if axis.len() < 2 || a == b {
+        return Some(0.5);
+    }
+    let u = (v - a) / (b - a) * (axis.len() - 1) as f64 + 0.5;
+    (u >= 0.0 && u <= axis.len() as f64).then_some(u)
 }
 
 /// A heat map of `values[row][col]` over `xs` (columns) and `ys` (rows).
@@ -257,9 +311,13 @@ pub struct HeatMap<'a> {
     pub value_label: &'a str,
     /// A point to mark (the scene's operating point), in axis units.
     pub marker: Option<(f64, f64)>,
-    /// Colour diverging around this value (blue below, red above), instead of the
-    /// sequential scale: for a gain per pass, around 1.
-    pub diverging_at: Option<f64>,
+    /// Colour diverging around a value (blue below, red above), instead of the
+    /// sequential scale: for a gain per pass, [`Diverging::GAIN`].
+    pub diverging: Option<Diverging>,
+    /// A level line drawn over the cells (the stability boundary), in axis units,
+    /// and what it is.
+    pub contour: Vec<Segment>,
+    pub contour_label: &'a str,
 }
 
 impl HeatMap<'_> {
@@ -277,10 +335,13 @@ impl HeatMap<'_> {
     /// it should be white.
     pub fn cell_rgb(&self, v: f64, (lo, hi): (f64, f64)) -> ([u8; 3], bool) {
         let span = if hi > lo { hi - lo } else { 1.0 };
-        let u = if v.is_finite() { (v - lo) / span } else { 0.0 };
-        match self.diverging_at {
-            Some(mid) => {
-                let rgb = diverging(v, lo, hi, mid);
+        if !v.is_finite() {
+            return (MISSING_RGB, false);
+        }
+        let u = (v - lo) / span;
+        match self.diverging {
+            Some(scale) => {
+                let rgb = scale.rgb(v);
                 (rgb, f64::from(rgb[0].min(rgb[1]).min(rgb[2])) < 110.0)
             }
             // Dark blue (low) to yellow (high).
@@ -307,8 +368,16 @@ impl HeatMap<'_> {
             escape(self.value_label)
         );
         let steps = 40u32;
+        // A diverging scale's bar runs over the colours, from full blue to full red.
+        let (lo, hi) = self
+            .diverging
+            .map_or((lo, hi), |d| (d.value_at(-1.0), d.value_at(1.0)));
+        let along = |u: f64| match self.diverging {
+            Some(d) => d.value_at(2.0 * u - 1.0),
+            None => lo + span * u,
+        };
         for k in 0..steps {
-            let v = lo + span * (f64::from(k) + 0.5) / f64::from(steps);
+            let v = along((f64::from(k) + 0.5) / f64::from(steps));
             let ([r, g, b], _) = self.cell_rgb(v, (lo, hi));
             put!(
                 *s,
@@ -317,21 +386,74 @@ impl HeatMap<'_> {
                 bh / f64::from(steps) + 0.3
             );
         }
-        for (v, y) in [(hi, TOP + 4.0), (lo, TOP + bh)] {
+        let (top, bottom) = match self.diverging {
+            Some(_) => (format!("≥ {}", fmt_tick(hi)), format!("≤ {}", fmt_tick(lo))),
+            None => (fmt_tick(hi), fmt_tick(lo)),
+        };
+        for (text, y) in [(top, TOP + 4.0), (bottom, TOP + bh)] {
             put!(
                 *s,
                 "<text x=\"{}\" y=\"{y:.1}\" font-size=\"11\">{}</text>",
                 bx + 18.0,
-                fmt_tick(v)
+                escape(&text)
             );
         }
-        if let Some(mid) = self.diverging_at.filter(|m| *m > lo && *m < hi) {
+        if let Some(d) = self.diverging {
             put!(
                 *s,
                 "<text x=\"{}\" y=\"{:.1}\" font-size=\"11\">{}</text>",
                 bx + 18.0,
-                TOP + bh * (1.0 - (mid - lo) / span) + 4.0,
-                fmt_tick(mid)
+                TOP + 0.5 * bh + 4.0,
+                fmt_tick(d.mid)
+            );
+        }
+    }
+
+    /// The contour over the cells and the legend line above them (what the contour
+    /// is, and how many cells have no value).
+    fn overlay(&self, s: &mut String, cw: f64, ch: f64) {
+        let place = cell_units;
+        let mut path = String::new();
+        for [p, q] in &self.contour {
+            if let (Some(u0), Some(w0), Some(u1), Some(w1)) = (
+                place(p.0, &self.xs),
+                place(p.1, &self.ys),
+                place(q.0, &self.xs),
+                place(q.1, &self.ys),
+            ) {
+                put!(
+                    path,
+                    "M{:.1} {:.1}L{:.1} {:.1}",
+                    LEFT + u0 * cw,
+                    H - BOTTOM - w0 * ch,
+                    LEFT + u1 * cw,
+                    H - BOTTOM - w1 * ch
+                );
+            }
+        }
+        let mut legend = Vec::new();
+        if !path.is_empty() {
+            put!(
+                *s,
+                "<path d=\"{path}\" fill=\"none\" stroke=\"#000\" stroke-width=\"2.5\" stroke-linecap=\"round\"/>"
+            );
+            legend.push(format!("━ {}", self.contour_label));
+        }
+        let missing = self
+            .values
+            .iter()
+            .flatten()
+            .filter(|v| !v.is_finite())
+            .count();
+        if missing > 0 {
+            legend.push(format!("grey ×: {missing} points failed"));
+        }
+        if !legend.is_empty() {
+            put!(
+                *s,
+                "<text x=\"{LEFT}\" y=\"{}\" font-size=\"11\">{}</text>",
+                TOP - 8.0,
+                escape(&legend.join("; "))
             );
         }
     }
@@ -361,31 +483,28 @@ impl HeatMap<'_> {
                         "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"10\" fill=\"{text}\">{}</text>",
                         x + cw / 2.0,
                         y + ch / 2.0 + 4.0,
-                        fmt_tick(*v)
+                        if v.is_finite() {
+                            fmt_tick(*v)
+                        } else {
+                            "×".into()
+                        }
                     );
                 }
             }
         }
-        if let Some((mx, my)) = self.marker {
-            // Cell centres sit at the values; interpolate between them.
-            let place = |v: f64, axis: &[f64]| -> Option<f64> {
-                let (a, b) = (*axis.first()?, *axis.last()?);
-                if axis.len() < 2 || a == b {
-                    return Some(0.5);
-                }
-                let u = (v - a) / (b - a) * (axis.len() - 1) as f64 + 0.5;
-                (u >= 0.0 && u <= axis.len() as f64).then_some(u)
-            };
-            if let (Some(u), Some(w)) = (place(mx, &self.xs), place(my, &self.ys)) {
-                put!(
-                    s,
-                    "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"6\" fill=\"none\" stroke=\"#000\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">scene</text>",
-                    LEFT + u * cw,
-                    H - BOTTOM - w * ch,
-                    LEFT + u * cw + 8.0,
-                    H - BOTTOM - w * ch - 6.0
-                );
-            }
+        self.overlay(&mut s, cw, ch);
+        let place = cell_units;
+        if let Some((mx, my)) = self.marker
+            && let (Some(u), Some(w)) = (place(mx, &self.xs), place(my, &self.ys))
+        {
+            put!(
+                s,
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"6\" fill=\"none\" stroke=\"#000\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">scene</text>",
+                LEFT + u * cw,
+                H - BOTTOM - w * ch,
+                LEFT + u * cw + 8.0,
+                H - BOTTOM - w * ch - 6.0
+            );
         }
         // Axis labels: each cell's value when there are few, round ticks otherwise.
         let axis_ticks = |axis: &[f64]| -> Vec<(f64, f64)> {
@@ -531,11 +650,18 @@ mod tests {
         assert!((w / h - 1.0).abs() < 0.01, "{w} × {h}");
     }
 
+    /// White at 1, full at ×2 and ×0.5 and beyond, as strong at ×k as at ×1/k, and
+    /// grey where there is no value.
     #[test]
     fn the_diverging_scale_is_white_at_its_middle_and_saturates_at_the_ends() {
-        assert_eq!(diverging(1.0, 0.5, 2.0, 1.0), [255, 255, 255]);
-        assert_eq!(diverging(2.0, 0.5, 2.0, 1.0), [200, 30, 30]);
-        assert_eq!(diverging(0.5, 0.5, 2.0, 1.0), [30, 80, 200]);
+        let g = Diverging::GAIN;
+        assert_eq!(g.rgb(1.0), [255, 255, 255]);
+        assert_eq!(g.rgb(1.25), [200, 30, 30]);
+        assert_eq!(g.rgb(8.0), [200, 30, 30]);
+        assert_eq!(g.rgb(0.8), [30, 80, 200]);
+        assert_eq!(g.rgb(f64::NAN), MISSING_RGB);
+        let (up, down) = (g.position(1.1).unwrap(), g.position(1.0 / 1.1).unwrap());
+        assert!((up + down).abs() < 1e-12 && up > 0.4, "{up} {down}");
         let map = HeatMap {
             title: "t",
             x_label: "x",
@@ -545,10 +671,14 @@ mod tests {
             values: vec![vec![1.0; 50]; 40],
             value_label: "gain",
             marker: Some((10.0, 20.0)),
-            diverging_at: Some(1.0),
+            diverging: Some(Diverging::GAIN),
+            contour: vec![[(0.0, 0.0), (49.0, 39.0)]],
+            contour_label: "gain = 1",
         };
         let svg = map.to_svg();
         assert_eq!(svg.matches("<circle").count(), 1);
+        assert_eq!(svg.matches("<path").count(), 1);
+        assert!(svg.contains("━ gain = 1"));
         // 2000 cells are too many to label.
         assert!(!svg.contains("font-size=\"10\""));
     }

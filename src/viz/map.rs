@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TextDocumentView};
-use rerun::{Image, RecordingStreamBuilder, TextDocument};
+use rerun::{Image, LineStrips2D, RecordingStreamBuilder, TextDocument};
 
 use super::{APP_ID, VizError, log_error};
 use crate::report::svg::HeatMap;
@@ -47,8 +47,14 @@ pub fn save_map(map: &HeatMap<'_>, file: &Path) -> Result<(), VizError> {
         (Some(a), Some(b)) => format!("{a} … {b} ({} values)", v.len()),
         _ => "none".into(),
     };
-    let scale_text = match map.diverging_at {
-        Some(mid) => format!("diverging at {mid}: blue below, white at, red above"),
+    let scale_text = match map.diverging {
+        Some(d) => format!(
+            "diverging at {}: blue below, white at, red above, full at ×{:.3} and ×{:.3}; grey: no value. The black line: {}",
+            d.mid,
+            d.value_at(1.0),
+            d.value_at(-1.0),
+            map.contour_label
+        ),
         None => "dark blue (low) to yellow (high)".into(),
     };
     let info = format!(
@@ -62,7 +68,31 @@ pub fn save_map(map: &HeatMap<'_>, file: &Path) -> Result<(), VizError> {
         range.0,
         range.1
     );
+    // Cell centres sit at (i + ½)·scale pixels; row 0 is the top.
+    let pixel = |v: f64, axis: &[f64]| match (axis.first(), axis.last()) {
+        (Some(&a), Some(&b)) if axis.len() > 1 && a != b => {
+            (((v - a) / (b - a)) * (axis.len() - 1) as f64 + 0.5) as f32 * scale as f32
+        }
+        _ => 0.5 * scale as f32,
+    };
+    let contour: Vec<Vec<[f32; 2]>> = map
+        .contour
+        .iter()
+        .map(|s| {
+            s.iter()
+                .map(|p| [pixel(p.0, &map.xs), h as f32 - pixel(p.1, &map.ys)])
+                .collect()
+        })
+        .collect();
     rec.log_static("map/image", &Image::from_rgb24(rgb, [w as u32, h as u32]))
+        .and_then(|()| {
+            rec.log_static(
+                "map/image/contour",
+                &LineStrips2D::new(contour)
+                    .with_colors([[0, 0, 0]])
+                    .with_radii([0.004 * w.max(h) as f32]),
+            )
+        })
         .and_then(|()| rec.log_static("map/info", &TextDocument::from_markdown(info)))
         .map_err(log_error)?;
     rec.flush_blocking().map_err(VizError::Flush)

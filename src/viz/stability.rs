@@ -17,7 +17,7 @@ use rerun::{
 
 use super::{APP_ID, VizError, log_error};
 use crate::report::stability::{ChartFigure, Figures, SpectrumPoint};
-use crate::report::svg::diverging;
+use crate::report::svg::Diverging;
 
 const BLUE: [u8; 3] = [31, 120, 180];
 const GREY: [u8; 3] = [140, 140, 140];
@@ -226,22 +226,12 @@ impl ChartPixels<'_> {
     }
 }
 
-/// The smallest and largest finite gain of a chart.
-fn gain_range(c: &ChartFigure) -> (f64, f64) {
-    c.gains
-        .iter()
-        .flatten()
-        .copied()
-        .filter(|g| g.is_finite())
-        .fold((f64::MAX, f64::MIN), |(a, b), g| (a.min(g), b.max(g)))
-}
-
 /// The chart as an image on its own axes: each cell a block of pixels, a frame,
 /// ticks with their values along both parameters, the axis titles, a colour key,
 /// and the scene's operating point marked and labelled.
 fn log_chart(rec: &RecordingStream, c: &ChartFigure) -> Result<(), RecordingStreamError> {
     let (nx, ny) = (c.xs.len(), c.ys.len());
-    let (lo, hi) = gain_range(c);
+    let scale_of = Diverging::GAIN;
     // Row 0 of the image is the top: the largest y value.
     let scale = ((CHART_PX as usize) / nx.max(ny).max(1)).max(1);
     let (w, h) = (nx * scale, ny * scale);
@@ -249,7 +239,7 @@ fn log_chart(rec: &RecordingStream, c: &ChartFigure) -> Result<(), RecordingStre
     for py in 0..h {
         let row = ny - 1 - py / scale;
         for px in 0..w {
-            rgb.extend(diverging(c.gains[row][px / scale], lo, hi, 1.0));
+            rgb.extend(scale_of.rgb(c.gains[row][px / scale]));
         }
     }
     rec.log_static(
@@ -263,8 +253,24 @@ fn log_chart(rec: &RecordingStream, c: &ChartFigure) -> Result<(), RecordingStre
         h: h as f32,
     };
     log_chart_axes(rec, &pixels)?;
-    log_chart_key(rec, &pixels, lo, hi)?;
+    log_chart_key(rec, &pixels)?;
     let (w, h, s, tick) = (pixels.w, pixels.h, pixels.scale, pixels.tick());
+    let boundary: Vec<Vec<[f32; 2]>> = c
+        .boundary
+        .iter()
+        .map(|[p, q]| {
+            vec![
+                [pixels.x(p.0), pixels.y(p.1)],
+                [pixels.x(q.0), pixels.y(q.1)],
+            ]
+        })
+        .collect();
+    rec.log_static(
+        "stability/chart/boundary",
+        &LineStrips2D::new(boundary)
+            .with_colors([[0, 0, 0]])
+            .with_radii([0.25 * tick]),
+    )?;
     rec.log_static(
         "stability/chart/operating_point",
         &Points2D::new([[pixels.x(c.scene.0), pixels.y(c.scene.1)]])
@@ -329,26 +335,29 @@ fn log_chart_axes(rec: &RecordingStream, p: &ChartPixels) -> Result<(), Recordin
     )
 }
 
-/// The colour key beside the chart: decaying (blue) to growing (red), white at 1.
-fn log_chart_key(
-    rec: &RecordingStream,
-    p: &ChartPixels,
-    lo: f64,
-    hi: f64,
-) -> Result<(), RecordingStreamError> {
+/// The colour key beside the chart: decaying (blue) to growing (red), white at 1,
+/// on the fixed scale of [`Diverging::GAIN`]; and the boundary's and failed points'
+/// meaning.
+fn log_chart_key(rec: &RecordingStream, p: &ChartPixels) -> Result<(), RecordingStreamError> {
     let (w, h, tick) = (p.w, p.h, p.tick());
-    let key_h = 32usize;
+    let scale = Diverging::GAIN;
+    let key_h = 33usize;
     let mut key = Vec::with_capacity(3 * 2 * key_h);
     for row in 0..key_h {
-        let v = hi - (hi - lo) * row as f64 / (key_h - 1) as f64;
+        let v = scale.value_at(1.0 - 2.0 * row as f64 / (key_h - 1) as f64);
         for _ in 0..2 {
-            key.extend(diverging(v, lo, hi, 1.0));
+            key.extend(scale.rgb(v));
         }
     }
+    // The bar stands clear of the last x tick's label; its labels are centred on it
+    // (Rerun centres a label on its point), short ones at its ends and middle, and
+    // the words below the chart.
+    let bar_x = w + 8.0 * tick;
+    let bar_w = 2.0 * h / key_h as f32;
     rec.log_static(
         "stability/chart/key",
         &rerun::Transform3D::from_translation_scale(
-            [w + 4.0 * tick, 0.0, 0.0],
+            [bar_x, 0.0, 0.0],
             rerun::Scale3D::uniform(h / key_h as f32),
         ),
     )?;
@@ -356,16 +365,33 @@ fn log_chart_key(
         "stability/chart/key/colours",
         &Image::from_rgb24(key, [2, key_h as u32]),
     )?;
-    let key_x = w + 4.0 * tick + 2.0 * h / key_h as f32 + 4.0 * tick;
-    let word = |g: f64| if g > 1.0 { "grows" } else { "decays" };
-    let mut key_at = vec![[key_x, 0.0], [key_x, h]];
-    let mut key_labels = vec![
-        format!("×{hi:.3} per pass: {}", word(hi)),
-        format!("×{lo:.3}: {}", word(lo)),
+    let mid = bar_x + 0.5 * bar_w;
+    let (hi, lo) = (scale.value_at(1.0), scale.value_at(-1.0));
+    let mut key_at = vec![
+        [mid, -1.5 * tick],
+        [mid, 0.5 * h],
+        [mid, h + 1.5 * tick],
+        [0.5 * w, h + 12.5 * tick],
     ];
-    if lo < 1.0 && hi > 1.0 {
-        key_at.push([key_x, ((hi - 1.0) / (hi - lo)) as f32 * h]);
-        key_labels.push("×1: neutral (white)".into());
+    let mut key_labels = vec![
+        format!("≥ ×{hi}"),
+        "×1".to_string(),
+        format!("≤ ×{lo}"),
+        format!(
+            "gain per pass: red grows, blue decays (full at ×{hi} and ×{lo}); black line: ×1, the stability boundary"
+        ),
+    ];
+    let failed =
+        p.c.gains
+            .iter()
+            .flatten()
+            .filter(|g| !g.is_finite())
+            .count();
+    if failed > 0 {
+        key_at.push([0.5 * w, h + 16.5 * tick]);
+        key_labels.push(format!(
+            "grey: {failed} points whose analysis failed (named in the CSV and by the command)"
+        ));
     }
     rec.log_static(
         "stability/chart/key_labels",

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Loop, Process, Receptances, StabilityError};
+use crate::analysis::contour::{Segment, level_line};
 use crate::scene::{Mode, Scene};
 use crate::sim::Progress;
 
@@ -170,7 +171,7 @@ impl FromStr for ChartAxis {
 }
 
 /// One point of a chart.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct ChartPoint {
     pub x: f64,
     pub y: f64,
@@ -179,6 +180,24 @@ pub struct ChartPoint {
     pub chatter_frequency_hz: f64,
     /// 1/|1 − P(iω_e)·e^{−iω_eτ_p}| at the exciter frequency.
     pub build_up: f64,
+    /// Why the analysis failed at this point (its figures are then NaN); the chart
+    /// goes on without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+}
+
+impl ChartPoint {
+    fn failed(x: f64, y: f64, why: &StabilityError) -> Self {
+        Self {
+            x,
+            y,
+            gain_per_pass: f64::NAN,
+            growth_rate_per_s: f64::NAN,
+            chatter_frequency_hz: f64::NAN,
+            build_up: f64::NAN,
+            failure: Some(why.to_string()),
+        }
+    }
 }
 
 /// A chart over two parameters.
@@ -192,10 +211,31 @@ pub struct Chart {
     /// The scene's own values of the two parameters (the operating point).
     pub scene_x: f64,
     pub scene_y: f64,
+    /// The stability boundary: where the gain per pass is 1, interpolated between
+    /// the points (pieces in the axes' units; growing on the side of the larger gain).
+    pub boundary: Vec<Segment>,
     pub wall_s: f64,
 }
 
-/// Maps the gain per pass of `scene` (its mode) over `x` × `y`.
+impl Chart {
+    /// The points whose analysis failed.
+    pub fn failures(&self) -> impl Iterator<Item = &ChartPoint> {
+        self.points.iter().filter(|p| p.failure.is_some())
+    }
+
+    /// The gains per pass, `[row of y][column of x]` (NaN where a point failed).
+    pub fn gains(&self) -> Vec<Vec<f64>> {
+        self.points
+            .chunks(self.x.values.len().max(1))
+            .map(|row| row.iter().map(|p| p.gain_per_pass).collect())
+            .collect()
+    }
+}
+
+/// Maps the gain per pass of `scene` (its mode) over `x` × `y`. A point whose
+/// analysis fails (a forced orbit that does not converge, an unphysical value) is
+/// kept with its reason and the chart goes on; only axes that cannot be charted
+/// together are an error.
 pub fn chart(
     scene: &Scene,
     x: &ChartAxis,
@@ -223,51 +263,72 @@ pub fn chart(
         )
     };
     let (nx, ny) = (x.values.len(), y.values.len());
-    let mut structures: Vec<(usize, usize)> = Vec::new();
+    // Each structure's points, in order.
+    let mut structures: Vec<Vec<(usize, usize)>> = Vec::new();
     let mut seen = HashMap::new();
     for iy in 0..ny {
         for ix in 0..nx {
-            seen.entry(key(ix, iy)).or_insert_with(|| {
-                structures.push((ix, iy));
+            let k = *seen.entry(key(ix, iy)).or_insert_with(|| {
+                structures.push(Vec::new());
                 structures.len() - 1
             });
+            structures[k].push((ix, iy));
         }
     }
-    let grids: Vec<Vec<Receptances>> = structures
+    // A structure's grid from the first of its points whose process can be set up:
+    // the others' failures are their own, not the structure's.
+    let grids: Vec<Result<Vec<Receptances>, StabilityError>> = structures
         .par_iter()
-        .map(|&(ix, iy)| Process::new(&at(ix, iy), scene.mode, None).map(|p| p.receptance_grid()))
-        .collect::<Result<_, _>>()?;
+        .map(|points| {
+            let mut failure = StabilityError::Chart("a structure without points".into());
+            for &(ix, iy) in points {
+                match Process::new(&at(ix, iy), scene.mode, None) {
+                    Ok(p) => return Ok(p.receptance_grid()),
+                    Err(e) => failure = e,
+                }
+            }
+            Err(failure)
+        })
+        .collect();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = (nx * ny) as f64;
     let points: Vec<ChartPoint> = (0..nx * ny)
         .into_par_iter()
         .map(|i| {
             let (ix, iy) = (i % nx, i / nx);
-            let s = at(ix, iy);
-            let process = Process::new(&s, scene.mode, None)?;
-            let grid = &grids[seen[&key(ix, iy)]];
-            let (root, _) = Loop::new(&process, grid)?.rightmost(true)?;
-            if let Some(p) = progress {
+            let point = || -> Result<ChartPoint, StabilityError> {
+                let process = Process::new(&at(ix, iy), scene.mode, None)?;
+                let grid = grids[seen[&key(ix, iy)]].as_ref().map_err(Clone::clone)?;
+                let (root, _) = Loop::new(&process, grid)?.rightmost(true)?;
+                Ok(ChartPoint {
+                    x: x.values[ix],
+                    y: y.values[iy],
+                    gain_per_pass: (root.re * process.workpiece_delay_s()).exp(),
+                    growth_rate_per_s: root.re,
+                    chatter_frequency_hz: root.frequency_hz,
+                    build_up: super::build_up(&process),
+                    failure: None,
+                })
+            };
+            let p = point().unwrap_or_else(|e| ChartPoint::failed(x.values[ix], y.values[iy], &e));
+            if let Some(progress) = progress {
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                p.report(n as f64, total);
+                progress.report(n as f64, total);
             }
-            Ok(ChartPoint {
-                x: x.values[ix],
-                y: y.values[iy],
-                gain_per_pass: (root.re * process.workpiece_delay_s()).exp(),
-                growth_rate_per_s: root.re,
-                chatter_frequency_hz: root.frequency_hz,
-                build_up: super::build_up(&process),
-            })
+            p
         })
-        .collect::<Result<_, StabilityError>>()?;
-    Ok(Chart {
+        .collect();
+    let mut c = Chart {
         mode: scene.mode,
         x: x.clone(),
         y: y.clone(),
         points,
         scene_x: x.parameter.value(scene),
         scene_y: y.parameter.value(scene),
-        wall_s: start.elapsed().as_secs_f64(),
-    })
+        boundary: Vec::new(),
+        wall_s: 0.0,
+    };
+    c.boundary = level_line(&c.x.values, &c.y.values, &c.gains(), 1.0);
+    c.wall_s = start.elapsed().as_secs_f64();
+    Ok(c)
 }

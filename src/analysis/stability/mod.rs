@@ -26,7 +26,7 @@ use crate::scene::{Mode, Scene};
 
 type C64 = Complex<f64>;
 
-#[derive(Debug, Error, PartialEq)]
+#[derive(Debug, Clone, Error, PartialEq)]
 pub enum StabilityError {
     #[error(
         "the scene has no pass-to-pass loop to analyse: set process.in_contact and process.workpiece_regeneration to true"
