@@ -275,35 +275,43 @@ pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun])
         }
     }
     if let Some(c) = chart {
+        s.push_str(&chart_markdown(c));
+    }
+    s
+}
+
+/// The chart's line of the summary: its size, whether its boundary lies inside it,
+/// and each point that failed (the first twenty).
+fn chart_markdown(c: &Chart) -> String {
+    let mut s = String::new();
+    put!(
+        s,
+        "\nChart: {} × {} ({} points, {:.2} s); {}.",
+        c.x.parameter.key(),
+        c.y.parameter.key(),
+        c.points.len(),
+        c.wall_s,
+        if c.boundary.is_empty() {
+            "no boundary inside it (the gain stays on one side of 1)"
+        } else {
+            "the black line is the boundary, where the gain is 1"
+        }
+    );
+    const NAMED: usize = 20;
+    let failed = c.failures().count();
+    for p in c.failures().take(NAMED) {
         put!(
             s,
-            "\nChart: {} × {} ({} points, {:.2} s); {}.",
+            "* failed at {} = {}, {} = {}: {}",
             c.x.parameter.key(),
+            p.x,
             c.y.parameter.key(),
-            c.points.len(),
-            c.wall_s,
-            if c.boundary.is_empty() {
-                "no boundary inside it (the gain stays on one side of 1)"
-            } else {
-                "the black line is the boundary, where the gain is 1"
-            }
+            p.y,
+            p.failure.as_deref().unwrap_or_default()
         );
-        const NAMED: usize = 20;
-        let failed = c.failures().count();
-        for p in c.failures().take(NAMED) {
-            put!(
-                s,
-                "* failed at {} = {}, {} = {}: {}",
-                c.x.parameter.key(),
-                p.x,
-                c.y.parameter.key(),
-                p.y,
-                p.failure.as_deref().unwrap_or_default()
-            );
-        }
-        if failed > NAMED {
-            put!(s, "* and {} more (the CSV names each)", failed - NAMED);
-        }
+    }
+    if failed > NAMED {
+        put!(s, "* and {} more (the CSV names each)", failed - NAMED);
     }
     s
 }
