@@ -92,3 +92,40 @@ fn the_chatter_line_grows_at_the_gain_in_a_steady_cut() {
         );
     }
 }
+
+/// `process.start = "steady_cut"` starts a run at the analysis's operating point:
+/// the first pass already cuts the steady infeed's depth (a plunge's first pass cuts
+/// a tenth of it), and the chatter line grows at the gain there, with and without the
+/// wheel's unbalance: over passes 9 to 19, ×1.132 and ×1.152 per pass on average
+/// against the gain's ×1.140. Pass by pass it scatters by up to ±12 %, as nothing but
+/// the start's small remainders seeds it and the neighbouring roots beat with it.
+#[test]
+fn a_run_started_in_the_steady_cut_sits_at_the_operating_point() {
+    use vibrogrind::analysis::stability;
+    use vibrogrind::scene::Start;
+    for unbalance in [false, true] {
+        let mut sc = paper(3.0, unbalance);
+        sc.process.start = Start::SteadyCut;
+        sc.process.grinding_passes = 20;
+        let a = stability::analyse(&sc, &Default::default()).unwrap();
+        let reports = passes(&sc);
+        let first_um = reports[0].metrics.mean_depth_um;
+        assert!(
+            (first_um / a.operating_depth_um - 1.0).abs() < 0.01,
+            "unbalance {unbalance}: the first pass cut {first_um} µm, the operating point {} µm",
+            a.operating_depth_um
+        );
+        assert!(
+            reports
+                .iter()
+                .all(|r| r.metrics.out_of_contact_share == 0.0)
+        );
+        let line = |k: usize| reports[k].chatter.unwrap().amplitude_um;
+        let mean_growth = (line(19) / line(9)).powf(0.1);
+        assert!(
+            (mean_growth / a.gain_per_pass - 1.0).abs() < 0.02,
+            "unbalance {unbalance}: the line grows ×{mean_growth:.4} per pass over passes 9-19, the gain is ×{:.4}",
+            a.gain_per_pass
+        );
+    }
+}

@@ -72,6 +72,7 @@ bad_scene! {
     the_contact_filter_is_refused_with_the_surface_by_position => "surface-by-position-with-contact-filter.toml",
     reciprocating_passes_are_refused_with_the_surface_by_time => "reciprocating-by-time.toml",
     reciprocating_passes_need_an_overrun => "reciprocating-without-overrun.toml",
+    a_steady_cut_needs_continuous_passes => "steady-cut-on-a-reciprocating-table.toml",
     an_overrun_of_a_micrometre_is_rejected => "overrun-of-a-micrometre.toml",
     a_preset_and_a_step_in_one_file_are_rejected => "preset-and-step-in-one-file.toml",
     a_huge_wheel_diameter_is_rejected => "huge-wheel-diameter.toml",

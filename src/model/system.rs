@@ -487,6 +487,23 @@ impl Model {
         self
     }
 
+    /// Steady infeed at the set depth `set_depth_m` (docs/model.md §8.1): the depth a0
+    /// each pass cuts when it removes the set depth less the wheel's wear over one
+    /// pass (λ·F0 per revolution over τ_p/τ_s revolutions), and the force F0 there. A
+    /// fixed point, converging at once since the wear per pass is a tiny fraction of
+    /// the depth. The stability analysis linearises here, and `process.start =
+    /// "steady_cut"` starts a run here.
+    pub fn steady_infeed(&self, set_depth_m: f64) -> (f64, f64) {
+        let v0 = self.passes.feed_m_per_s;
+        let wear = self.law.wear_m_per_n();
+        let per_pass = self.workpiece_delay_s() / self.wheel_delay_s();
+        let mut a = set_depth_m;
+        for _ in 0..50 {
+            a = set_depth_m - wear * self.law.force(v0, a) * per_pass;
+        }
+        (a, self.law.force(v0, a))
+    }
+
     /// The machine already cutting steadily with force `f_n` at the feed speed: it
     /// starts deflected under that force (and the friction), and the stock surface
     /// stands so high that the first pass cuts the depth that gives `f_n`. A run

@@ -194,6 +194,20 @@ impl SurfaceIndex {
     }
 }
 
+/// How a run begins (docs/model.md §4, "The start").
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// The paper's start: the machine at rest under the guideway friction, the wheel
+    /// meeting flat stock at the full set depth at t = 0 (a plunge).
+    #[default]
+    Plunge,
+    /// Already in the steady cut at the set depth: the structure deflected by the
+    /// steady force, and the surface of the pass before cut so that the first pass
+    /// cuts the steady infeed's depth, the operating point of the stability analysis.
+    SteadyCut,
+}
+
 /// How the table carries the workpiece past the wheel (docs/model.md §9.5).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -248,6 +262,9 @@ pub struct Process {
     pub workpiece_length_mm: f64,
     /// Passes at the set depth; later passes are spark-out (no further infeed).
     pub grinding_passes: u32,
+    /// A plunge onto flat stock (`plunge`, the paper) or already in the steady cut
+    /// at the set depth (`steady_cut`).
+    pub start: Start,
     /// Eq. (14): the depth depends on the surface left one pass earlier.
     pub workpiece_regeneration: bool,
     /// Eq. (15): the wheel profile, worn one revolution earlier, shapes the depth.

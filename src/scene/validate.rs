@@ -20,6 +20,14 @@ impl Scene {
                 "must be > 0 while process.in_contact = true (a wheel that stands still cannot grind)",
             ));
         }
+        if p.start == super::Start::SteadyCut
+            && (!p.in_contact || p.passes == super::PassPattern::Reciprocating)
+        {
+            return Err(origins.key_error(
+                "process.start",
+                "\"steady_cut\" needs process.in_contact = true and passes = \"continuous\": the steady cut is the wheel grinding pass after pass without leaving the work",
+            ));
+        }
         if p.passes == super::PassPattern::Reciprocating && p.overrun_mm.is_none() {
             return Err(origins.key_error(
                 "process.overrun_mm",

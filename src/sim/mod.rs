@@ -18,7 +18,7 @@ use std::time::Instant;
 use thiserror::Error;
 
 use crate::model::{self, Model, NQ, NY, Vec8, dof};
-use crate::scene::{Control, Event, Method, Mode, Scene, SceneError};
+use crate::scene::{Control, Event, Method, Mode, Scene, SceneError, Start};
 use crate::solver::{Dopri5, Past, SolverError, Stats, StepControl, StepOutcome};
 
 /// How far a long job has come, reported as `(done, total)` (simulated seconds of a
@@ -275,7 +275,15 @@ pub fn step_control(scene: &Scene) -> StepControl {
 impl Simulation {
     /// A run of `scene` in `mode` (the scene's own mode or the other one).
     pub fn new(scene: &Scene, mode: Mode) -> Result<Self, SimError> {
-        Self::with_model(scene, Model::new(scene, mode))
+        let model = Model::new(scene, mode);
+        let model = match scene.process.start {
+            Start::Plunge => model,
+            Start::SteadyCut => {
+                let (_, force_n) = model.steady_infeed(scene.process.depth_of_cut_mm * 1e-3);
+                model.in_steady_cut(force_n)
+            }
+        };
+        Self::with_model(scene, model)
     }
 
     /// A run of a model built from `scene` and then changed (for example with a test

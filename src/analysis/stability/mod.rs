@@ -124,21 +124,8 @@ impl Process {
         let v0 = scene.process.feed_m_per_min / 60.0;
         let (tau_p, tau_s) = (model.workpiece_delay_s(), model.wheel_delay_s());
         let wear = law.wear_m_per_n();
-        let depth_m = match depth_m {
-            Some(a) => a,
-            None => {
-                // Steady infeed: the depth that makes each pass remove the set depth
-                // less the wheel wear of one pass, λ·F0 per revolution over τ_p/τ_s
-                // revolutions (docs/model.md §8.1). A fixed point, converging at once
-                // since the wear per pass is a tiny fraction of the depth.
-                let a_set = scene.process.depth_of_cut_mm * 1e-3;
-                let mut a = a_set;
-                for _ in 0..50 {
-                    a = a_set - wear * law.force(v0, a) * tau_p / tau_s;
-                }
-                a
-            }
-        };
+        let depth_m =
+            depth_m.unwrap_or_else(|| model.steady_infeed(scene.process.depth_of_cut_mm * 1e-3).0);
         if !(depth_m.is_finite() && depth_m > 0.0) {
             return Err(StabilityError::Depth {
                 depth_um: depth_m * 1e6,
