@@ -413,3 +413,44 @@ fn the_rigid_rotor_form_splits_the_tilt_modes_as_a_rigid_rotor() {
         "{split:?}"
     );
 }
+
+/// Each mode's stiffness at the contact (`check`) adds up to the structure's static
+/// relative compliance: Σ 1/k_z over the modes is r_zᵀ K⁻¹ r_z, r_z = wheel_z −
+/// work_z, to rounding (the modal expansion of K⁻¹), and the same along x.
+#[test]
+fn the_modes_contact_stiffnesses_add_up_to_the_static_compliance() {
+    for mode in [Mode::Conventional, Mode::Vibratory] {
+        let s = Structure::new(&scene("paper-conventional.toml"), mode);
+        let modes = s.modes();
+        for (axis, r) in [(0, s.wheel_x - s.work_x), (1, s.wheel_z - s.work_z)] {
+            let exact = r.dot(&(s.k.try_inverse().unwrap() * r));
+            let modal: f64 = modes
+                .iter()
+                .map(|m| 1.0 / m.contact_stiffness_n_per_m[axis])
+                .sum();
+            assert!(
+                (modal / exact - 1.0).abs() < 1e-9,
+                "{mode:?}, axis {axis}: Σ 1/k = {modal:e}, rᵀK⁻¹r = {exact:e}"
+            );
+        }
+    }
+}
+
+/// With proportional damping C = αM + βK every mode's damping ratio is
+/// (α/ω + βω)/2, which `modes` gives exactly.
+#[test]
+fn a_modes_damping_ratio_is_exact_for_proportional_damping() {
+    let mut s = Structure::new(&scene("paper-conventional.toml"), Mode::Conventional);
+    let (alpha, beta) = (20.0, 4e-5);
+    s.c = vibrogrind::model::Mat8::from_diagonal(&s.m) * alpha + s.k * beta;
+    for m in s.modes() {
+        let w = 2.0 * std::f64::consts::PI * m.frequency_hz;
+        let wanted = 0.5 * (alpha / w + beta * w);
+        assert!(
+            (m.damping_ratio / wanted - 1.0).abs() < 1e-9,
+            "{} Hz: ζ = {}, wanted {wanted}",
+            m.frequency_hz,
+            m.damping_ratio
+        );
+    }
+}

@@ -42,7 +42,16 @@ fn check_json(path: &Path) -> Result<()> {
                     .iter()
                     .map(|&(i, s)| (COORDINATE_WORDS[i].to_string(), s.into()))
                     .collect();
-                serde_json::json!({ "frequency_hz": m.frequency_hz, "shares": shares })
+                // JSON has no infinity: a mode that does not move the contact in a
+                // direction has no stiffness there (null).
+                let finite = |k: f64| k.is_finite().then_some(k);
+                serde_json::json!({
+                    "frequency_hz": m.frequency_hz,
+                    "damping_ratio": m.damping_ratio,
+                    "contact_stiffness_x_n_per_m": finite(m.contact_stiffness_n_per_m[0]),
+                    "contact_stiffness_z_n_per_m": finite(m.contact_stiffness_n_per_m[1]),
+                    "shares": shares,
+                })
             })
             .collect()
     };
@@ -113,14 +122,31 @@ fn check(path: &Path) -> Result<()> {
         (Mode::Conventional, "table blocked (conventional)"),
         (Mode::Vibratory, "table on its guideways (vibratory)"),
     ] {
-        say!("# natural modes, {title}, undamped and not spinning:")?;
+        say!(
+            "# natural modes, {title}, not spinning: frequency (undamped), damping ratio, modal stiffness between wheel and workpiece along x and z, and the coordinates that carry the mode:"
+        )?;
         for m in Structure::new(&scene, mode).modes() {
             let parts: Vec<String> = m
                 .shares
                 .iter()
                 .map(|&(i, s)| format!("{} {:.0} %", COORDINATE_WORDS[i], 100.0 * s))
                 .collect();
-            say!("#   {:>7.1} Hz: {}", m.frequency_hz, parts.join(", "))?;
+            // A stiffness above 1e12 N/m is a mode that all but misses the contact.
+            let k = |k: f64| {
+                if k < 1e12 {
+                    format!("{k:.3e}")
+                } else {
+                    "-".into()
+                }
+            };
+            say!(
+                "#   {:>7.1} Hz  ζ = {:.4}  k_x = {:>9}  k_z = {:>9} N/m: {}",
+                m.frequency_hz,
+                m.damping_ratio,
+                k(m.contact_stiffness_n_per_m[0]),
+                k(m.contact_stiffness_n_per_m[1]),
+                parts.join(", ")
+            )?;
         }
     }
     Ok(())

@@ -9,12 +9,22 @@ use nalgebra::{Complex, SMatrix, SVector};
 use super::{Mat8, NQ, Vec8, dof, wheel_speed_rad_per_s};
 use crate::scene::{GyroscopicForm, Mode, Scene};
 
-/// An undamped mode of the structure: its frequency and the coordinates ([`dof`])
-/// that carry its kinetic energy, with their shares, largest first.
+/// An undamped mode of the structure: its frequency, the coordinates ([`dof`])
+/// that carry its kinetic energy, with their shares, largest first, its damping
+/// ratio and its stiffness at the contact.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NaturalMode {
     pub frequency_hz: f64,
     pub shares: Vec<(usize, f64)>,
+    /// ζ = φᵀCφ/(2ω) of the mass-normalised shape φ: exact where the damping is
+    /// proportional, and where it is not, the diagonal of the modal damping matrix
+    /// (the coupling it leaves out is small for modes well apart).
+    pub damping_ratio: f64,
+    /// The modal stiffness seen between wheel and workpiece along x and z, ω²/d² with
+    /// d the relative displacement there of φ: the mode's part of the static
+    /// relative receptance is 1/k (infinite where the mode does not move the
+    /// contact in that direction).
+    pub contact_stiffness_n_per_m: [f64; 2],
 }
 
 /// What each coordinate ([`dof`]) is, in words.
@@ -227,13 +237,23 @@ impl Structure {
                     .filter(|(_, s)| *s > 0.05)
                     .collect();
                 shares.sort_by(|a, b| b.1.total_cmp(&a.1));
+                // The shape in the coordinates, φ = M^(−1/2)·v, with φᵀMφ = 1.
+                let phi = Vec8::from_fn(|i, _| v[i] / self.m[i].sqrt());
+                let omega = l.max(0.0).sqrt();
+                let modal_c = phi.dot(&(self.c * phi));
+                let relative = [
+                    (self.wheel_x - self.work_x).dot(&phi),
+                    (self.wheel_z - self.work_z).dot(&phi),
+                ];
                 NaturalMode {
                     frequency_hz: if l >= 0.0 {
-                        l.sqrt() / (2.0 * PI)
+                        omega / (2.0 * PI)
                     } else {
                         f64::NAN
                     },
                     shares,
+                    damping_ratio: modal_c / (2.0 * omega),
+                    contact_stiffness_n_per_m: relative.map(|d| l / (d * d)),
                 }
             })
             .collect()
