@@ -454,3 +454,40 @@ fn a_modes_damping_ratio_is_exact_for_proportional_damping() {
         );
     }
 }
+
+/// `frf --relative`: at a frequency far below the modes the relative receptance is
+/// the static compliance rᵀK⁻¹r, in phase; its magnitude and phase are those of its
+/// real and imaginary parts; and in z it peaks at the spindle's tilt mode (154.9 Hz,
+/// the largest static compliance of `check`'s modes), lagging by about 90° there.
+#[test]
+fn the_relative_receptance_starts_at_the_static_compliance_and_peaks_at_the_tilt_mode() {
+    let sc = scene("paper-conventional.toml");
+    let s = Structure::new(&sc, Mode::Conventional);
+    let freqs: Vec<f64> = (1..=5000).map(|i| f64::from(i) * 0.1).collect();
+    let points = frf::relative_receptance(&sc, Mode::Conventional, &freqs);
+    let low = frf::relative_receptance(&sc, Mode::Conventional, &[0.01])[0];
+    for (h, r) in [
+        (low.xx, s.wheel_x - s.work_x),
+        (low.zz, s.wheel_z - s.work_z),
+    ] {
+        let exact = r.dot(&(s.k.try_inverse().unwrap() * r));
+        assert!(
+            (h.re_m_per_n / exact - 1.0).abs() < 1e-6,
+            "{h:?} against {exact:e}"
+        );
+        assert!(h.phase_deg.abs() < 0.01, "{h:?}");
+    }
+    for p in &points {
+        for h in [p.xx, p.zz, p.xz, p.zx] {
+            assert!((h.re_m_per_n.hypot(h.im_m_per_n) / h.magnitude_m_per_n - 1.0).abs() < 1e-12);
+            let phase = h.im_m_per_n.atan2(h.re_m_per_n).to_degrees();
+            assert!((phase - h.phase_deg).abs() < 1e-9);
+        }
+    }
+    let top = points
+        .iter()
+        .max_by(|a, b| a.zz.magnitude_m_per_n.total_cmp(&b.zz.magnitude_m_per_n))
+        .unwrap();
+    assert!((top.freq_hz - 154.9).abs() < 2.0, "{top:?}");
+    assert!((top.zz.phase_deg + 90.0).abs() < 20.0, "{top:?}");
+}

@@ -204,3 +204,60 @@ pub fn peak(points: &[FrfPoint], amp: impl Fn(&FrfPoint) -> f64) -> f64 {
         points[i].freq_hz + 0.5 * h * (a - c) / denom
     }
 }
+
+/// One complex value of a receptance (m/N), with its magnitude and phase (degrees,
+/// −180 … 180), as a modal-test tool tabulates it.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct Receptance {
+    pub re_m_per_n: f64,
+    pub im_m_per_n: f64,
+    pub magnitude_m_per_n: f64,
+    pub phase_deg: f64,
+}
+
+impl From<nalgebra::Complex<f64>> for Receptance {
+    fn from(h: nalgebra::Complex<f64>) -> Self {
+        Self {
+            re_m_per_n: h.re,
+            im_m_per_n: h.im,
+            magnitude_m_per_n: h.norm(),
+            phase_deg: h.arg().to_degrees(),
+        }
+    }
+}
+
+/// The relative receptance between wheel and workpiece at one frequency: the
+/// relative displacement (wheel − workpiece) along `x` or `z` per unit force pair
+/// (on the wheel, and its reaction on the workpiece) along `x` or `z`. `xz` is the
+/// x displacement under a z force.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct RelativePoint {
+    pub freq_hz: f64,
+    pub xx: Receptance,
+    pub zz: Receptance,
+    pub xz: Receptance,
+    pub zx: Receptance,
+}
+
+/// The structure's relative receptance between wheel and workpiece at `freqs_hz`
+/// in `mode` (table blocked or released), from its M, C, K and, at the wheel's
+/// speed, G: the loop the grinding force closes, to lay over an impact test
+/// between wheel and workpiece.
+pub fn relative_receptance(
+    scene: &Scene,
+    mode: crate::scene::Mode,
+    freqs_hz: &[f64],
+) -> Vec<RelativePoint> {
+    let s = crate::model::Structure::new(scene, mode);
+    let (x, z) = (s.wheel_x - s.work_x, s.wheel_z - s.work_z);
+    freqs_hz
+        .iter()
+        .map(|&f| RelativePoint {
+            freq_hz: f,
+            xx: s.receptance(f, &x, &x).into(),
+            zz: s.receptance(f, &z, &z).into(),
+            xz: s.receptance(f, &z, &x).into(),
+            zx: s.receptance(f, &x, &z).into(),
+        })
+        .collect()
+}

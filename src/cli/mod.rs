@@ -331,6 +331,22 @@ fn write_audio(
     Ok(written)
 }
 
+/// One of the two modes, as `--mode` names it where a compare run is not meant.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ModeArg {
+    Conventional,
+    Vibratory,
+}
+
+impl From<ModeArg> for vibrogrind::scene::Mode {
+    fn from(m: ModeArg) -> Self {
+        match m {
+            ModeArg::Conventional => Self::Conventional,
+            ModeArg::Vibratory => Self::Vibratory,
+        }
+    }
+}
+
 /// A sound written by `--audio`, as `summary --json` reports it.
 #[derive(serde::Serialize)]
 struct WrittenSound {

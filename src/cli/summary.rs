@@ -10,7 +10,7 @@ use vibrogrind::session::{self, PassReport, Reports, RunReport};
 use vibrogrind::sim::SampleFile;
 use vibrogrind::sim::audio::ForceTrace;
 
-use super::{Bar, Unit, load};
+use super::{Bar, ModeArg, Unit, load};
 
 #[derive(clap::Args)]
 pub(super) struct SummaryArgs {
@@ -32,12 +32,6 @@ pub(super) struct SummaryArgs {
     /// Also write the normal force's fluctuation as a WAV that plays in real time.
     #[arg(long, value_name = "FILE.wav", conflicts_with = "compare")]
     audio: Option<PathBuf>,
-}
-
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum ModeArg {
-    Conventional,
-    Vibratory,
 }
 
 impl SummaryArgs {
