@@ -288,15 +288,21 @@ impl Diverging {
     }
 }
 
-/// Where `v` lies along `axis` in cells from its start (cell centres at the values,
-/// i + ½), or `None` outside the cells.
-fn cell_units(v: f64, axis: &[f64]) -> Option<f64> {
-    let (a, b) = (*axis.first()?, *axis.last()?);
-    if axis.len() < 2 || a == b {
-        return Some(0.5);
+/// Where `v` lies along `axis`, in cells from its start: a map's cell centres sit at
+/// the axis's values, i + ½ (the middle of the one cell for a one-value axis).
+pub fn cell_position(v: f64, axis: &[f64]) -> f64 {
+    match (axis.first(), axis.last()) {
+        (Some(&a), Some(&b)) if axis.len() > 1 && a != b => {
+            (v - a) / (b - a) * (axis.len() - 1) as f64 + 0.5
+        }
+        _ => 0.5,
     }
-    let u = (v - a) / (b - a) * (axis.len() - 1) as f64 + 0.5;
-    (u >= 0.0 && u <= axis.len() as f64).then_some(u)
+}
+
+/// [`cell_position`], or `None` outside the cells.
+fn cell_units(v: f64, axis: &[f64]) -> Option<f64> {
+    let u = cell_position(v, axis);
+    (!axis.is_empty() && u >= 0.0 && u <= axis.len() as f64).then_some(u)
 }
 
 /// A heat map of `values[row][col]` over `xs` (columns) and `ys` (rows).

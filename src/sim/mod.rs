@@ -272,18 +272,23 @@ pub fn step_control(scene: &Scene) -> StepControl {
     }
 }
 
+/// The model of `scene` in `mode` as a run starts it (`process.start`): at rest for a
+/// plunge, or deflected in the steady cut at the set depth.
+pub fn initial_model(scene: &Scene, mode: Mode) -> Model {
+    let model = Model::new(scene, mode);
+    match scene.process.start {
+        Start::Plunge => model,
+        Start::SteadyCut => {
+            let (_, force_n) = model.steady_infeed(scene.process.depth_of_cut_mm * 1e-3);
+            model.in_steady_cut(force_n)
+        }
+    }
+}
+
 impl Simulation {
     /// A run of `scene` in `mode` (the scene's own mode or the other one).
     pub fn new(scene: &Scene, mode: Mode) -> Result<Self, SimError> {
-        let model = Model::new(scene, mode);
-        let model = match scene.process.start {
-            Start::Plunge => model,
-            Start::SteadyCut => {
-                let (_, force_n) = model.steady_infeed(scene.process.depth_of_cut_mm * 1e-3);
-                model.in_steady_cut(force_n)
-            }
-        };
-        Self::with_model(scene, model)
+        Self::with_model(scene, initial_model(scene, mode))
     }
 
     /// A run of a model built from `scene` and then changed (for example with a test

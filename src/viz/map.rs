@@ -7,7 +7,7 @@ use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TextDocumentView};
 use rerun::{Image, LineStrips2D, RecordingStreamBuilder, TextDocument};
 
 use super::{APP_ID, VizError, log_error};
-use crate::report::svg::HeatMap;
+use crate::report::svg::{HeatMap, cell_position};
 
 /// Writes `map` to the .rrd `file`.
 pub fn save_map(map: &HeatMap<'_>, file: &Path) -> Result<(), VizError> {
@@ -68,13 +68,8 @@ pub fn save_map(map: &HeatMap<'_>, file: &Path) -> Result<(), VizError> {
         range.0,
         range.1
     );
-    // Cell centres sit at (i + ½)·scale pixels; row 0 is the top.
-    let pixel = |v: f64, axis: &[f64]| match (axis.first(), axis.last()) {
-        (Some(&a), Some(&b)) if axis.len() > 1 && a != b => {
-            (((v - a) / (b - a)) * (axis.len() - 1) as f64 + 0.5) as f32 * scale as f32
-        }
-        _ => 0.5 * scale as f32,
-    };
+    // A cell is `scale` pixels; row 0 is the top.
+    let pixel = |v: f64, axis: &[f64]| cell_position(v, axis) as f32 * scale as f32;
     let contour: Vec<Vec<[f32; 2]>> = map
         .contour
         .iter()

@@ -17,7 +17,7 @@ use rerun::{
 
 use super::{APP_ID, VizError, log_error};
 use crate::report::stability::{ChartFigure, Figures, SpectrumPoint};
-use crate::report::svg::Diverging;
+use crate::report::svg::{Diverging, cell_position};
 
 const BLUE: [u8; 3] = [31, 120, 180];
 const GREY: [u8; 3] = [140, 140, 140];
@@ -207,12 +207,7 @@ struct ChartPixels<'a> {
 impl ChartPixels<'_> {
     /// Image pixels of a value along an axis: cell centres lie at (i + ½)·scale.
     fn place(&self, v: f64, axis: &[f64]) -> f32 {
-        match (axis.first(), axis.last()) {
-            (Some(&a), Some(&b)) if axis.len() > 1 && a != b => {
-                (((v - a) / (b - a)) * (axis.len() - 1) as f64 + 0.5) as f32 * self.scale
-            }
-            _ => 0.5 * self.scale,
-        }
+        cell_position(v, axis) as f32 * self.scale
     }
     fn x(&self, v: f64) -> f32 {
         self.place(v, &self.c.xs)

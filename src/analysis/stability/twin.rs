@@ -19,7 +19,7 @@ use super::{Process, StabilityError, root_near};
 use crate::jobs;
 use crate::model::{self, Model, Waviness};
 use crate::scene::{Method, Mode, Scene};
-use crate::sim::{Progress, Simulation};
+use crate::sim::{self, Progress, Simulation};
 
 /// The seed's amplitude: small enough for the difference to stay linear.
 pub const SEED_M: f64 = 1e-9;
@@ -77,6 +77,7 @@ pub fn twin_scene(
     }
     s.wheel.eccentricity_um = 0.0;
     s.process.grinding_passes = passes;
+    s.process.start = crate::scene::Start::SteadyCut;
     s.events.clear();
     // The seed waviness and the surface read back are indexed by time. About a flat
     // surface the surface by position linearises to the same thing (the shift of
@@ -168,11 +169,10 @@ pub fn measure(
         )));
     }
     let process = Process::new(&s, mode, None)?;
-    let force_n = process.point().force_n;
     let mut jobs: Vec<Option<f64>> = vec![None];
     jobs.extend(frequencies_hz.iter().map(|&f| Some(f)));
     let runs = jobs::run_jobs(&jobs, progress, |job| {
-        let m = Model::new(&s, mode).in_steady_cut(force_n);
+        let m = sim::initial_model(&s, mode);
         let m = match *job {
             Some(f) => m.with_stock_waviness(Waviness {
                 amplitude_m: seed_m,
