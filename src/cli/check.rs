@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 
-use vibrogrind::model::{COORDINATE_WORDS, Model, Structure};
+use vibrogrind::model::{Model, Structure};
 use vibrogrind::scene::{Control, Mode};
 
 use super::load;
@@ -33,14 +33,15 @@ fn check_json(path: &Path) -> Result<()> {
     let scene = load(path)?;
     let model = Model::new(&scene, scene.mode);
     let modes = |mode: Mode| -> Vec<serde_json::Value> {
-        Structure::new(&scene, mode)
+        let structure = Structure::new(&scene, mode);
+        structure
             .modes()
             .iter()
             .map(|m| {
                 let shares: serde_json::Map<String, serde_json::Value> = m
                     .shares
                     .iter()
-                    .map(|&(i, s)| (COORDINATE_WORDS[i].to_string(), s.into()))
+                    .map(|&(i, s)| (structure.coordinate_words(i), s.into()))
                     .collect();
                 // JSON has no infinity: a mode that does not move the contact in a
                 // direction has no stiffness there (null).
@@ -125,11 +126,12 @@ fn check(path: &Path) -> Result<()> {
         say!(
             "# natural modes, {title}, not spinning: frequency (undamped), damping ratio, modal stiffness between wheel and workpiece along x and z, and the coordinates that carry the mode:"
         )?;
-        for m in Structure::new(&scene, mode).modes() {
+        let structure = Structure::new(&scene, mode);
+        for m in structure.modes() {
             let parts: Vec<String> = m
                 .shares
                 .iter()
-                .map(|&(i, s)| format!("{} {:.0} %", COORDINATE_WORDS[i], 100.0 * s))
+                .map(|&(i, s)| format!("{} {:.0} %", structure.coordinate_words(i), 100.0 * s))
                 .collect();
             // A stiffness above 1e12 N/m is a mode that all but misses the contact.
             let k = |k: f64| {

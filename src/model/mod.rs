@@ -27,7 +27,7 @@ pub use filter::contact_window_s;
 pub use force::{ContactSolution, GrindingLaw, Guess};
 pub use passes::{PassClock, Phase, PreviousPass, Segment, StagePhases, Stroke, StrokePhase};
 pub use profile::Profile;
-pub use structure::{COORDINATE_WORDS, NaturalMode, Structure};
+pub use structure::{COORDINATE_WORDS, MODAL_SLOTS, NaturalMode, Slot, Structure};
 pub use system::{Axis, Forces, Model, TestForce, Waviness};
 
 use std::f64::consts::PI;

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use nalgebra::{Complex, SMatrix, SVector};
 
 use super::{Mat8, NQ, Vec8, dof, wheel_speed_rad_per_s};
-use crate::scene::{GyroscopicForm, Mode, Scene};
+use crate::scene::{GyroscopicForm, MAX_STRUCTURE_MODES, Mode, Scene, Side};
 
 /// An undamped mode of the structure: its frequency, the coordinates ([`dof`])
 /// that carry its kinetic energy, with their shares, largest first, its damping
@@ -39,9 +39,35 @@ pub const COORDINATE_WORDS: [&str; NQ] = [
     "spindle tilting, the wheel vertically (α4x)",
 ];
 
+/// The coordinates a machine given by its modes gives to them, in the order of
+/// `[[structure_modes]]`: those the lumped spindle and the oscillating table's
+/// support and tilt use (docs/model.md §2a).
+pub const MODAL_SLOTS: [usize; MAX_STRUCTURE_MODES] =
+    [dof::Z2, dof::A2Y, dof::X4, dof::Z4, dof::A4Z, dof::A4X];
+
+/// What one coordinate of a [`Structure`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// The lumped coordinate [`COORDINATE_WORDS`] names.
+    Lumped,
+    /// The modal coordinate of `structure_modes[i]`: the displacement of its side's
+    /// contact point along its unit shape (m).
+    Mode(usize),
+    /// Not used by a machine with fewer than [`MAX_STRUCTURE_MODES`] modes: unloaded,
+    /// uncoupled and held at zero (its unit mass on a unit spring, critically damped,
+    /// puts its poles at s = −1, off every band the analysis looks at).
+    Unused,
+}
+
 /// The linear structure `M q̈ + (C + G) q̇ + K q = Q`.
 #[derive(Debug, Clone)]
 pub struct Structure {
+    /// What each coordinate is.
+    pub slots: [Slot; NQ],
+    /// The lumped coordinates that draw a displacement `q`: `view·q`. The identity
+    /// for the lumped machine; a machine given by its modes moves the wheel head
+    /// (x4, z4) and the oscillating table (x2, z2) by its modes' displacements.
+    pub view: Mat8,
     pub m: Vec8,
     pub k: Mat8,
     pub c: Mat8,
@@ -80,6 +106,9 @@ impl Structure {
     /// `docs/model.md`).
     pub fn new(scene: &Scene, mode: Mode) -> Self {
         use dof::*;
+        if !scene.structure_modes.is_empty() {
+            return Self::from_modes(scene, mode);
+        }
         let (t, o, s, w) = (
             &scene.table,
             &scene.oscillating_table,
@@ -177,6 +206,8 @@ impl Structure {
         };
 
         Self {
+            slots: [Slot::Lumped; NQ],
+            view: Mat8::identity(),
             m,
             k,
             c,
@@ -192,6 +223,110 @@ impl Structure {
         }
     }
 
+    /// The structure of a machine given by its modes (docs/model.md §2a): the table
+    /// drive (u1) and the oscillating table along the feed (u2) as in the lumped
+    /// machine, and each of `[[structure_modes]]` an oscillator `m·η̈ + c·η̇ + k·η`
+    /// whose coordinate η moves its side's contact point along its unit shape. The
+    /// exciter and the table drive act on u2 and u1 alone; the measured modes carry
+    /// the gyroscopic effect of the running wheel already, so G = 0.
+    fn from_modes(scene: &Scene, mode: Mode) -> Self {
+        use dof::*;
+        let (t, o) = (&scene.table, &scene.oscillating_table);
+        let (k2, c2) = match mode {
+            Mode::Conventional => (o.k2_blocked_n_per_m, o.c2_blocked_ns_per_m),
+            Mode::Vibratory => (o.k2_unblocked_n_per_m, o.c2_unblocked_ns_per_m),
+        };
+        let mut m = Vec8::zeros();
+        let mut k = Mat8::zeros();
+        let mut c = Mat8::zeros();
+        let spring =
+            |mat: &mut Mat8, a: &Vec8, stiffness: f64| *mat += a * a.transpose() * stiffness;
+        m[U1] = t.m1_kg;
+        m[U2] = o.m2_kg;
+        spring(&mut k, &unit(&[(U1, 1.0)]), t.k1_n_per_m);
+        spring(
+            &mut c,
+            &unit(&[(U1, 1.0)]),
+            t.c1_ns_per_m + t.friction_ns_per_m,
+        );
+        spring(&mut k, &unit(&[(U2, 1.0), (U1, -1.0)]), k2);
+        spring(&mut c, &unit(&[(U2, 1.0), (U1, -1.0)]), c2);
+        let mut slots = [Slot::Lumped; NQ];
+        let mut view = Mat8::zeros();
+        view[(U1, U1)] = 1.0;
+        view[(U2, U2)] = 1.0;
+        let (mut wheel_x, mut wheel_z) = (Vec8::zeros(), Vec8::zeros());
+        let (mut work_x, mut work_z) = (unit(&[(U2, 1.0)]), Vec8::zeros());
+        for (j, &i) in MODAL_SLOTS.iter().enumerate() {
+            let Some(sm) = scene.structure_modes.get(j) else {
+                slots[i] = Slot::Unused;
+                (m[i], k[(i, i)], c[(i, i)]) = (1.0, 1.0, 2.0);
+                continue;
+            };
+            slots[i] = Slot::Mode(j);
+            let (stiffness, mass) = sm.stiffness_and_mass();
+            m[i] = mass;
+            k[(i, i)] = stiffness;
+            c[(i, i)] = 2.0 * sm.damping_ratio * (stiffness * mass).sqrt();
+            let [ux, uz] = sm.unit_shape();
+            let (x, z, (draw_x, draw_z)) = match sm.side {
+                Side::Wheel => (&mut wheel_x, &mut wheel_z, (X4, Z4)),
+                Side::Workpiece => (&mut work_x, &mut work_z, (U2, Z2)),
+            };
+            (x[i], z[i]) = (ux, uz);
+            view[(draw_x, i)] = ux;
+            view[(draw_z, i)] = uz;
+        }
+        Self {
+            slots,
+            view,
+            m,
+            k,
+            c,
+            g: Mat8::zeros(),
+            gyro_x: (0.0, Vec8::zeros()),
+            gyro_z: (0.0, Vec8::zeros()),
+            wheel_x,
+            wheel_z,
+            work_x,
+            work_z,
+            exciter_x: unit(&[(U2, 1.0)]),
+            table_relative: unit(&[(U2, 1.0), (U1, -1.0)]),
+        }
+    }
+
+    /// What coordinate `i` is, in words.
+    pub fn coordinate_words(&self, i: usize) -> String {
+        match self.slots[i] {
+            Slot::Lumped => COORDINATE_WORDS[i].to_string(),
+            Slot::Mode(j) => format!("structure_modes[{j}]"),
+            Slot::Unused => "unused".to_string(),
+        }
+    }
+
+    /// The mass-normalised eigenpairs of the undamped, non-rotating structure,
+    /// ascending, without the unused coordinates' (eigenvalue, vector).
+    fn eigenpairs(&self) -> Vec<(f64, Vec8)> {
+        let eigen = self.mass_normalised_stiffness().symmetric_eigen();
+        let mut pairs: Vec<(f64, Vec8)> = (0..NQ)
+            .map(|k| {
+                (
+                    eigen.eigenvalues[k],
+                    eigen.eigenvectors.column(k).into_owned(),
+                )
+            })
+            .filter(|(_, v)| {
+                let unused: f64 = (0..NQ)
+                    .filter(|&i| self.slots[i] == Slot::Unused)
+                    .map(|i| v[i] * v[i])
+                    .sum();
+                unused < 0.5
+            })
+            .collect();
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pairs
+    }
+
     fn mass_normalised_stiffness(&self) -> Mat8 {
         let m_isqrt = self.m.map(|m| 1.0 / m.sqrt());
         Mat8::from_fn(|i, j| m_isqrt[i] * self.k[(i, j)] * m_isqrt[j])
@@ -200,35 +335,26 @@ impl Structure {
     /// Undamped natural frequencies of the non-rotating structure, ascending (Hz). A
     /// negative or undefined eigenvalue gives NaN, which `check` refuses.
     pub fn natural_frequencies_hz(&self) -> Vec<f64> {
-        let mut f: Vec<f64> = self
-            .mass_normalised_stiffness()
-            .symmetric_eigenvalues()
+        self.eigenpairs()
             .iter()
-            .map(|&l| {
+            .map(|&(l, _)| {
                 if l >= 0.0 {
                     l.sqrt() / (2.0 * PI)
                 } else {
                     f64::NAN
                 }
             })
-            .collect();
-        f.sort_by(f64::total_cmp);
-        f
+            .collect()
     }
 
     /// The undamped modes of the non-rotating structure, ascending: each frequency
     /// with the coordinates that carry its kinetic energy (m_i·φ_i², shares of 1,
     /// largest first, those above 5 %).
     pub fn modes(&self) -> Vec<NaturalMode> {
-        let eigen = self.mass_normalised_stiffness().symmetric_eigen();
-        let mut order: Vec<usize> = (0..NQ).collect();
-        order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
-        order
+        self.eigenpairs()
             .into_iter()
-            .map(|k| {
-                let l = eigen.eigenvalues[k];
+            .map(|(l, v)| {
                 // The mass-normalised eigenvector's squares are the energy shares.
-                let v = eigen.eigenvectors.column(k);
                 let total: f64 = v.iter().map(|x| x * x).sum();
                 let mut shares: Vec<(usize, f64)> = v
                     .iter()
@@ -267,18 +393,14 @@ impl Structure {
     /// regenerative loop runs through. Its frequency (Hz) and `d / |d|` (x, z), with
     /// z ≥ 0.
     pub fn main_contact_mode(&self) -> (f64, [f64; 2]) {
-        let eigen = self.mass_normalised_stiffness().symmetric_eigen();
         let rel_x = self.wheel_x - self.work_x;
         let rel_z = self.wheel_z - self.work_z;
         let mut best = (0.0, f64::NAN, [0.0, 1.0]);
-        for (k, &l) in eigen.eigenvalues.iter().enumerate() {
+        for (l, v) in self.eigenpairs() {
             if l <= 0.0 {
                 continue;
             }
-            let phi = eigen
-                .eigenvectors
-                .column(k)
-                .component_div(&self.m.map(f64::sqrt));
+            let phi = v.component_div(&self.m.map(f64::sqrt));
             let (dx, dz) = (rel_x.dot(&phi), rel_z.dot(&phi));
             let compliance = dz * dz / l;
             if compliance > best.0 {
@@ -298,17 +420,16 @@ impl Structure {
     /// frequency), the place to look when that mode is wrong.
     pub(super) fn weakest_section(&self, i: usize) -> &'static str {
         use dof::*;
-        let eigen = self.mass_normalised_stiffness().symmetric_eigen();
-        let mut order: Vec<usize> = (0..NQ).collect();
-        order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
-        let column = eigen
-            .eigenvectors
-            .column(order.get(i).copied().unwrap_or(0));
-        let coordinate = column.iamax();
-        match coordinate {
-            U1 => "table",
-            U2 | Z2 | A2Y => "oscillating_table",
-            _ => "spindle",
+        let pairs = self.eigenpairs();
+        let coordinate = pairs
+            .get(i)
+            .or(pairs.first())
+            .map_or(U1, |(_, v)| v.iamax());
+        match (self.slots[coordinate], coordinate) {
+            (Slot::Mode(_) | Slot::Unused, _) => "structure_modes",
+            (Slot::Lumped, U1) => "table",
+            (Slot::Lumped, U2 | Z2 | A2Y) => "oscillating_table",
+            (Slot::Lumped, _) => "spindle",
         }
     }
 

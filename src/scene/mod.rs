@@ -6,7 +6,8 @@
 //! values and our additions live. The only optional keys are those that choose
 //! between alternatives or add to a run: `process.overrun_mm` (with a reciprocating
 //! table), one of `exciter.force_amplitude_n` and `exciter.displacement_amplitude_um`,
-//! `solver.preset`, and the `[[events]]` and `[[captions]]`. Errors name the file,
+//! `solver.preset`, the `[[structure_modes]]` of a machine given by its modes, and the
+//! `[[events]]` and `[[captions]]`. Errors name the file,
 //! the line and the key.
 
 pub mod catalogue;
@@ -102,6 +103,64 @@ pub struct Spindle {
     /// (`paper`), or the moments of a rigid rotor on the tilt rates only
     /// (`rigid_rotor`; docs/model.md §9.3).
     pub gyroscopic_form: GyroscopicForm,
+}
+
+/// Which side of the contact a mode of the structure moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    /// The wheel head: the wheel's periphery at the contact.
+    Wheel,
+    /// The table side: the workpiece's surface at the contact.
+    Workpiece,
+}
+
+/// The most modes a machine given by its modes may have: the coordinates the lumped
+/// spindle and the oscillating table's support and tilt use (docs/model.md §2a).
+pub const MAX_STRUCTURE_MODES: usize = 6;
+
+/// One mode of the machine's structure as an impact test gives it (docs/model.md
+/// §2a). With `[[structure_modes]]` the scene's structure at the contact is these
+/// modes: they replace the spindle on its bearings and the oscillating table's
+/// vertical support and tilt, while the table drive, the oscillating table's feed
+/// support (k2, c2) and the exciter keep their lumped meaning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureMode {
+    pub side: Side,
+    /// Undamped natural frequency.
+    pub frequency_hz: f64,
+    /// ζ of the mode's viscous damping.
+    pub damping_ratio: f64,
+    /// Modal stiffness along the shape: a static force F along it moves the
+    /// contact point of its side by F/k. Give this or `mass_kg` (k = m·ω²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_n_per_m: Option<f64>,
+    /// Modal mass along the shape.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
+    /// The direction in which the mode moves its side's contact point, x along the
+    /// feed and z up (scaled to unit length by the model).
+    pub shape_x: f64,
+    pub shape_z: f64,
+}
+
+impl StructureMode {
+    /// (k, m): the modal stiffness and mass along the unit shape.
+    pub fn stiffness_and_mass(&self) -> (f64, f64) {
+        let w2 = (2.0 * std::f64::consts::PI * self.frequency_hz).powi(2);
+        match (self.stiffness_n_per_m, self.mass_kg) {
+            (Some(k), _) => (k, k / w2),
+            (None, Some(m)) => (m * w2, m),
+            (None, None) => (f64::NAN, f64::NAN),
+        }
+    }
+
+    /// The shape scaled to unit length, (x, z).
+    pub fn unit_shape(&self) -> [f64; 2] {
+        let n = self.shape_x.hypot(self.shape_z);
+        [self.shape_x / n, self.shape_z / n]
+    }
 }
 
 /// The grinding wheel.
@@ -361,6 +420,11 @@ pub struct Scene {
     pub process: Process,
     pub exciter: Exciter,
     pub solver: Solver,
+    /// The structure given by its modes (optional; docs/model.md §2a): when set, the
+    /// spindle's bearings and masses and the oscillating table's vertical support,
+    /// tilt inertia and levers are not used by the dynamics.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub structure_modes: Vec<StructureMode>,
     /// Timed changes (optional): `[[events]]` with `t_s` and the values they set.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<Event>,

@@ -121,7 +121,9 @@ pub struct Sample {
     /// The direction of cut of the pass: +1, or −1 on a reciprocating table's
     /// return stroke.
     pub cut_direction: f64,
-    /// `x1, x2, z2, α2y, x4, z4, α4z, α4x` (m, rad).
+    /// `x1, x2, z2, α2y, x4, z4, α4z, α4x` (m, rad): for a machine given by its
+    /// modes, the wheel head's and the oscillating table's displacements that its
+    /// modes make ([`crate::model::Structure::view`]; no tilts).
     pub q: [f64; NQ],
     /// Their rates (m/s, rad/s).
     pub v: [f64; NQ],
@@ -613,8 +615,11 @@ impl Simulation {
         let (x3, z3) = model.contact_point(&q, &f);
         let (x_work, z_work) = (s.work_x.dot(&q), s.work_z.dot(&q));
         let clock = model.passes();
-        let mut q_abs: [f64; NQ] = q.into();
-        let mut v_abs: [f64; NQ] = v.into();
+        // In the lumped coordinates that draw the machine (the identity for the
+        // lumped machine; a machine given by its modes moves the wheel head and the
+        // oscillating table by its modes' displacements).
+        let mut q_abs: [f64; NQ] = (s.view * q).into();
+        let mut v_abs: [f64; NQ] = (s.view * v).into();
         for i in [dof::U1, dof::U2] {
             q_abs[i] += clock.drive_position(t);
             v_abs[i] += clock.drive_velocity(t);
@@ -652,7 +657,7 @@ impl Simulation {
             surface_m: f.surface_m,
             wheel_wear_m: f.wheel_wear_m,
             wheel_angle_rad: model.wheel_angle_rad(t),
-            imposed_q: self.imposed.at(f.f_w2_n, f_w2_quadrature_n),
+            imposed_q: (s.view * Vec8::from(self.imposed.at(f.f_w2_n, f_w2_quadrature_n))).into(),
             wheel_x_m: s.wheel_x.dot(&q),
             wheel_z_m: s.wheel_z.dot(&q),
             contact_length_m: (depth_m.max(0.0) * self.scene.wheel.diameter_mm * 1e-3).sqrt(),

@@ -1,5 +1,5 @@
 //! Twin runs: the gain per pass measured with the full simulator, independently of
-//! the linearisation (docs/model.md §8.7).
+//! the linearisation (docs/model.md §8.6).
 //!
 //! Two runs of the same scene at steady infeed, with the same forcing; one meets a
 //! stock surface seeded with a small waviness at the frequency in question. Their
