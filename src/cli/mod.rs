@@ -21,6 +21,7 @@ macro_rules! say_raw {
 mod bench;
 mod check;
 mod converge;
+mod fit;
 mod frf;
 mod kinematics;
 mod lessons;
@@ -134,6 +135,9 @@ enum Command {
     Summary(summary::SummaryArgs),
     /// Amplitude–frequency response of the idle spindle at the contact point (Fig. 7).
     Frf(frf::FrfArgs),
+    /// Fit modes to a measured receptance (CSV or a Universal File's dataset 58) and
+    /// print them as scene keys, with the fit over the data as SVG and a recording.
+    Fit(fit::FitArgs),
     /// Open a saved recording (.rrd) in the native viewer, or serve it to browsers.
     View(view::ViewArgs),
     /// Parameter studies: run a sweep plan (or a shard of it) into Parquet, merge the
@@ -188,6 +192,7 @@ pub fn main() -> Result<ExitCode> {
         Command::Check(args) => args.run(),
         Command::Summary(args) => args.run(),
         Command::Frf(args) => args.run(),
+        Command::Fit(args) => args.run(),
         Command::Converge(args) => args.run(),
         Command::Stability(args) => args.run(),
         Command::Bench(args) => args.run(),

@@ -12,6 +12,7 @@ macro_rules! put {
     }};
 }
 
+pub mod fit;
 pub mod stability;
 pub mod svg;
 

@@ -167,9 +167,14 @@ impl Plot<'_> {
             (TOP + H - BOTTOM) / 2.0,
             escape(self.y_label)
         );
+        let legend_bottom = TOP + 12.0 + 16.0 * self.lines.len() as f64;
         for (k, (x, label)) in self.markers.iter().enumerate() {
-            // Staggered, so that labels of nearby markers do not overlap.
-            let label_y = TOP + 14.0 + 14.0 * (k % 4) as f64;
+            // Staggered, so that labels of nearby markers do not overlap, and below
+            // the legend where they would run under it (about 6 px per character).
+            let under_legend =
+                px(*x) + 3.0 + 6.0 * label.chars().count() as f64 > W - RIGHT - 236.0;
+            let top = if under_legend { legend_bottom } else { TOP };
+            let label_y = top + 14.0 + 14.0 * (k % 4) as f64;
             if *x >= x0 && *x <= x1 {
                 put!(
                     s,

@@ -3,6 +3,7 @@
 //! the simulation's plain [`Frame`]s into the 3D machine, the plots and the text.
 
 mod detached;
+mod fit;
 mod grit;
 mod layout;
 mod lesson;
@@ -22,6 +23,7 @@ mod style;
 #[cfg(feature = "web")]
 pub mod web;
 
+pub use fit::save_fit;
 pub use layout::FirstView;
 pub use logger::log_session;
 pub use machine::parts_bytes;

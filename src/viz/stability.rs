@@ -178,7 +178,7 @@ fn log_nyquist(
 }
 
 /// Tick values for an axis from `a` to `b`: about five round numbers.
-fn ticks(a: f64, b: f64) -> Vec<f64> {
+pub(super) fn ticks(a: f64, b: f64) -> Vec<f64> {
     let span = (b - a).abs();
     if span.is_nan() || span <= 0.0 {
         return vec![a];
