@@ -257,6 +257,47 @@ fn a_solver_preset_sets_the_solver_and_a_file_above_it_may_override_a_key() {
     assert_eq!(scene.solver.method, accurate.1.method);
 }
 
+/// `with_value` sets any numeric key, keys tied with `+`, and the keys of an array's
+/// entries (`structure_modes[1].damping_ratio`), and validates the result.
+#[test]
+fn a_value_can_be_set_at_any_key_tied_keys_and_array_entries() {
+    let sc = common::scene("what-if-modal-machine.toml");
+    let s = sc
+        .with_value("structure_modes[1].damping_ratio", 0.05)
+        .unwrap();
+    assert_eq!(s.structure_modes[1].damping_ratio, 0.05);
+    assert_eq!(s.value_at("structure_modes[1].damping_ratio"), Some(0.05));
+    let s = sc
+        .with_value("spindle.k4z_n_per_m+spindle.k5z_n_per_m", 3e7)
+        .unwrap();
+    assert_eq!((s.spindle.k4z_n_per_m, s.spindle.k5z_n_per_m), (3e7, 3e7));
+    for (path, value, wanted) in [
+        (
+            "structure_modes[2].frequency_hz",
+            100.0,
+            "key `structure_modes[2].frequency_hz`: is not a parameter",
+        ),
+        (
+            "structure_modes[0].damping_ratio",
+            1.5,
+            "must lie in (0, 1)",
+        ),
+        (
+            "spindle.k4z_n_per_m+nope.x",
+            3e7,
+            "key `nope.x`: is not a parameter",
+        ),
+        (
+            "structure_modes[x].frequency_hz",
+            100.0,
+            "is not a parameter",
+        ),
+    ] {
+        let e = sc.with_value(path, value).unwrap_err().to_string();
+        assert!(e.contains(wanted), "{path}: {e}");
+    }
+}
+
 #[test]
 fn every_bad_scene_file_has_a_test() {
     let tested = include_str!("scenes.rs");

@@ -479,6 +479,54 @@ fn chart_axes_are_parsed_strictly() {
     assert_eq!((a.values[0], a.values[19]), (1.0, 20.0));
 }
 
+/// Any numeric scene key charts, alone or tied to others with `+` (both bearings'
+/// stiffnesses at once), and so does a mode of a machine given by its modes, by its
+/// own keys: each point is the single analysis of the scene with those values.
+#[test]
+fn charts_take_any_numeric_key_and_tied_keys() {
+    let sc = scene("paper-conventional.toml");
+    let tied: ChartAxis = "spindle.k4z_n_per_m+spindle.k5z_n_per_m=2e7:4e7:3"
+        .parse()
+        .unwrap();
+    let depth: ChartAxis = "depth_um=2:5:2".parse().unwrap();
+    let c = chart::chart(&sc, &tied, &depth, None).unwrap();
+    assert!(c.failures().next().is_none());
+    assert_eq!(c.scene_x, sc.spindle.k4z_n_per_m);
+    let mut at = sc.clone();
+    at.spindle.k4z_n_per_m = 4e7;
+    at.spindle.k5z_n_per_m = 4e7;
+    at.process.depth_of_cut_mm = 0.005;
+    let a = stability::analyse(&at, &Options::default()).unwrap();
+    let p = &c.points[3 + 2];
+    assert!(
+        (p.gain_per_pass - a.gain_per_pass).abs() < 1e-12,
+        "{p:?} against {}",
+        a.gain_per_pass
+    );
+
+    let modal = scene("what-if-modal-machine.toml");
+    let f: ChartAxis = "structure_modes[0].frequency_hz=180:240:4".parse().unwrap();
+    let c = chart::chart(&modal, &f, &depth, None).unwrap();
+    assert!(c.failures().next().is_none());
+    assert_eq!(c.scene_x, 210.0);
+    let mut at = modal.clone();
+    at.structure_modes[0].frequency_hz = 240.0;
+    at.process.depth_of_cut_mm = 0.002;
+    let a = stability::analyse(&at, &Options::default()).unwrap();
+    assert!((c.points[3].gain_per_pass - a.gain_per_pass).abs() < 1e-12);
+    // The key takes effect: the mode's frequency moves the gain.
+    assert!((c.points[3].gain_per_pass - c.points[0].gain_per_pass).abs() > 1e-3);
+
+    let bad: ChartAxis = "spindle.k9_n_per_m=1:2:2".parse().unwrap();
+    let e = chart::chart(&sc, &bad, &depth, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`spindle.k9_n_per_m` is not a numeric key"),
+        "{e}"
+    );
+}
+
 /// The root search from any frequency lands on a root of the listed set: the
 /// branch nearest that frequency.
 #[test]

@@ -406,3 +406,52 @@ fn the_command_line_runs_merges_plots_and_writes_a_slurm_job() {
     assert_eq!(standalone.points(), original.points());
     assert_eq!(standalone.fingerprint, original.fingerprint);
 }
+
+/// `compute = ["chatter"]` gives what the final pass rings at as the session's own
+/// report of it does: the run's line at the predicted chatter frequency (here it has
+/// grown out of the wheel's forced line and dominates) and no unexplained line.
+#[test]
+fn a_sweep_says_what_is_chatter_as_the_session_does() {
+    let dir = temp("chatter");
+    let plan_file = dir.join("plan.toml");
+    std::fs::write(
+        &plan_file,
+        format!(
+            "base = \"{}\"\ncompute = [\"metrics\", \"chatter\"]\n[[axes]]\npath = \"process.feed_m_per_min\"\nvalues = [10.0]\n",
+            root().join("scenes/what-if-low-bearing-damping.toml").display()
+        ),
+    )
+    .unwrap();
+    let plan = Plan::load(&plan_file).unwrap();
+    let out = dir.join("out");
+    study::run_shard(&plan, Shard::WHOLE, &out, None).unwrap();
+    let table = study::merge(&out).unwrap();
+    let column = |name: &str| {
+        let k = study::RESULT_COLUMNS
+            .iter()
+            .position(|c| *c == name)
+            .unwrap();
+        table.rows[0].results[k]
+    };
+    let scene = common::scene("what-if-low-bearing-damping.toml");
+    let mut run = vibrogrind::session::reports(&scene, &[scene.mode], false, None, |_, _| {})
+        .unwrap()
+        .runs
+        .remove(0);
+    let last = run.passes.pop().unwrap();
+    let line = last.chatter.unwrap();
+    assert_eq!(
+        column("final_pass_chatter_line_um"),
+        Some(line.amplitude_um)
+    );
+    assert_eq!(column("final_pass_chatter_hz"), Some(line.frequency_hz));
+    assert_eq!(column("mean_fn_n"), Some(run.metrics.mean_fn_n));
+    // The final pass rings at the chatter, within 1/(2τ_p) of the root: no remark.
+    let dominant = column("final_pass_dominant_frequency_hz").unwrap();
+    assert!(
+        (dominant - line.frequency_hz).abs() < 0.5 / 0.15,
+        "{dominant}"
+    );
+    assert!(last.remark.is_none());
+    assert_eq!(column("final_pass_unexplained_hz"), None);
+}

@@ -34,7 +34,8 @@ pub(super) struct StabilityArgs {
     twin_at_hz: Vec<f64>,
     /// A chart axis, KEY=from:to:n (give two): wheel_speed_m_per_s,
     /// work_speed_m_per_min, depth_um, exciter_frequency_hz, exciter_amplitude_um,
-    /// bearing_damping_factor.
+    /// bearing_damping_factor, or any numeric scene key (spindle.k4z_n_per_m,
+    /// structure_modes[0].frequency_hz), several tied with + taking the same value.
     #[arg(long = "chart", value_name = "KEY=from:to:n")]
     charts: Vec<ChartAxis>,
     /// Folder for the CSV, SVG and .rrd files (default with a chart:
@@ -376,9 +377,11 @@ fn print_text(path: &Path, r: &Stability) -> Result<()> {
 
 /// The scene's own passes beside the analysis at each one's depth, and their verdicts.
 fn print_passes(passes: &[PassStability]) -> Result<()> {
-    say!("the scene's passes, each analysed at its own mean depth of cut:")?;
     say!(
-        "pass  depth_um  gain_per_pass  chatter_hz  growth_per_s  run_dominant_hz  out_of_contact  verdict"
+        "the scene's passes, each analysed at its own mean depth of cut (chatter_line_um: the run's z_rel at the predicted chatter frequency, apart from the forced lines):"
+    )?;
+    say!(
+        "pass  depth_um  gain_per_pass  chatter_hz  growth_per_s  run_dominant_hz  chatter_line_um  out_of_contact  verdict"
     )?;
     for p in passes {
         let run = p
@@ -393,14 +396,20 @@ fn print_passes(passes: &[PassStability]) -> Result<()> {
             ],
             None => ["–".to_string(), "–".into(), "–".into(), "–".into()],
         };
+        let line = p
+            .chatter_line_um
+            .map_or_else(|| "–".into(), |a| format!("{a:.4}"));
         say!(
-            "{:>4}  {depth:>8}  {gain:>13}  {chatter:>10}  {growth:>12}  {run:>15}  {:>12.1} %  {}",
+            "{:>4}  {depth:>8}  {gain:>13}  {chatter:>10}  {growth:>12}  {run:>15}  {line:>15}  {:>12.1} %  {}",
             p.pass,
             100.0 * p.run_out_of_contact_share,
             p.verdict
         )?;
         if let Some(why) = &p.refused {
             say!("      no analysis: {why}")?;
+        }
+        if let Some(remark) = &p.remark {
+            say!("      note: {remark}")?;
         }
     }
     Ok(())

@@ -25,10 +25,10 @@ pub struct SpectrumPoint {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChartFigure {
     pub title: String,
-    pub x_key: &'static str,
-    pub x_label: &'static str,
-    pub y_key: &'static str,
-    pub y_label: &'static str,
+    pub x_key: String,
+    pub x_label: String,
+    pub y_key: String,
+    pub y_label: String,
     pub xs: Vec<f64>,
     pub ys: Vec<f64>,
     /// `[row of y][column of x]`, NaN where the point's analysis failed.
@@ -46,10 +46,10 @@ impl ChartFigure {
     pub fn new(c: &Chart) -> Self {
         Self {
             title: format!("gain per pass ({} process)", c.mode),
-            x_key: c.x.parameter.key(),
-            x_label: c.x.parameter.label(),
-            y_key: c.y.parameter.key(),
-            y_label: c.y.parameter.label(),
+            x_key: c.x.parameter.key().to_string(),
+            x_label: c.x.parameter.label().to_string(),
+            y_key: c.y.parameter.key().to_string(),
+            y_label: c.y.parameter.label().to_string(),
             xs: c.x.values.clone(),
             ys: c.y.values.clone(),
             gains: c.gains(),
@@ -62,8 +62,8 @@ impl ChartFigure {
     pub fn heat_map(&self) -> HeatMap<'_> {
         HeatMap {
             title: &self.title,
-            x_label: self.x_label,
-            y_label: self.y_label,
+            x_label: &self.x_label,
+            y_label: &self.y_label,
             xs: self.xs.clone(),
             ys: self.ys.clone(),
             values: self.gains.clone(),

@@ -614,42 +614,47 @@ impl Scene {
         toml::to_string(self).unwrap_or_else(|e| format!("# cannot print the scene: {e}\n"))
     }
 
-    /// The scene with the number at `path` (`exciter.frequency_hz`, as keys are
-    /// written in scene files) set to `value`, validated. An integer key takes an
-    /// integral value only. The path must name a number the scene has.
+    /// The scene with the number at `path` set to `value`, validated. `path` names a
+    /// key as scene files write it (`exciter.frequency_hz`,
+    /// `structure_modes[0].frequency_hz`), or several joined by `+`, which all take the
+    /// value (tied keys: `spindle.k4z_n_per_m+spindle.k5z_n_per_m`). An integer key
+    /// takes an integral value only. Each path must name a number the scene has.
     pub fn with_value(&self, path: &str, value: f64) -> Result<Scene, SceneError> {
         let origins = Origins::default();
         let mut table = toml::Table::try_from(self)
             .map_err(|e| origins.key_error(path, format!("cannot set it: {e}")))?;
-        let mut parts = path.split('.').peekable();
-        let mut at = &mut table;
-        while let Some(part) = parts.next() {
-            let unknown = || origins.key_error(path, "is not a parameter of the scene");
-            if parts.peek().is_none() {
-                let slot = at.get_mut(part).ok_or_else(unknown)?;
-                *slot = match slot {
-                    toml::Value::Float(_) => toml::Value::Float(value),
-                    toml::Value::Integer(_) if value.fract() == 0.0 && value.abs() < 9e15 => {
-                        toml::Value::Integer(value as i64)
-                    }
-                    toml::Value::Integer(_) => {
-                        return Err(origins.key_error(
-                            path,
-                            format!("takes whole numbers, got {}", limits::shown(value)),
-                        ));
-                    }
-                    _ => return Err(origins.key_error(path, "is not a number")),
-                };
-                break;
-            }
-            at = match at.get_mut(part) {
-                Some(toml::Value::Table(inner)) => inner,
-                _ => return Err(unknown()),
+        for one in path.split('+').map(str::trim) {
+            let slot = number_slot(&mut table, one)
+                .ok_or_else(|| origins.key_error(one, "is not a parameter of the scene"))?;
+            *slot = match slot {
+                toml::Value::Float(_) => toml::Value::Float(value),
+                toml::Value::Integer(_) if value.fract() == 0.0 && value.abs() < 9e15 => {
+                    toml::Value::Integer(value as i64)
+                }
+                toml::Value::Integer(_) => {
+                    return Err(origins.key_error(
+                        one,
+                        format!("takes whole numbers, got {}", limits::shown(value)),
+                    ));
+                }
+                _ => return Err(origins.key_error(one, "is not a number")),
             };
         }
         let scene = deserialize(table, &origins)?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// The number at `path` ([`Scene::with_value`]'s paths; of tied keys, the
+    /// first's), if the scene has one there.
+    pub fn value_at(&self, path: &str) -> Option<f64> {
+        let mut table = toml::Table::try_from(self).ok()?;
+        let first = path.split('+').next()?.trim();
+        match number_slot(&mut table, first)? {
+            toml::Value::Float(v) => Some(*v),
+            toml::Value::Integer(i) => Some(*i as f64),
+            _ => None,
+        }
     }
 
     /// Which of the model options (docs/model.md §9) the scene sets.
@@ -693,6 +698,27 @@ pub(super) fn shorten_to(s: &str, max: usize) -> String {
 
 fn shorten(s: &str) -> String {
     shorten_to(s, 4 * MAX_KEY_CHARS)
+}
+
+/// The value at a dotted `path` of `table`, with `name[i]` for the i-th table of an
+/// array of tables (`structure_modes[0].frequency_hz`).
+fn number_slot<'a>(table: &'a mut toml::Table, path: &str) -> Option<&'a mut toml::Value> {
+    let (part, rest) = match path.split_once('.') {
+        Some((part, rest)) => (part, Some(rest)),
+        None => (path, None),
+    };
+    let (name, index) = match part.split_once('[') {
+        Some((name, i)) => (name, Some(i.strip_suffix(']')?.parse::<usize>().ok()?)),
+        None => (part, None),
+    };
+    let mut value = table.get_mut(name)?;
+    if let Some(i) = index {
+        value = value.as_array_mut()?.get_mut(i)?;
+    }
+    match rest {
+        None => Some(value),
+        Some(rest) => number_slot(value.as_table_mut()?, rest),
+    }
 }
 
 /// The start offset of every line, for line numbers in linear time.

@@ -364,6 +364,14 @@ pub struct PassStability {
     /// and the share of it out of contact.
     pub run_dominant_frequency_hz: Option<f64>,
     pub run_out_of_contact_share: f64,
+    /// The run's line at the predicted chatter frequency ([`ChatterLine`], µm): the
+    /// chatter apart from the forced lines. `None` without a root, or where the
+    /// pass's spectra are not at hand (a table made from the metrics alone).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chatter_line_um: Option<f64>,
+    /// Where the pass rings at neither a forced line nor the predicted root.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remark: Option<String>,
     pub verdict: String,
 }
 
@@ -378,15 +386,21 @@ impl PassStability {
             },
             run_dominant_frequency_hz: p.dominant_frequency_hz,
             run_out_of_contact_share: p.out_of_contact_share,
+            chatter_line_um: None,
+            remark: None,
             verdict: Verdict::of(p, analysis).text(),
         }
     }
 }
 
 impl PassReport {
-    /// The pass beside its analysis.
+    /// The pass beside its analysis, with the run's chatter line and remark.
     pub fn stability(&self) -> PassStability {
-        PassStability::new(&self.metrics, &self.analysis)
+        PassStability {
+            chatter_line_um: self.chatter.map(|c| c.amplitude_um),
+            remark: self.remark.clone(),
+            ..PassStability::new(&self.metrics, &self.analysis)
+        }
     }
 }
 

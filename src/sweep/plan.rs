@@ -26,6 +26,10 @@ pub enum Quantity {
     Beta,
     /// The linear stability analysis: gain per pass, its frequency and the margin.
     Gain,
+    /// What the final pass rings at: the run's line at the chatter frequency the
+    /// analysis predicts at the pass's depth (the chatter apart from the forced
+    /// lines), and the dominant frequency where it is neither that nor forced.
+    Chatter,
 }
 
 fn quantity_key(q: Quantity) -> &'static str {
@@ -34,6 +38,7 @@ fn quantity_key(q: Quantity) -> &'static str {
         Quantity::PassRms => "pass_rms",
         Quantity::Beta => "beta",
         Quantity::Gain => "gain",
+        Quantity::Chatter => "chatter",
     }
 }
 

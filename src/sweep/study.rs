@@ -27,7 +27,7 @@ const CHUNK_PER_CORE: usize = 16;
 
 /// The result columns, in order (all nullable: a quantity not asked for, or a failed
 /// point, is null).
-pub const RESULT_COLUMNS: [&str; 11] = [
+pub const RESULT_COLUMNS: [&str; 14] = [
     "mean_fn_n",
     "mean_ft_n",
     "actual_depth_um",
@@ -39,6 +39,9 @@ pub const RESULT_COLUMNS: [&str; 11] = [
     "gain_per_pass",
     "chatter_frequency_hz",
     "margin",
+    "final_pass_chatter_hz",
+    "final_pass_chatter_line_um",
+    "final_pass_unexplained_hz",
 ];
 
 /// One point's row.
@@ -353,11 +356,32 @@ fn evaluate(plan: &Plan, point: &Point, twins: &Twins) -> Row {
 fn fill(plan: &Plan, point: &Point, twins: &Twins, row: &mut Row) -> Result<(), String> {
     let scene = plan.scene(point).map_err(|e| e.to_string())?;
     let wants = |q| plan.compute.contains(&q);
-    if wants(Quantity::Metrics) || wants(Quantity::PassRms) || wants(Quantity::Beta) {
-        let m = Job::metrics(scene.clone(), scene.mode)
-            .run()
-            .map_err(|e| e.to_string())?
-            .metrics;
+    let runs = [
+        Quantity::Metrics,
+        Quantity::PassRms,
+        Quantity::Beta,
+        Quantity::Chatter,
+    ];
+    if runs.into_iter().any(wants) {
+        // The chatter needs each pass's report (its spectra and its analysis); the
+        // metrics come with it, from the same run.
+        let m = if wants(Quantity::Chatter) {
+            let mut run = crate::session::reports(&scene, &[scene.mode], false, None, |_, _| {})
+                .map_err(|e| e.to_string())?
+                .runs
+                .remove(0);
+            if let Some(last) = run.passes.pop() {
+                row.results[11] = last.root().map(|r| r.chatter_frequency_hz);
+                row.results[12] = last.chatter.map(|c| c.amplitude_um);
+                row.results[13] = last.remark.as_ref().and(last.metrics.dominant_frequency_hz);
+            }
+            run.metrics
+        } else {
+            Job::metrics(scene.clone(), scene.mode)
+                .run()
+                .map_err(|e| e.to_string())?
+                .metrics
+        };
         if wants(Quantity::Metrics) {
             row.results[0] = Some(m.mean_fn_n);
             row.results[1] = Some(m.mean_ft_n);

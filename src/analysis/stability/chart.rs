@@ -18,8 +18,10 @@ use crate::analysis::contour::{Segment, level_line};
 use crate::scene::{Mode, Scene};
 use crate::sim::Progress;
 
-/// A parameter a chart can map.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+/// A parameter a chart can map: one of the named process parameters, or any numeric
+/// key of the scene as scene files write it, or several tied together with `+`
+/// ([`Scene::with_value`]).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Parameter {
     WheelSpeedMPerS,
@@ -29,6 +31,9 @@ pub enum Parameter {
     ExciterAmplitudeUm,
     /// A factor on the four bearing dampers c4x, c5x, c4z, c5z.
     BearingDampingFactor,
+    /// A scene key (`spindle.k4z_n_per_m`, `structure_modes[0].frequency_hz`), or
+    /// keys tied together (`spindle.k4z_n_per_m+spindle.k5z_n_per_m`).
+    Key(String),
 }
 
 impl Parameter {
@@ -42,8 +47,9 @@ impl Parameter {
     ];
 
     /// The key on the command line and in the CSV header.
-    pub fn key(self) -> &'static str {
+    pub fn key(&self) -> &str {
         match self {
+            Parameter::Key(k) => k,
             Parameter::WheelSpeedMPerS => "wheel_speed_m_per_s",
             Parameter::WorkSpeedMPerMin => "work_speed_m_per_min",
             Parameter::DepthUm => "depth_um",
@@ -55,7 +61,7 @@ impl Parameter {
 
     /// A label with its unit, for plots: a control's legend, as the recording plots
     /// it (`scene::CONTROLS`).
-    pub fn label(self) -> &'static str {
+    pub fn label(&self) -> &str {
         let control = |name: &'static str| {
             crate::scene::ControlRow::named(name).map_or(name, |r| r.plot.legend)
         };
@@ -66,20 +72,28 @@ impl Parameter {
             Parameter::ExciterFrequencyHz => control("exciter_frequency_hz"),
             Parameter::ExciterAmplitudeUm => control("exciter_amplitude_um"),
             Parameter::BearingDampingFactor => "bearing damping (× scene)",
+            Parameter::Key(k) => k,
         }
     }
 
-    /// Whether it changes the structure (and so its receptances).
-    fn structural(self) -> bool {
-        matches!(
-            self,
-            Parameter::WheelSpeedMPerS | Parameter::BearingDampingFactor
-        )
+    /// Whether it changes the structure (and so its receptances): a scene key
+    /// outside the process, the contact and the exciter may.
+    fn structural(&self) -> bool {
+        match self {
+            Parameter::WheelSpeedMPerS | Parameter::BearingDampingFactor => true,
+            Parameter::Key(k) => !k.split('+').all(|p| {
+                ["process.", "contact.", "exciter."]
+                    .iter()
+                    .any(|s| p.trim().starts_with(s))
+            }),
+            _ => false,
+        }
     }
 
-    /// Its value in `scene`.
-    pub fn value(self, scene: &Scene) -> f64 {
+    /// Its value in `scene` (NaN for a key the scene does not have).
+    pub fn value(&self, scene: &Scene) -> f64 {
         match self {
+            Parameter::Key(k) => scene.value_at(k).unwrap_or(f64::NAN),
             Parameter::WheelSpeedMPerS => scene.wheel.speed_m_per_s,
             Parameter::WorkSpeedMPerMin => scene.process.feed_m_per_min,
             Parameter::DepthUm => scene.process.depth_of_cut_mm * 1e3,
@@ -89,9 +103,15 @@ impl Parameter {
         }
     }
 
-    /// Sets it in `scene` (`base` holds the dampers the factor multiplies).
-    fn apply(self, scene: &mut Scene, base: &Scene, v: f64) {
+    /// Sets it in `scene` (`base` holds the dampers the factor multiplies); a scene
+    /// key's value is validated.
+    fn apply(&self, scene: &mut Scene, base: &Scene, v: f64) -> Result<(), StabilityError> {
         match self {
+            Parameter::Key(k) => {
+                *scene = scene
+                    .with_value(k, v)
+                    .map_err(|e| StabilityError::Chart(e.to_string()))?;
+            }
             Parameter::WheelSpeedMPerS => scene.wheel.speed_m_per_s = v,
             Parameter::WorkSpeedMPerMin => scene.process.feed_m_per_min = v,
             Parameter::DepthUm => scene.process.depth_of_cut_mm = v * 1e-3,
@@ -108,22 +128,26 @@ impl Parameter {
                 s.c5z_ns_per_m = v * b.c5z_ns_per_m;
             }
         }
+        Ok(())
     }
 }
 
 impl FromStr for Parameter {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Parameter::ALL
-            .into_iter()
-            .find(|p| p.key() == s)
-            .ok_or_else(|| {
-                let keys: Vec<&str> = Parameter::ALL.iter().map(|p| p.key()).collect();
-                format!(
-                    "`{s}` is not a chart parameter; use one of {}",
-                    keys.join(", ")
-                )
-            })
+        if let Some(p) = Parameter::ALL.into_iter().find(|p| p.key() == s) {
+            return Ok(p);
+        }
+        // A scene key has a section (`process.feed_m_per_min`); the scene says later
+        // whether it has that number.
+        if s.split('+').all(|k| k.trim().contains('.')) {
+            return Ok(Parameter::Key(s.to_string()));
+        }
+        let keys: Vec<&str> = Parameter::ALL.iter().map(Parameter::key).collect();
+        Err(format!(
+            "`{s}` is not a chart parameter; use one of {}, or a numeric scene key such as spindle.k4z_n_per_m (tie keys with +)",
+            keys.join(", ")
+        ))
     }
 }
 
@@ -248,12 +272,22 @@ pub fn chart(
             x.parameter.key()
         )));
     }
+    for p in [&x.parameter, &y.parameter] {
+        if let Parameter::Key(k) = p
+            && let Some(missing) = k.split('+').find(|k| scene.value_at(k).is_none())
+        {
+            return Err(StabilityError::Chart(format!(
+                "`{}` is not a numeric key of the scene",
+                missing.trim()
+            )));
+        }
+    }
     let start = std::time::Instant::now();
-    let at = |ix: usize, iy: usize| {
+    let at = |ix: usize, iy: usize| -> Result<Scene, StabilityError> {
         let mut s = scene.clone();
-        x.parameter.apply(&mut s, scene, x.values[ix]);
-        y.parameter.apply(&mut s, scene, y.values[iy]);
-        s
+        x.parameter.apply(&mut s, scene, x.values[ix])?;
+        y.parameter.apply(&mut s, scene, y.values[iy])?;
+        Ok(s)
     };
     // One receptance grid per structure.
     let key = |ix: usize, iy: usize| {
@@ -282,7 +316,7 @@ pub fn chart(
         .map(|points| {
             let mut failure = StabilityError::Chart("a structure without points".into());
             for &(ix, iy) in points {
-                match Process::new(&at(ix, iy), scene.mode, None) {
+                match at(ix, iy).and_then(|s| Process::new(&s, scene.mode, None)) {
                     Ok(p) => return Ok(p.receptance_grid()),
                     Err(e) => failure = e,
                 }
@@ -297,7 +331,7 @@ pub fn chart(
         .map(|i| {
             let (ix, iy) = (i % nx, i / nx);
             let point = || -> Result<ChartPoint, StabilityError> {
-                let process = Process::new(&at(ix, iy), scene.mode, None)?;
+                let process = Process::new(&at(ix, iy)?, scene.mode, None)?;
                 let grid = grids[seen[&key(ix, iy)]].as_ref().map_err(Clone::clone)?;
                 let (root, _) = Loop::new(&process, grid)?.rightmost(true)?;
                 Ok(ChartPoint {
