@@ -527,6 +527,24 @@ fn charts_take_any_numeric_key_and_tied_keys() {
     );
 }
 
+/// The Floquet roots carry an argument count as the LTI roots do: on the paper's
+/// vibratory scene it confirms that no Floquet root lies right of the reported one,
+/// and started left of that root it counts the roots it then holds.
+#[test]
+fn the_floquet_count_confirms_the_rightmost_root_and_finds_those_left_out() {
+    let sc = scene("paper-vibratory.toml");
+    let a = stability::analyse(&sc, &Options::default()).unwrap();
+    let h = a.harmonic.as_ref().unwrap();
+    assert!(h.root_check.confirmed, "{:?}", h.root_check);
+    assert_eq!(h.root_check.roots_counted, 0);
+    let p = Process::new(&sc, Mode::Vibratory, None).unwrap();
+    let f = harmonic::Floquet::new(&p, Resolution::for_process(&p)).unwrap();
+    let mut left = a.rightmost_root;
+    left.re -= 0.3;
+    let c = f.check_roots(&left, h.max_spectral_radius.value);
+    assert!(c.roots_counted >= 1 && !c.confirmed, "{c:?}");
+}
+
 /// The root search from any frequency lands on a root of the listed set: the
 /// branch nearest that frequency.
 #[test]

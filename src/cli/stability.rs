@@ -323,6 +323,10 @@ fn print_text(path: &Path, r: &Stability) -> Result<()> {
     )?;
     if let Some(h) = &r.harmonic {
         say!(
+            "no Floquet root missed: {}",
+            vibrogrind::report::floquet_check_text(&h.root_check)
+        )?;
+        say!(
             "vibratory: harmonic pass map with ±{} harmonics of {:.2} Hz; contact {:.1} % of the period; |v_w − v0|/v0 up to {:.3}",
             h.harmonics,
             r.exciter_frequency_hz,

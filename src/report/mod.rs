@@ -16,7 +16,9 @@ pub mod fit;
 pub mod stability;
 pub mod svg;
 
-pub use stability::{check_text, margin_text, summary_markdown, write_stability};
+pub use stability::{
+    check_text, floquet_check_text, margin_text, summary_markdown, write_stability,
+};
 
 use crate::reproduce::{self, Claim, Reproduction, Run, paper};
 use crate::sim::Sample;

@@ -172,6 +172,23 @@ pub fn check_text(c: &crate::analysis::stability::RootCheck) -> String {
     )
 }
 
+/// What the Floquet argument count found ([`crate::analysis::stability::harmonic::Floquet::check_roots`]).
+pub fn floquet_check_text(c: &crate::analysis::stability::RootCheck) -> String {
+    format!(
+        "{}: {} Floquet root(s) with Re s in ({:+.4}, {:+.3}) 1/s over one exciter band (Im s from 0 to 2π·{:.2} Hz, which holds each Floquet root once), {} evaluations",
+        if c.confirmed {
+            "confirmed"
+        } else {
+            "NOT confirmed"
+        },
+        c.roots_counted,
+        c.from_per_s,
+        c.to_per_s,
+        c.to_hz,
+        c.evaluations
+    )
+}
+
 pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun]) -> String {
     let mut s = String::new();
     put!(
@@ -225,6 +242,11 @@ pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun])
         check_text(&r.root_check)
     );
     if let Some(h) = &r.harmonic {
+        put!(
+            s,
+            "| no Floquet root missed (argument principle) | {} |",
+            floquet_check_text(&h.root_check)
+        );
         put!(
             s,
             "| exciter off, same machine: root ×/pass, max\\|P\\| | {:.5}, {:.5} |",

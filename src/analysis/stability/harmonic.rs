@@ -17,12 +17,15 @@ use nalgebra::{DMatrix, DVector, linalg::Schur};
 use serde::Serialize;
 
 use super::{
-    C64, GRID_FROM_HZ, GRID_STEP_HZ, Maximum, Process, Receptances, Root, StabilityError,
-    golden_max,
+    C64, GRID_FROM_HZ, GRID_STEP_HZ, Maximum, Process, Receptances, Root, RootCheck,
+    StabilityError, golden_max,
 };
 
 /// Samples of the orbit per exciter period (at least; more for low frequencies).
 const ORBIT_SAMPLES: usize = 128;
+/// The Floquet argument count starts no further left than this (1/s): the pass
+/// map's poles, the wheel loop's own roots, lie nearer the axis.
+pub const POLE_CLEARANCE_PER_S: f64 = 0.02;
 /// The orbit's Newton iteration stops at this residual relative to F0.
 const ORBIT_TOLERANCE: f64 = 1e-11;
 
@@ -65,6 +68,8 @@ pub struct HarmonicSummary {
     /// the exciter's own effect is measured against.
     pub exciter_off_gain_per_pass: f64,
     pub exciter_off_max_pass_transfer: f64,
+    /// That no Floquet root lies right of the reported one ([`Floquet::check_roots`]).
+    pub root_check: RootCheck,
 }
 
 /// The result of the harmonic map.
@@ -85,6 +90,8 @@ pub struct Harmonic {
     /// exciter off: its rightmost root's multiplier and the largest |P(iω)|.
     pub exciter_off_gain_per_pass: f64,
     pub exciter_off_max_pass_transfer: f64,
+    /// That no Floquet root lies right of the reported one.
+    pub root_check: RootCheck,
 }
 
 impl Harmonic {
@@ -115,6 +122,7 @@ impl Harmonic {
             max_spectral_radius: self.max_spectral_radius,
             exciter_off_gain_per_pass: self.exciter_off_gain_per_pass,
             exciter_off_max_pass_transfer: self.exciter_off_max_pass_transfer,
+            root_check: self.root_check,
         }
     }
 }
@@ -473,6 +481,59 @@ impl<'a> Floquet<'a> {
             .ok_or_else(|| StabilityError::Orbit("no Floquet root converged".into()))
     }
 
+    /// `det(I − e^{−sτ_p}·M(s)·E)` at the band's base `s`: zero exactly at the
+    /// Floquet roots, where an eigenvalue μ of the pass map is e^{sτ_p}.
+    fn characteristic(&self, s: C64) -> C64 {
+        let Some(m) = self.map.matrix(s) else {
+            return C64::new(f64::NAN, f64::NAN);
+        };
+        let size = m.nrows();
+        let e = (-s * self.process.workpiece_delay_s).exp();
+        (DMatrix::<C64>::identity(size, size) - m * e).determinant()
+    }
+
+    /// The spectral radius of M(s)·E (NaN where the map cannot be built).
+    fn spectral_radius(&self, s: C64) -> f64 {
+        self.map
+            .matrix(s)
+            .and_then(|m| Schur::try_new(m, 1e-15, 10_000))
+            .and_then(|d| d.eigenvalues())
+            .map_or(f64::NAN, |e| e.iter().map(|l| l.norm()).fold(0.0, f64::max))
+    }
+
+    /// The proof that no Floquet root was missed (docs/model.md §8.5): the argument
+    /// principle for `det(I − e^{−sτ_p}·M(s)·E)` over one exciter band of the base s
+    /// (Im s from 0 to ω_e, which holds every Floquet root once), right of the
+    /// reported root. The map's poles, the wheel loop's own roots, lie within 1e-2
+    /// 1/s of the axis (as the LTI loop's do), so the rectangle starts no further
+    /// left than [`POLE_CLEARANCE_PER_S`]: a root missed left of that line grows by
+    /// less than e^{0.02·τ_p} per pass. Right of `to_per_s` no root can lie, as every
+    /// eigenvalue is below e^{Re s·τ_p} there (`max_radius`, the largest spectral
+    /// radius on the axis, sets it, and the right edge checks it).
+    pub fn check_roots(&self, rightmost: &Root, max_radius: f64) -> RootCheck {
+        let tau = self.process.workpiece_delay_s;
+        let from_per_s =
+            (rightmost.re + 1e-3 * rightmost.re.abs().max(1.0)).max(POLE_CLEARANCE_PER_S);
+        let to_per_s = (4.0 * max_radius.max(1.0)).ln() / tau + from_per_s;
+        let fe = self.process.exciter_frequency_hz;
+        let w = super::winding(
+            [from_per_s, to_per_s, 0.0, 2.0 * PI * fe],
+            tau,
+            |z| self.characteristic(z),
+            |z| self.spectral_radius(z) < (z.re * tau).exp(),
+        );
+        RootCheck {
+            from_per_s,
+            to_per_s,
+            from_hz: 0.0,
+            to_hz: fe,
+            roots_counted: w.roots,
+            wheel_roots_inside: 0,
+            evaluations: w.evaluations,
+            confirmed: w.reliable && w.right_edge_holds && w.roots == 0,
+        }
+    }
+
     /// The largest spectral radius of M(iω)·E over ω ∈ [0, ω_e) and the frequency
     /// of its eigenvector's largest harmonic (0.25 Hz grid, refined by golden-section
     /// search).
@@ -536,6 +597,7 @@ pub fn analyse_with(
         .chain([radius_hz])
         .collect();
     let rightmost_root = floquet.rightmost_root(&seeds)?;
+    let root_check = floquet.check_roots(&rightmost_root, radius);
     let orbit = floquet.orbit;
     // The waviness a pass over a flat surface leaves at ω_e: ζ̃ = −ã.
     let forced = 2.0 * coefficient(&orbit.depth_m, 1).norm();
@@ -552,6 +614,7 @@ pub fn analyse_with(
         build_up: super::build_up(process),
         exciter_off_gain_per_pass: lti_roots.first().map_or(f64::NAN, |r| (r.re * tau).exp()),
         exciter_off_max_pass_transfer: super::lti(process, lti_grid).value,
+        root_check,
         orbit,
     })
 }

@@ -784,11 +784,53 @@ pub fn check_roots(process: &Process, rightmost: Root, max_gain: f64, wheel: &[R
     // rise off the axis; the right edge checks it.
     let to_per_s = (4.0 * max_gain.max(1.0)).ln() / tau + from_per_s.max(0.0);
     let (w_lo, w_hi) = (2.0 * PI * GRID_FROM_HZ, 2.0 * PI * process.to_hz);
+    let w = winding(
+        [from_per_s, to_per_s, w_lo, w_hi],
+        tau,
+        |z| process.counting_function(z),
+        |z| process.pass_transfer(z).norm() < (z.re * tau).exp(),
+    );
+    let inside = |r: &Root| r.re > from_per_s && r.re < to_per_s && r.im > w_lo && r.im < w_hi;
+    let wheel_roots_inside = wheel.iter().filter(|r| inside(r)).count() as i64;
+    RootCheck {
+        from_per_s,
+        to_per_s,
+        from_hz: GRID_FROM_HZ,
+        to_hz: process.to_hz,
+        roots_counted: w.roots,
+        wheel_roots_inside,
+        evaluations: w.evaluations,
+        confirmed: w.reliable && w.right_edge_holds && w.roots == wheel_roots_inside,
+    }
+}
+
+/// What the argument principle found along a rectangle's boundary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Winding {
+    /// The zeros inside (less the poles): the phase's turns, rounded.
+    pub roots: i64,
+    pub evaluations: usize,
+    /// Every phase step was finite and the turns came out whole.
+    pub reliable: bool,
+    /// `right_edge` held at every sample of the right edge.
+    pub right_edge_holds: bool,
+}
+
+/// The winding of `f`'s phase along the rectangle `[re_lo, re_hi] × [im_lo, im_hi]`
+/// (1/s, rad/s), counter-clockwise, sampled about 32 times per turn of e^{−sτ} along
+/// the vertical edges and refined until no step turns the phase by more than
+/// [`MAX_PHASE_STEP_RAD`]; `right_edge` is tested at each sample of the right edge.
+pub(crate) fn winding(
+    [re_lo, re_hi, im_lo, im_hi]: [f64; 4],
+    tau: f64,
+    f: impl Fn(C64) -> C64,
+    right_edge: impl Fn(C64) -> bool,
+) -> Winding {
     let corners = [
-        C64::new(from_per_s, w_lo),
-        C64::new(to_per_s, w_lo),
-        C64::new(to_per_s, w_hi),
-        C64::new(from_per_s, w_hi),
+        C64::new(re_lo, im_lo),
+        C64::new(re_hi, im_lo),
+        C64::new(re_hi, im_hi),
+        C64::new(re_lo, im_hi),
     ];
     let mut evaluations = 0usize;
     let mut turns = 0.0;
@@ -796,19 +838,17 @@ pub fn check_roots(process: &Process, rightmost: Root, max_gain: f64, wheel: &[R
     let mut reliable = true;
     for edge in 0..4 {
         let (a, b) = (corners[edge], corners[(edge + 1) % 4]);
-        // About 32 samples per branch along the vertical edges, where e^{−sτ_p}
-        // turns once per 2π/τ_p.
         let steps0 = (((b - a).norm() * tau / (2.0 * PI)) * 32.0)
             .ceil()
             .max(16.0);
         let mut t = 0.0;
         let mut dt = 1.0 / steps0;
-        let mut prev = process.counting_function(a);
+        let mut prev = f(a);
         evaluations += 1;
         while t < 1.0 {
             let t1 = (t + dt).min(1.0);
             let z = a + (b - a) * t1;
-            let next = process.counting_function(z);
+            let next = f(z);
             evaluations += 1;
             let turn = (next / prev).arg();
             if !turn.is_finite() {
@@ -820,7 +860,7 @@ pub fn check_roots(process: &Process, rightmost: Root, max_gain: f64, wheel: &[R
                 continue;
             }
             if edge == 1 {
-                right_edge_holds &= process.pass_transfer(z).norm() < (z.re * tau).exp();
+                right_edge_holds &= right_edge(z);
             }
             turns += turn;
             prev = next;
@@ -829,19 +869,11 @@ pub fn check_roots(process: &Process, rightmost: Root, max_gain: f64, wheel: &[R
         }
     }
     let counted = turns / (2.0 * PI);
-    let roots_counted = counted.round() as i64;
-    reliable &= (counted - counted.round()).abs() < 0.05;
-    let inside = |r: &Root| r.re > from_per_s && r.re < to_per_s && r.im > w_lo && r.im < w_hi;
-    let wheel_roots_inside = wheel.iter().filter(|r| inside(r)).count() as i64;
-    RootCheck {
-        from_per_s,
-        to_per_s,
-        from_hz: GRID_FROM_HZ,
-        to_hz: process.to_hz,
-        roots_counted,
-        wheel_roots_inside,
+    Winding {
+        roots: counted.round() as i64,
         evaluations,
-        confirmed: reliable && right_edge_holds && roots_counted == wheel_roots_inside,
+        reliable: reliable && (counted - counted.round()).abs() < 0.05,
+        right_edge_holds,
     }
 }
 
