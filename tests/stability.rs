@@ -198,7 +198,8 @@ fn the_harmonic_map_reduces_to_the_lti_result_at_zero_amplitude() {
     let p = Process::new(&sc, Mode::Vibratory, None).unwrap();
     let grid = p.receptance_grid();
     let roots = stability::analyse(&sc, &Options::default()).unwrap().roots;
-    let h = harmonic::analyse_with(&p, &grid, &roots[..5], Resolution::for_process(&p)).unwrap();
+    let h =
+        harmonic::analyse_with(&p, &grid, &roots[..5], Resolution::for_process(&p), false).unwrap();
     let l = lti(&p, &grid);
     assert!(
         (h.max_spectral_radius.value - l.value).abs() < 1e-7,
@@ -240,7 +241,7 @@ fn the_harmonic_map_is_converged_in_harmonics_and_orbit_samples() {
         let roots = stability::analyse(&sc.with_mode(Mode::Conventional), &Options::default())
             .unwrap()
             .roots;
-        let base = harmonic::analyse_with(&p, &grid, &roots[..5], r).unwrap();
+        let base = harmonic::analyse_with(&p, &grid, &roots[..5], r, false).unwrap();
         let finer = harmonic::analyse_with(
             &p,
             &grid,
@@ -249,6 +250,7 @@ fn the_harmonic_map_is_converged_in_harmonics_and_orbit_samples() {
                 harmonics: r.harmonics + 4,
                 orbit_samples: 2 * r.orbit_samples,
             },
+            false,
         )
         .unwrap();
         let speed = base.summary().speed_ratio;
@@ -535,8 +537,9 @@ fn the_floquet_count_confirms_the_rightmost_root_and_finds_those_left_out() {
     let sc = scene("paper-vibratory.toml");
     let a = stability::analyse(&sc, &Options::default()).unwrap();
     let h = a.harmonic.as_ref().unwrap();
-    assert!(h.root_check.confirmed, "{:?}", h.root_check);
-    assert_eq!(h.root_check.roots_counted, 0);
+    let check = h.root_check.unwrap();
+    assert!(check.confirmed, "{check:?}");
+    assert_eq!(check.roots_counted, 0);
     let p = Process::new(&sc, Mode::Vibratory, None).unwrap();
     let f = harmonic::Floquet::new(&p, Resolution::for_process(&p)).unwrap();
     let mut left = a.rightmost_root;

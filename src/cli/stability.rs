@@ -321,11 +321,13 @@ fn print_text(path: &Path, r: &Stability) -> Result<()> {
         "no root missed: {}",
         vibrogrind::report::check_text(&r.root_check)
     )?;
-    if let Some(h) = &r.harmonic {
+    if let Some(c) = r.harmonic.as_ref().and_then(|h| h.root_check.as_ref()) {
         say!(
             "no Floquet root missed: {}",
-            vibrogrind::report::floquet_check_text(&h.root_check)
+            vibrogrind::report::floquet_check_text(c)
         )?;
+    }
+    if let Some(h) = &r.harmonic {
         say!(
             "vibratory: harmonic pass map with ±{} harmonics of {:.2} Hz; contact {:.1} % of the period; |v_w − v0|/v0 up to {:.3}",
             h.harmonics,

@@ -241,12 +241,14 @@ pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun])
         "| no root missed (argument principle) | {} |",
         check_text(&r.root_check)
     );
-    if let Some(h) = &r.harmonic {
+    if let Some(c) = r.harmonic.as_ref().and_then(|h| h.root_check.as_ref()) {
         put!(
             s,
             "| no Floquet root missed (argument principle) | {} |",
-            floquet_check_text(&h.root_check)
+            floquet_check_text(c)
         );
+    }
+    if let Some(h) = &r.harmonic {
         put!(
             s,
             "| exciter off, same machine: root ×/pass, max\\|P\\| | {:.5}, {:.5} |",

@@ -13,7 +13,7 @@ use std::str::FromStr;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{Loop, Process, Receptances, StabilityError};
+use super::{Detail, Loop, Process, Receptances, StabilityError};
 use crate::analysis::contour::{Segment, level_line};
 use crate::scene::{Mode, Scene};
 use crate::sim::Progress;
@@ -333,7 +333,7 @@ pub fn chart(
             let point = || -> Result<ChartPoint, StabilityError> {
                 let process = Process::new(&at(ix, iy)?, scene.mode, None)?;
                 let grid = grids[seen[&key(ix, iy)]].as_ref().map_err(Clone::clone)?;
-                let (root, _) = Loop::new(&process, grid)?.rightmost(true)?;
+                let (root, _) = Loop::new(&process, grid)?.rightmost(Detail::Map)?;
                 Ok(ChartPoint {
                     x: x.values[ix],
                     y: y.values[iy],

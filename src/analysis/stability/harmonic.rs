@@ -68,8 +68,10 @@ pub struct HarmonicSummary {
     /// the exciter's own effect is measured against.
     pub exciter_off_gain_per_pass: f64,
     pub exciter_off_max_pass_transfer: f64,
-    /// That no Floquet root lies right of the reported one ([`Floquet::check_roots`]).
-    pub root_check: RootCheck,
+    /// That no Floquet root lies right of the reported one ([`Floquet::check_roots`];
+    /// the single analysis makes it, a chart's points do not).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub root_check: Option<RootCheck>,
 }
 
 /// The result of the harmonic map.
@@ -90,8 +92,8 @@ pub struct Harmonic {
     /// exciter off: its rightmost root's multiplier and the largest |P(iω)|.
     pub exciter_off_gain_per_pass: f64,
     pub exciter_off_max_pass_transfer: f64,
-    /// That no Floquet root lies right of the reported one.
-    pub root_check: RootCheck,
+    /// That no Floquet root lies right of the reported one, where it was counted.
+    pub root_check: Option<RootCheck>,
 }
 
 impl Harmonic {
@@ -588,6 +590,7 @@ pub fn analyse_with(
     lti_grid: &[Receptances],
     lti_roots: &[Root],
     resolution: Resolution,
+    count_roots: bool,
 ) -> Result<Harmonic, StabilityError> {
     let floquet = Floquet::new(process, resolution)?;
     let (radius, radius_hz) = floquet.max_spectral_radius()?;
@@ -597,7 +600,7 @@ pub fn analyse_with(
         .chain([radius_hz])
         .collect();
     let rightmost_root = floquet.rightmost_root(&seeds)?;
-    let root_check = floquet.check_roots(&rightmost_root, radius);
+    let root_check = count_roots.then(|| floquet.check_roots(&rightmost_root, radius));
     let orbit = floquet.orbit;
     // The waviness a pass over a flat surface leaves at ω_e: ζ̃ = −ã.
     let forced = 2.0 * coefficient(&orbit.depth_m, 1).norm();

@@ -450,12 +450,10 @@ impl<'a> Loop<'a> {
 
     /// The rightmost root of the process in its mode: the LTI root, or for the
     /// vibratory process with its exciter on the Floquet root continued from the
-    /// fastest LTI roots. With `details` the harmonic map is analysed whole (its
-    /// spectral radius over the band, whose peak also seeds the search: ten times the
-    /// cost of the root alone).
+    /// fastest LTI roots, with as much of the harmonic map as `detail` asks for.
     pub(super) fn rightmost(
         &self,
-        details: bool,
+        detail: Detail,
     ) -> Result<(Root, Option<harmonic::Harmonic>), StabilityError> {
         let p = self.process;
         if !(p.mode == Mode::Vibratory && p.exciter_n != 0.0) {
@@ -463,8 +461,9 @@ impl<'a> Loop<'a> {
         }
         let seeds = &self.roots[..self.roots.len().min(FLOQUET_SEEDS)];
         let resolution = harmonic::Resolution::for_process(p);
-        if details {
-            let h = harmonic::analyse_with(p, self.grid, seeds, resolution)?;
+        if detail != Detail::Root {
+            let count = detail == Detail::Counted;
+            let h = harmonic::analyse_with(p, self.grid, seeds, resolution, count)?;
             Ok((h.rightmost_root, Some(h)))
         } else {
             let seeds: Vec<f64> = seeds.iter().map(|r| r.frequency_hz).collect();
@@ -472,6 +471,19 @@ impl<'a> Loop<'a> {
             Ok((root, None))
         }
     }
+}
+
+/// How much of the harmonic map a vibratory analysis works out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Detail {
+    /// The Floquet root alone.
+    Root,
+    /// The map whole: its spectral radius over the band, whose peak also seeds the
+    /// search (ten times the cost of the root alone).
+    Map,
+    /// And the argument count that no Floquet root was missed (ten times more again:
+    /// for the single analysis, not for each point of a chart).
+    Counted,
 }
 
 /// The fastest LTI roots the Floquet search of the vibratory process starts from.
@@ -482,7 +494,7 @@ pub fn analyse(scene: &Scene, opts: &Options) -> Result<Stability, StabilityErro
     let process = Process::new(scene, scene.mode, opts.depth_m)?;
     let grid = process.receptance_grid();
     let lp = Loop::new(&process, &grid)?;
-    let (root, harmonic) = lp.rightmost(true)?;
+    let (root, harmonic) = lp.rightmost(Detail::Counted)?;
     let (process, grid) = (&process, &grid);
     let max_pass_transfer = lti(process, grid);
     let limit = limit(process, grid);
@@ -553,7 +565,7 @@ pub struct RootFigures {
 /// The rightmost root of `scene` in `mode` at the operating depth `depth_m`.
 pub fn at_depth(scene: &Scene, mode: Mode, depth_m: f64) -> Result<RootFigures, StabilityError> {
     let process = Process::new(scene, mode, Some(depth_m))?;
-    let (root, _) = Loop::new(&process, &[])?.rightmost(false)?;
+    let (root, _) = Loop::new(&process, &[])?.rightmost(Detail::Root)?;
     let tau_p = process.workpiece_delay_s;
     Ok(RootFigures {
         depth_um: depth_m * 1e6,
