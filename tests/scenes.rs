@@ -77,6 +77,7 @@ bad_scene! {
     an_undamped_structure_mode_is_rejected => "structure-mode-undamped.toml",
     a_structure_mode_must_move_the_contact => "structure-mode-without-shape.toml",
     a_structure_mode_is_on_the_wheel_or_the_workpiece => "structure-mode-on-the-wrong-side.toml",
+    an_unknown_view_is_rejected => "unknown-view.toml",
     an_overrun_of_a_micrometre_is_rejected => "overrun-of-a-micrometre.toml",
     a_preset_and_a_step_in_one_file_are_rejected => "preset-and-step-in-one-file.toml",
     a_huge_wheel_diameter_is_rejected => "huge-wheel-diameter.toml",
@@ -454,4 +455,19 @@ fn the_lessons_command_lists_every_lesson_and_what_if() {
         err.contains("no-such-folder") && err.trim().lines().count() == 1,
         "{err}"
     );
+}
+
+/// A lesson opens where its captions point first: the scene's `view` is what a run's
+/// recording shows first (unless `run --view` says otherwise).
+#[test]
+fn a_lesson_opens_on_its_view() {
+    use vibrogrind::scene::View;
+    let sc = common::scene("lesson-chatter-spectrum.toml");
+    assert_eq!(sc.view, View::Spectrum);
+    assert_eq!(
+        vibrogrind::viz::Shown::new(&sc, &[sc.mode]).first,
+        View::Spectrum
+    );
+    assert_eq!(common::scene("lesson-grain-path.toml").view, View::Grit);
+    assert_eq!(common::scene("paper-compare.toml").view, View::Machine);
 }

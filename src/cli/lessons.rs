@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
+use vibrogrind::scene::View;
 use vibrogrind::scene::catalogue::{self, Kind};
 
 #[derive(clap::Args)]
@@ -41,7 +42,15 @@ impl LessonsArgs {
                 purpose = first.to_uppercase() + &purpose[1..];
             }
             say!("  {purpose}")?;
-            say!("      vibrogrind run {}", e.file.display())?;
+            if e.view == View::default() {
+                say!("      vibrogrind run {}", e.file.display())?;
+            } else {
+                say!(
+                    "      vibrogrind run {}   (opens on its {} view)",
+                    e.file.display(),
+                    e.view.name()
+                )?;
+            }
         }
         Ok(())
     }

@@ -231,7 +231,7 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
 #[error("{0}")]
 struct Interrupted(String);
 
-/// The web options of the command line, warning when others can watch.
+/// The web options of the command line, warning when others can reach the stream.
 #[cfg(feature = "web")]
 fn web_options(args: &WebArgs) -> vibrogrind::viz::web::WebOptions {
     let opts = vibrogrind::viz::web::WebOptions {
@@ -240,7 +240,7 @@ fn web_options(args: &WebArgs) -> vibrogrind::viz::web::WebOptions {
     };
     if !opts.is_loopback() {
         eprintln!(
-            "vibrogrind: warning: serving on {}: anyone who can reach this machine on that network can watch",
+            "vibrogrind: warning: serving on {}: anyone who can reach this machine on that network can watch, and can also write into the stream (a recording sent to its port shows in browsers that open later, in place of this one)",
             opts.bind
         );
     }

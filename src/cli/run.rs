@@ -32,9 +32,9 @@ pub(super) struct RunArgs {
     /// The tab the main area opens on: the machine in 3D, the contact close-up, the
     /// ground surface from above, one grit's path and chip, or the spectra of the
     /// relative motion (each pass's, with the wheel's, the exciter's and the predicted
-    /// chatter frequency marked).
-    #[arg(long, value_enum, default_value = "machine")]
-    view: ViewArg,
+    /// chatter frequency marked). Default: the scene's `view`, else the machine.
+    #[arg(long, value_enum)]
+    view: Option<ViewArg>,
     /// Spawn a viewer, or use one already listening (the default).
     #[arg(long, conflicts_with_all = ["connect", "save", "stdout", "headless"])]
     spawn: bool,
@@ -102,7 +102,7 @@ mod live {
 
     use anyhow::{Context, Result};
 
-    use vibrogrind::scene::{self, Mode};
+    use vibrogrind::scene::{self, Mode, View};
     use vibrogrind::session;
     use vibrogrind::session::{Exaggeration, Pace, StreamOptions};
     use vibrogrind::sim::audio::ForceTrace;
@@ -123,11 +123,12 @@ mod live {
         };
         let target = target(args)?;
         let first = match args.view {
-            ViewArg::Machine => viz::FirstView::Machine,
-            ViewArg::Contact => viz::FirstView::Contact,
-            ViewArg::Surface => viz::FirstView::Surface,
-            ViewArg::Grit => viz::FirstView::Grit,
-            ViewArg::Spectrum => viz::FirstView::Spectrum,
+            None => scene.view,
+            Some(ViewArg::Machine) => View::Machine,
+            Some(ViewArg::Contact) => View::Contact,
+            Some(ViewArg::Surface) => View::Surface,
+            Some(ViewArg::Grit) => View::Grit,
+            Some(ViewArg::Spectrum) => View::Spectrum,
         };
         let recording = viz::open(
             &target,

@@ -9,6 +9,8 @@ pub struct Entry {
     pub file: PathBuf,
     /// What the scene is for, in one sentence.
     pub purpose: String,
+    /// The tab the viewer opens on (the scene's `view`).
+    pub view: super::View,
 }
 
 /// Which kind of scene a file is, by its name.
@@ -81,6 +83,8 @@ pub fn catalogue(dir: &Path) -> std::io::Result<Vec<(Kind, Entry)>> {
             kind,
             Entry {
                 purpose: purpose(&text),
+                // A scene that does not load opens where `run` says why.
+                view: super::Scene::load(&path).map_or_else(|_| super::View::default(), |s| s.view),
                 file: path,
             },
         ));

@@ -6,7 +6,8 @@
 //! values and our additions live. The only optional keys are those that choose
 //! between alternatives or add to a run: `process.overrun_mm` (with a reciprocating
 //! table), one of `exciter.force_amplitude_n` and `exciter.displacement_amplitude_um`,
-//! `solver.preset`, the `[[structure_modes]]` of a machine given by its modes, and the
+//! `solver.preset`, `view` (the tab a lesson opens on), the `[[structure_modes]]` of a
+//! machine given by its modes, and the
 //! `[[events]]` and `[[captions]]`. Errors name the file,
 //! the line and the key.
 
@@ -253,6 +254,51 @@ impl SurfaceIndex {
     }
 }
 
+/// The tab the viewer's main area opens on for a scene (`view`; `run --view`
+/// overrides it): a lesson opens where its captions point.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum View {
+    /// The two machines in 3D.
+    #[default]
+    Machine,
+    /// The contact close-up of each machine.
+    Contact,
+    /// The ground surface of each workpiece, from above.
+    Surface,
+    /// One grit's path and chip in each run (Fig. 5).
+    Grit,
+    /// The spectra of the relative motion, each pass's and the last moments', with
+    /// the lines a reader looks for marked.
+    Spectrum,
+}
+
+impl View {
+    /// The main area's tabs in order (the spectra's tabs, one per signal, last).
+    pub const ALL: [View; 5] = [
+        View::Machine,
+        View::Contact,
+        View::Surface,
+        View::Grit,
+        View::Spectrum,
+    ];
+
+    /// As scene files and `run --view` write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Machine => "machine",
+            View::Contact => "contact",
+            View::Surface => "surface",
+            View::Grit => "grit",
+            View::Spectrum => "spectrum",
+        }
+    }
+
+    fn is_default(&self) -> bool {
+        *self == View::default()
+    }
+}
+
 /// How a run begins (docs/model.md §4, "The start").
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -411,6 +457,9 @@ pub struct Scene {
     pub mode: Mode,
     /// `vibrogrind run` shows both modes side by side unless told otherwise.
     pub compare: bool,
+    /// The tab the viewer opens on (optional; `machine`).
+    #[serde(default, skip_serializing_if = "View::is_default")]
+    pub view: View,
     pub t_end_s: f64,
     pub table: Table,
     pub oscillating_table: OscillatingTable,

@@ -24,7 +24,7 @@ use super::pose::{
 use super::style::{color, lane_x};
 use super::{APP_ID, Shown};
 use crate::parts::nominal;
-use crate::scene::{CONTROLS, ControlState, Mode, Scene};
+use crate::scene::{CONTROLS, ControlState, Mode, Scene, View};
 use crate::session::{Exaggeration, shown_factor};
 use crate::sim::RunMetrics;
 
@@ -122,34 +122,6 @@ pub fn send_blueprint(rec: &RecordingStream, shown: &Shown) -> Result<(), Record
     );
     rec.send_blueprint(msgs, activation);
     Ok(())
-}
-
-/// The tab the main area opens on; the tabs follow in [`FirstView::ALL`]'s order.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum FirstView {
-    /// The two machines in 3D.
-    #[default]
-    Machine,
-    /// The contact close-up of each machine.
-    Contact,
-    /// The ground surface of each workpiece, from above.
-    Surface,
-    /// One grit's path and chip in each run (Fig. 5).
-    Grit,
-    /// The spectra of the relative motion, each pass's and the last moments', with
-    /// the lines a reader looks for marked.
-    Spectrum,
-}
-
-impl FirstView {
-    /// The main area's tabs in order (the spectra's tabs, one per signal, last).
-    pub const ALL: [FirstView; 5] = [
-        FirstView::Machine,
-        FirstView::Contact,
-        FirstView::Surface,
-        FirstView::Grit,
-        FirstView::Spectrum,
-    ];
 }
 
 /// The spectra of one signal: a key above, a chart per mode (columns) and window
@@ -300,7 +272,7 @@ fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
     (blueprint, properties)
 }
 
-/// The main area's tabs in their one order, [`FirstView::ALL`]'s, turned so that the
+/// The main area's tabs in their one order, [`View::ALL`]'s, turned so that the
 /// first view shown leads (an active tab can name only a view).
 fn main_tabs(shown: &Shown, properties: &mut Vec<Property>) -> Vec<ContainerLike> {
     let modes = shown.modes.as_slice();
@@ -315,7 +287,7 @@ fn main_tabs(shown: &Shown, properties: &mut Vec<Property>) -> Vec<ContainerLike
             .iter()
             .map(|(signal, legend)| spectra_tab(signal, legend, modes, properties)),
     );
-    let first = FirstView::ALL
+    let first = View::ALL
         .iter()
         .position(|v| *v == shown.first)
         .unwrap_or(0);

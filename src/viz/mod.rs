@@ -24,7 +24,6 @@ mod style;
 pub mod web;
 
 pub use fit::save_fit;
-pub use layout::FirstView;
 pub use logger::log_session;
 pub use machine::parts_bytes;
 pub use map::save_map;
@@ -121,7 +120,7 @@ pub enum Target {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Shown {
     pub modes: Vec<Mode>,
-    pub first: FirstView,
+    pub first: crate::scene::View,
     pub exaggeration: crate::session::Exaggeration,
     /// The scene has captions: a "lesson" view shows them.
     pub lesson: bool,
@@ -130,11 +129,11 @@ pub struct Shown {
 }
 
 impl Shown {
-    /// The runs of `scene` in `modes`, with the default tab and factors.
+    /// The runs of `scene` in `modes`, on the scene's tab, with the default factors.
     pub fn new(scene: &crate::scene::Scene, modes: &[Mode]) -> Self {
         Self {
             modes: modes.to_vec(),
-            first: FirstView::default(),
+            first: scene.view,
             exaggeration: crate::session::Exaggeration::default(),
             lesson: !scene.captions.is_empty(),
             grit: grit::GritScale::new(&crate::session::ChipScale::new(scene, modes)),
