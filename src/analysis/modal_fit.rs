@@ -82,25 +82,6 @@ pub struct Fit {
     pub fitted_m_per_n: Vec<C64>,
 }
 
-impl Fit {
-    /// The receptance of the fitted modes at `f_hz` (m/N), from the modes as they
-    /// are printed (real modes).
-    pub fn modal_receptance(&self, f_hz: f64) -> C64 {
-        self.modes
-            .iter()
-            .map(|m| {
-                let r = f_hz / m.frequency_hz;
-                let sign = if m.residue_phase_deg.abs() > 90.0 {
-                    -1.0
-                } else {
-                    1.0
-                };
-                sign / (m.stiffness_n_per_m * C64::new(1.0 - r * r, 2.0 * m.damping_ratio * r))
-            })
-            .sum()
-    }
-}
-
 /// Fits `modes` modes to `data`.
 pub fn fit(data: &FrfData, modes: usize) -> Result<Fit, FitError> {
     if modes == 0 || modes > MAX_MODES {

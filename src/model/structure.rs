@@ -92,6 +92,36 @@ pub struct Structure {
     pub table_relative: Vec8,
 }
 
+/// Adds a spring (or damper) of `stiffness` along `a` to `mat`: `a·aᵀ·stiffness`.
+fn spring(mat: &mut Mat8, a: &Vec8, stiffness: f64) {
+    *mat += a * a.transpose() * stiffness;
+}
+
+/// The masses, springs and dampers along the feed that every machine has: the table
+/// drive (m1 on k1, c1 and the guideway friction) and the oscillating table on its
+/// feed support (m2 on k2, c2 blocked, or k2*, c2* released in vibratory mode).
+fn feed_drive(scene: &Scene, mode: Mode) -> (Vec8, Mat8, Mat8) {
+    use dof::*;
+    let (t, o) = (&scene.table, &scene.oscillating_table);
+    let (k2, c2) = match mode {
+        Mode::Conventional => (o.k2_blocked_n_per_m, o.c2_blocked_ns_per_m),
+        Mode::Vibratory => (o.k2_unblocked_n_per_m, o.c2_unblocked_ns_per_m),
+    };
+    let mut m = Vec8::zeros();
+    m[U1] = t.m1_kg;
+    m[U2] = o.m2_kg;
+    let (mut k, mut c) = (Mat8::zeros(), Mat8::zeros());
+    spring(&mut k, &unit(&[(U1, 1.0)]), t.k1_n_per_m);
+    spring(
+        &mut c,
+        &unit(&[(U1, 1.0)]),
+        t.c1_ns_per_m + t.friction_ns_per_m,
+    );
+    spring(&mut k, &unit(&[(U2, 1.0), (U1, -1.0)]), k2);
+    spring(&mut c, &unit(&[(U2, 1.0), (U1, -1.0)]), c2);
+    (m, k, c)
+}
+
 pub(super) fn unit(entries: &[(usize, f64)]) -> Vec8 {
     let mut v = Vec8::zeros();
     for &(i, a) in entries {
@@ -109,43 +139,19 @@ impl Structure {
         if !scene.structure_modes.is_empty() {
             return Self::from_modes(scene, mode);
         }
-        let (t, o, s, w) = (
-            &scene.table,
-            &scene.oscillating_table,
-            &scene.spindle,
-            &scene.wheel,
-        );
-        let (k2, c2) = match mode {
-            Mode::Conventional => (o.k2_blocked_n_per_m, o.c2_blocked_ns_per_m),
-            Mode::Vibratory => (o.k2_unblocked_n_per_m, o.c2_unblocked_ns_per_m),
-        };
+        let (o, s, w) = (&scene.oscillating_table, &scene.spindle, &scene.wheel);
         let (l1, l2, l3, l4) = (o.l1_m, o.l2_m, s.l3_m, s.l4_m);
 
-        let mut m = Vec8::zeros();
-        m[U1] = t.m1_kg;
-        m[U2] = o.m2_kg;
+        // V = ½k1·u1² + ½k2·(u2−u1)² + ½k6·z2² + ½k6·l1²·α2y²
+        //   + ½k4·(x4 + l3·α4z)² + ½k5·(x4 − l3·α4z)²  (and the same in z).
+        // D has the same form with the dampers, plus ½c_d·u̇1² from the guideways.
+        let (mut m, mut k, mut c) = feed_drive(scene, mode);
         m[Z2] = o.m2_kg;
         m[A2Y] = o.b2y_kg_m2;
         m[X4] = s.mz_kg;
         m[Z4] = s.mz_kg;
         m[A4Z] = s.bz_kg_m2;
         m[A4X] = s.bz_kg_m2;
-
-        // V = ½k1·u1² + ½k2·(u2−u1)² + ½k6·z2² + ½k6·l1²·α2y²
-        //   + ½k4·(x4 + l3·α4z)² + ½k5·(x4 − l3·α4z)²  (and the same in z).
-        // D has the same form with the dampers, plus ½c_d·u̇1² from the guideways.
-        let mut k = Mat8::zeros();
-        let mut c = Mat8::zeros();
-        let spring =
-            |mat: &mut Mat8, a: &Vec8, stiffness: f64| *mat += a * a.transpose() * stiffness;
-        spring(&mut k, &unit(&[(U1, 1.0)]), t.k1_n_per_m);
-        spring(
-            &mut c,
-            &unit(&[(U1, 1.0)]),
-            t.c1_ns_per_m + t.friction_ns_per_m,
-        );
-        spring(&mut k, &unit(&[(U2, 1.0), (U1, -1.0)]), k2);
-        spring(&mut c, &unit(&[(U2, 1.0), (U1, -1.0)]), c2);
         spring(&mut k, &unit(&[(Z2, 1.0)]), o.k6_n_per_m);
         spring(&mut c, &unit(&[(Z2, 1.0)]), o.c6_ns_per_m);
         spring(&mut k, &unit(&[(A2Y, l1)]), o.k6_n_per_m);
@@ -231,26 +237,7 @@ impl Structure {
     /// the gyroscopic effect of the running wheel already, so G = 0.
     fn from_modes(scene: &Scene, mode: Mode) -> Self {
         use dof::*;
-        let (t, o) = (&scene.table, &scene.oscillating_table);
-        let (k2, c2) = match mode {
-            Mode::Conventional => (o.k2_blocked_n_per_m, o.c2_blocked_ns_per_m),
-            Mode::Vibratory => (o.k2_unblocked_n_per_m, o.c2_unblocked_ns_per_m),
-        };
-        let mut m = Vec8::zeros();
-        let mut k = Mat8::zeros();
-        let mut c = Mat8::zeros();
-        let spring =
-            |mat: &mut Mat8, a: &Vec8, stiffness: f64| *mat += a * a.transpose() * stiffness;
-        m[U1] = t.m1_kg;
-        m[U2] = o.m2_kg;
-        spring(&mut k, &unit(&[(U1, 1.0)]), t.k1_n_per_m);
-        spring(
-            &mut c,
-            &unit(&[(U1, 1.0)]),
-            t.c1_ns_per_m + t.friction_ns_per_m,
-        );
-        spring(&mut k, &unit(&[(U2, 1.0), (U1, -1.0)]), k2);
-        spring(&mut c, &unit(&[(U2, 1.0), (U1, -1.0)]), c2);
+        let (mut m, mut k, mut c) = feed_drive(scene, mode);
         let mut slots = [Slot::Lumped; NQ];
         let mut view = Mat8::zeros();
         view[(U1, U1)] = 1.0;
