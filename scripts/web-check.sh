@@ -3,8 +3,10 @@
 # a short compare scene, opens the page in headless Chromium (Debian's, driven by
 # Playwright's Python package), waits until the viewer shows the recording, saves
 # screenshots/web-viewer.png and checks that the page shows the two machines and
-# their plots (their colours), not the welcome screen.
-# Installs chromium (apt) and playwright + pillow (into .venv) where missing.
+# their plots (their colours), not the welcome screen. Before the browser opens, a
+# stranger logs a recording of their own into the stream with the Rerun Python SDK
+# (`rr.connect_grpc`): the stream is read-only, so the browser still shows the run.
+# Installs chromium (apt), and playwright, pillow and rerun-sdk (into .venv) where missing.
 # Usage: scripts/web-check.sh   (honours CARGO_TARGET_DIR)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,8 +16,8 @@ if [ ! -x /usr/bin/chromium ]; then
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
 fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -c 'import playwright, PIL' 2>/dev/null ||
-  .venv/bin/pip install --quiet playwright pillow
+.venv/bin/python -c 'import playwright, PIL, rerun' 2>/dev/null ||
+  .venv/bin/pip install --quiet playwright pillow rerun-sdk==0.36.3
 
 cargo build --release --quiet
 bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/vibrogrind")
@@ -45,6 +47,24 @@ for _ in $(seq 1 300); do
   sleep 0.2
 done
 [ -n "$url" ] || { cat "$work/log"; echo "web-check: no URL printed"; exit 1; }
+stream="rerun+http://127.0.0.1:$((port + 1))/proxy"
+echo "web-check: a stranger logs into $stream"
+RUST_LOG=error .venv/bin/python - "$stream" >"$work/intruder" 2>&1 <<'PY' || true
+import sys
+import time
+
+import rerun as rr
+
+rr.init("intruder", recording_id="intruder")
+rr.connect_grpc(sys.argv[1])
+for i in range(20):
+    rr.log(f"intruder/{i}", rr.TextDocument("not the lesson"))
+time.sleep(1)
+rr.disconnect()
+PY
+grep -q "read-only" "$work/intruder" ||
+  { cat "$work/intruder"; echo "web-check: the stream did not refuse the stranger's recording"; exit 1; }
+echo "web-check: refused ($(grep -o 'this vibrogrind stream is read-only[^(]*' "$work/intruder" | head -1))"
 echo "web-check: opening $url"
 mkdir -p screenshots
 .venv/bin/python scripts/web_check.py "$url" screenshots/web-viewer.png

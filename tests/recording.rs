@@ -1,5 +1,6 @@
 //! Recordings read back with rerun's own decoder: the entities are there, the series
-//! hold every sample with the simulation's own values, compare mode holds both
+//! hold the simulation's own values at the plotting rate, a compare recording stays
+//! under 10 MB per simulated second, compare mode holds both
 //! machines, an interrupted run still decodes, and the pinned CLI verifies the files.
 #![cfg(feature = "viewer")]
 // Tests may unwrap: a failure is the test failing.
@@ -93,7 +94,7 @@ fn series(store: &ChunkStore, entity: &str) -> Vec<(f64, f64)> {
 }
 
 #[test]
-fn a_headless_recording_holds_the_machine_and_every_sample_of_each_series() {
+fn a_headless_recording_holds_the_machine_and_each_series_at_the_plotting_rate() {
     let sc = scene("paper-conventional.toml", 0.2);
     let file = temp("conventional.rrd");
     let streamed = record(
@@ -103,8 +104,19 @@ fn a_headless_recording_holds_the_machine_and_every_sample_of_each_series() {
     );
     assert!(streamed.interrupted_at_s.is_none());
 
-    let mut expected = Vec::new();
-    sim::run(&sc, Mode::Conventional, 1, |s| expected.push(*s)).unwrap();
+    // Every sample at least the plotting interval after the last plotted one.
+    let mut expected: Vec<sim::Sample> = Vec::new();
+    sim::run(&sc, Mode::Conventional, 1, |s| {
+        if expected
+            .last()
+            .is_none_or(|last| s.t_s - last.t_s >= viz::PLOT_INTERVAL_S * (1.0 - 1e-6))
+        {
+            expected.push(*s);
+        }
+    })
+    .unwrap();
+    // At the paper's step of 1e-4 s about every other step is plotted.
+    assert!((990..=1010).contains(&expected.len()), "{}", expected.len());
 
     let store = load(&file);
     let names = entities(&store);
@@ -140,6 +152,27 @@ fn a_headless_recording_holds_the_machine_and_every_sample_of_each_series() {
     let depth = series(&store, "plots/depth/conventional");
     assert_eq!(depth.len(), expected.len());
     assert!((depth[500].1 - expected[500].depth_m * 1e6).abs() < 1e-12);
+}
+
+/// The longest compare lesson (3 s of both modes and their plots, spectra, relief and
+/// grit views) takes at most 10 MB per simulated second, so that a page of lessons
+/// stays small enough to send to a class.
+#[test]
+fn a_compare_recording_takes_at_most_10_mb_per_simulated_second() {
+    let sc = common::scene("lesson-passes-in-phase.toml");
+    assert!(sc.compare && sc.t_end_s >= 3.0);
+    let file = temp("passes-in-phase.rrd");
+    let modes = vec![Mode::Conventional, Mode::Vibratory];
+    record(&sc, &options(modes, Arc::default(), Pace::Max), &file);
+    let bytes = std::fs::metadata(&file).unwrap().len() as f64;
+    let per_s = bytes / sc.t_end_s;
+    assert!(
+        per_s <= 10e6,
+        "{:.1} MB per simulated second ({:.1} MB for {} s)",
+        per_s / 1e6,
+        bytes / 1e6,
+        sc.t_end_s
+    );
 }
 
 /// The rows of `component` logged at `entity`, each with its time in ns, in the order

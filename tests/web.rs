@@ -431,3 +431,71 @@ fn view_refuses_what_is_not_a_whole_recording_in_one_line() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// A raw gRPC-web call with one empty message, as a browser would send it: the
+/// whole answer, lower case.
+fn grpc_web_call(port: u16, method: &str) -> String {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    write!(
+        s,
+        "POST /rerun.sdk_comms.v1alpha1.MessageProxyService/{method} HTTP/1.1\r\n\
+         Host: 127.0.0.1:{port}\r\nContent-Type: application/grpc-web+proto\r\n\
+         X-Grpc-Web: 1\r\nContent-Length: 5\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    s.write_all(&[0; 5]).unwrap();
+    let mut all = Vec::new();
+    let _ = s.read_to_end(&mut all);
+    String::from_utf8_lossy(&all).to_lowercase()
+}
+
+/// Anyone who reaches the stream's port can read it, no one can add to it: a
+/// recording logged there with the Rerun SDK (as `rr.connect_grpc` would) is
+/// refused, and a browser that opens afterwards gets the lesson alone.
+#[test]
+fn the_stream_refuses_writes_from_anyone_else() {
+    let dir = temp("read-only");
+    let file = saved_recording(&dir, "lesson.rrd");
+    let port = free_ports();
+    let mut served = Served::start(
+        &[
+            "view",
+            file.to_str().unwrap(),
+            "--web",
+            "--port",
+            &port.to_string(),
+        ],
+        &dir,
+        None,
+    );
+    served.wait_for("served at");
+    let before = stream_messages(port + 1);
+    assert!(before >= file_messages(&file));
+
+    // The Rerun SDK's own client, as a stranger on the network would use it.
+    let intruder = rerun::RecordingStreamBuilder::new("intruder")
+        .recording_id("intruder")
+        .connect_grpc_opts(format!("rerun+http://127.0.0.1:{}/proxy", port + 1))
+        .unwrap();
+    for i in 0..20 {
+        intruder
+            .log(
+                format!("intruder/{i}"),
+                &rerun::TextDocument::new("not the lesson"),
+            )
+            .unwrap();
+    }
+    let _ = intruder.flush_blocking();
+    drop(intruder);
+    // Both write calls are refused by name.
+    for method in ["WriteMessages", "WriteTable"] {
+        let answer = grpc_web_call(port + 1, method);
+        assert!(answer.contains("grpc-status: 7"), "{method}: {answer}");
+        assert!(answer.contains("read-only"), "{method}: {answer}");
+    }
+    let after = stream_messages(port + 1);
+    assert_eq!(after, before, "the stream took messages from someone else");
+    let (status, err) = served.interrupt();
+    assert!(status.success(), "{err}");
+}

@@ -27,6 +27,7 @@ mod kinematics;
 mod lessons;
 #[cfg(feature = "viewer")]
 mod panel;
+mod publish;
 mod reproduce;
 mod run;
 mod stability;
@@ -140,6 +141,9 @@ enum Command {
     Fit(fit::FitArgs),
     /// Open a saved recording (.rrd) in the native viewer, or serve it to browsers.
     View(view::ViewArgs),
+    /// Write a folder of lessons for any static web host: an index of the recordings
+    /// with their titles and first captions, the pinned web viewer and the recordings.
+    Publish(publish::PublishArgs),
     /// Parameter studies: run a sweep plan (or a shard of it) into Parquet, merge the
     /// shards, map a result, or make a Slurm array job of it.
     Sweep(sweep::SweepArgs),
@@ -200,6 +204,7 @@ pub fn main() -> Result<ExitCode> {
         Command::Kinematics(args) => args.run(),
         Command::Reproduce(args) => args.run(),
         Command::View(args) => args.run(),
+        Command::Publish(args) => args.run(),
         Command::Sweep(args) => args.run(),
     }
     .map(|()| ExitCode::SUCCESS)
@@ -240,7 +245,7 @@ fn web_options(args: &WebArgs) -> vibrogrind::viz::web::WebOptions {
     };
     if !opts.is_loopback() {
         eprintln!(
-            "vibrogrind: warning: serving on {}: anyone who can reach this machine on that network can watch, and can also write into the stream (a recording sent to its port shows in browsers that open later, in place of this one)",
+            "vibrogrind: warning: serving on {}: anyone who can reach this machine on that network can watch (the stream is read-only: no one else can add to it)",
             opts.bind
         );
     }

@@ -13,6 +13,7 @@ macro_rules! put {
 }
 
 pub mod fit;
+pub mod page;
 pub mod stability;
 pub mod svg;
 

@@ -222,8 +222,7 @@ impl<'a> Logger<'a> {
         sample.t_s += self.offset;
         sample.pass_start_s += self.offset;
         lane.last_t_s = sample.t_s;
-        lane.series.push(&sample, stats);
-        if compare {
+        if lane.series.push(&sample, stats) && compare {
             self.difference.push(mode, &sample);
         }
         self.spectra

@@ -14,11 +14,14 @@ mod numbered;
 mod paths;
 mod plots;
 pub mod pose;
+mod published;
 pub mod relief;
 mod reproduction;
 mod saved;
 mod spectrum;
 mod stability;
+#[cfg(feature = "web")]
+mod stream;
 mod style;
 #[cfg(feature = "web")]
 pub mod web;
@@ -28,6 +31,10 @@ pub use logger::log_session;
 pub use machine::parts_bytes;
 pub use map::save_map;
 pub use numbered::{latest, next_recording};
+pub use plots::PLOT_INTERVAL_S;
+pub use published::recording_info;
+#[cfg(feature = "web")]
+pub use published::viewer_files;
 pub use reproduction::save_reproduction;
 pub use saved::{Saved, ShowError};
 pub use stability::save_stability;

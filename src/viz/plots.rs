@@ -1,4 +1,7 @@
-//! Time series at full simulation rate, buffered per run and sent in columns.
+//! Time series, buffered per run and sent in columns, at [`PLOT_INTERVAL_S`]: five
+//! thousand points per second draw the 630 Hz tilt mode with eight per period and
+//! keep a compare recording under 10 MB per simulated second (tests/recording.rs);
+//! the spectra and every figure come from the simulation's own samples.
 
 use rerun::{RecordingStream, Scalars, TimeColumn};
 
@@ -14,6 +17,9 @@ pub const BATCH: usize = 32768;
 /// A batch to a viewer goes out after this much wall time at the latest, so that the
 /// plots follow the run closely.
 pub const BATCH_WALL: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// The time between plotted points (the paper's step is half of it).
+pub const PLOT_INTERVAL_S: f64 = 2e-4;
 
 /// One plotted quantity: entity name, legend with unit, and its value in a sample.
 pub struct Quantity {
@@ -98,6 +104,8 @@ pub struct Series {
     /// The run's leaf in the series' paths: its mode's name, or [`CONTROL`].
     run: &'static str,
     times: Vec<f64>,
+    /// The time of the last plotted point, if any.
+    last_t_s: Option<f64>,
     values: Vec<Vec<f64>>,
     mean: Vec<f64>,
     dynamic: Vec<f64>,
@@ -114,6 +122,7 @@ impl Series {
         Self {
             run,
             times: Vec::with_capacity(BATCH),
+            last_t_s: None,
             values: QUANTITIES
                 .iter()
                 .map(|_| Vec::with_capacity(BATCH))
@@ -133,8 +142,18 @@ impl Series {
         self.times.len() >= BATCH || (self.watched && self.flushed.elapsed() >= BATCH_WALL)
     }
 
-    /// Buffers a sample and the stream's live figures at it.
-    pub fn push(&mut self, s: &Sample, stats: &LiveStats) {
+    /// Buffers a sample and the stream's live figures at it, if it is due: at least
+    /// [`PLOT_INTERVAL_S`] after the last point (a restart, back in time, always is).
+    /// Says whether it was plotted.
+    pub fn push(&mut self, s: &Sample, stats: &LiveStats) -> bool {
+        // The tolerance keeps every other step of 1e-4 s despite rounding in t.
+        let due = self
+            .last_t_s
+            .is_none_or(|last| s.t_s < last || s.t_s - last >= PLOT_INTERVAL_S * (1.0 - 1e-6));
+        if !due {
+            return false;
+        }
+        self.last_t_s = Some(s.t_s);
         self.times.push(s.t_s);
         for (q, v) in QUANTITIES.iter().zip(&mut self.values) {
             v.push((q.value)(s));
@@ -146,6 +165,7 @@ impl Series {
             self.beta_times.push(s.t_s);
             self.beta.push(beta);
         }
+        true
     }
 
     pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {

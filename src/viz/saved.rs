@@ -78,6 +78,11 @@ impl Saved {
         })
     }
 
+    /// The recording's messages, in the file's order.
+    pub fn messages(&self) -> &[LogMsg] {
+        &self.msgs
+    }
+
     /// Spawns a native viewer (or uses one already listening) and sends it the file.
     pub fn show_native(&self) -> Result<(), ShowError> {
         let info = rerun::spawn(&rerun::SpawnOptions::default())

@@ -1,33 +1,31 @@
 //! The web viewer served from this process, for a browser instead of the native
 //! viewer: an HTTP server for the viewer's page and wasm (shipped inside the rerun
-//! crate), and a gRPC server that keeps the recording and streams it, from its start,
-//! to every browser that connects. Both bind the address given (loopback unless told
-//! otherwise) and serve nothing else: rerun's HTTP server answers only its fixed list
-//! of viewer files and 404 for any other path.
+//! crate), and a read-only gRPC stream (`viz::stream`) that keeps the recording and
+//! streams it, from its start, to every browser that connects. Both bind the address
+//! given (loopback unless told otherwise) and serve nothing else: rerun's HTTP server
+//! answers only its fixed list of viewer files and 404 for any other path, and the
+//! stream refuses every write.
 
 use std::net::{IpAddr, Ipv4Addr, TcpListener};
 use std::sync::Arc;
 use std::time::Duration;
 
 use re_web_viewer_server::{WebViewerServer, WebViewerServerPort};
-use rerun::grpc_server::GrpcServerSink;
 use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
-use rerun::{MemoryLimit, PlaybackBehavior, ServerOptions};
 use thiserror::Error;
+
+use super::stream::ReadOnlyStream;
 
 /// The web page's default port; the stream is served on the next one.
 pub const DEFAULT_PORT: u16 = 9090;
 
-/// The recording history the gRPC server keeps for browsers that join late. The
-/// largest recording of a shipped scene (`lesson-passes-in-phase.toml`, 3 s of both
-/// modes) is 15 MB; past this limit the server forgets the oldest data (never
-/// the static bodies and styles), so that a browser joining late misses the start of
-/// a very long run, while browsers already watching miss nothing.
+/// The recording history the stream keeps for browsers that join late (a compare
+/// recording takes at most 10 MB per simulated second, a test says); past this limit
+/// it forgets the oldest data (never the layout, the static bodies and styles), so
+/// that a browser joining late misses the start of a very long run, while browsers
+/// already watching miss nothing.
 pub const HISTORY_BYTES: u64 = 1 << 30;
-
-/// How long the stream's server may take to start listening.
-const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Where the web viewer is served.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,7 +77,7 @@ pub enum WebError {
 
 /// The two servers; they stop when this is dropped.
 pub struct WebServer {
-    stream: Arc<GrpcServerSink>,
+    stream: Arc<ReadOnlyStream>,
     _page: WebViewerServer,
     url: String,
 }
@@ -94,11 +92,9 @@ impl WebServer {
     /// Starts both servers on `opts`, or says which port is taken.
     pub fn start(opts: &WebOptions) -> Result<Self, WebError> {
         let stream_port = opts.stream_port()?;
-        // rerun's gRPC server reports a taken port only in a log line from its own
-        // thread, so both ports are tried here first.
-        for port in [opts.port, stream_port] {
-            free(opts.bind, port)?;
-        }
+        // The page's port is tried first: rerun's HTTP server says only "cannot bind".
+        free(opts.bind, opts.port)?;
+        let listener = listen(opts.bind, stream_port)?;
         let bind = opts.bind.to_string();
         let page = WebViewerServer::new(&bind, WebViewerServerPort(opts.port))
             .map_err(|e| WebError::Viewer(e.to_string()))?;
@@ -109,38 +105,10 @@ impl WebServer {
         } else {
             vec![format!("http://*:{}", opts.port)]
         };
-        let stream = GrpcServerSink::new(
-            &bind,
-            stream_port,
-            ServerOptions {
-                playback_behavior: PlaybackBehavior::OldestFirst,
-                memory_limit: MemoryLimit::from_bytes(HISTORY_BYTES),
-                cors_allowed_origins,
-            },
-        )
-        .map_err(|e| WebError::Viewer(e.to_string()))?;
-        // The gRPC server binds on its own thread: the URL is printed only once it
-        // answers, so that a browser (or a test) opening it at once is not refused.
-        let probe = if opts.bind.is_unspecified() {
-            IpAddr::V4(Ipv4Addr::LOCALHOST)
-        } else {
-            opts.bind
-        };
-        let deadline = std::time::Instant::now() + STARTUP_TIMEOUT;
-        while std::net::TcpStream::connect_timeout(
-            &(probe, stream_port).into(),
-            Duration::from_millis(100),
-        )
-        .is_err()
-        {
-            if std::time::Instant::now() > deadline {
-                return Err(WebError::Viewer(format!(
-                    "the stream's server did not start on port {stream_port} within {} s",
-                    STARTUP_TIMEOUT.as_secs()
-                )));
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        // The socket listens already: a browser (or a test) opening the URL at once
+        // is queued, not refused.
+        let stream = ReadOnlyStream::start(listener, &cors_allowed_origins, HISTORY_BYTES)
+            .map_err(|e| WebError::Viewer(format!("cannot start the stream: {e}")))?;
         let host = host(opts.bind);
         let stream_url = format!("rerun+http://{host}:{stream_port}/proxy");
         let url = format!("http://{host}:{}/?url={}", opts.port, encode(&stream_url));
@@ -156,34 +124,43 @@ impl WebServer {
         &self.url
     }
 
-    /// A sink into the stream's server. The server outlives the recording stream that
-    /// owns this sink, so that browsers can still scrub a finished run.
+    /// A sink into the stream. The stream outlives the recording stream that owns
+    /// this sink, so that browsers can still scrub a finished run.
     pub fn sink(&self) -> Box<dyn LogSink> {
         Box::new(Shared(Arc::clone(&self.stream)))
     }
 }
 
-/// The gRPC server behind an `Arc`, as a sink.
-struct Shared(Arc<GrpcServerSink>);
+/// The stream behind an `Arc`, as a sink.
+struct Shared(Arc<ReadOnlyStream>);
 
 impl LogSink for Shared {
     fn send(&self, msg: LogMsg) {
-        self.0.send(msg);
+        self.0.send(&msg);
     }
 
-    fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
-        self.0.flush_blocking(timeout)
+    fn flush_blocking(&self, _timeout: Duration) -> Result<(), SinkFlushError> {
+        // `send` hands each message to the history and the viewers' queues at once.
+        Ok(())
     }
 }
 
 fn free(bind: IpAddr, port: u16) -> Result<(), WebError> {
-    match TcpListener::bind((bind, port)) {
-        Ok(_) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => {
-            Err(WebError::PortInUse { bind, port })
+    listen(bind, port).map(drop)
+}
+
+fn listen(bind: IpAddr, port: u16) -> Result<TcpListener, WebError> {
+    TcpListener::bind((bind, port)).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AddrInUse {
+            WebError::PortInUse { bind, port }
+        } else {
+            WebError::Listen {
+                bind,
+                port,
+                cause: e,
+            }
         }
-        Err(cause) => Err(WebError::Listen { bind, port, cause }),
-    }
+    })
 }
 
 /// The host name for the URLs: the bound address, or for an unspecified one
