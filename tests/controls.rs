@@ -122,6 +122,33 @@ fn a_change_takes_effect_at_the_next_step_and_shows_in_the_samples() {
     assert_eq!(sim.sample().f_w2_n, 0.0);
 }
 
+/// A new depth in spark-out would change nothing (no infeed is left): it is refused
+/// with the reason, not shown as if it had been applied.
+#[test]
+fn a_depth_in_spark_out_is_refused_saying_why() {
+    let mut s = scene("paper-conventional.toml");
+    s.t_end_s = 0.5;
+    assert_eq!(s.process.grinding_passes, 1);
+    let (commands, status, handle) = live(s, Pace::Speed(0.5));
+    // Pass 1 (from 0.15 s) is the first of spark-out.
+    status_when(&status, |s| s.t_s > 0.2);
+    commands
+        .send(Command::Control(Control::DepthOfCutMm(0.010)))
+        .unwrap();
+    let mut refused = None;
+    for _ in 0..20 {
+        if let Some(m) = next_status(&status).message {
+            refused = Some(m);
+            break;
+        }
+    }
+    let why = refused.expect("the depth was not refused");
+    assert!(why.contains("spark-out"), "{why}");
+    commands.send(Command::Quit).unwrap();
+    let (streamed, _) = handle.join().unwrap();
+    assert!(streamed.applied.is_empty(), "{:?}", streamed.applied);
+}
+
 #[test]
 fn out_of_range_values_are_refused_and_never_reach_the_model() {
     for bad in [

@@ -215,8 +215,9 @@ fn at_pass_end<C: rerun::Component + Clone>(
 
 /// With the surface by position the relief after a pass is the model's own profile:
 /// each column's height over the relief's factor is the cut's deviation from the
-/// pass's mean level, and its colour is that deviation's on the legend's scale (issue
-/// "The machine and its surface").
+/// pass's mean level, and its colour is that deviation's on the scale whose range the
+/// legend gives at that time (issue "The machine and its surface"); the range is what
+/// the profile calls for, or wider if the pass under way called for more.
 #[test]
 fn the_relief_after_a_pass_is_the_models_profile() {
     let mut sc = scene("what-if-reciprocating.toml", 0.5);
@@ -252,6 +253,21 @@ fn the_relief_after_a_pass_is_the_models_profile() {
     let factor = vibrogrind::session::Exaggeration::default().relief;
     let positions_c = rerun::Mesh3D::descriptor_vertex_positions().component;
     let colors_c = rerun::Mesh3D::descriptor_vertex_colors().component;
+    let labels: Vec<rerun::components::Text> = at_pass_end(
+        &store,
+        "machine/conventional/table/osc/surface/legend/ticks",
+        rerun::Points3D::descriptor_labels().component,
+        t_end_ns,
+    );
+    let top = labels[2].as_str();
+    let range_m = top
+        .strip_prefix('+')
+        .and_then(|t| t.strip_suffix(" µm"))
+        .and_then(|t| t.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("the legend's top tick `{top}`"))
+        * 1e-6;
+    let needed = relief::color_range_m((0..columns).map(|j| height(j) - mean));
+    assert!(range_m >= needed * (1.0 - 1e-9), "{range_m} < {needed}");
     let mut seen = 0;
     for k in 0..(columns - 1).div_ceil(relief::COLUMNS_PER_TILE) {
         let entity = format!("machine/conventional/table/osc/surface/tile_{k:02}");
@@ -269,7 +285,7 @@ fn the_relief_after_a_pass_is_the_models_profile() {
                 "tile {k}, column {j}: drawn {drawn:e} m, profile {deviation:e} m"
             );
             // The profile reaches the viewer in f32: a channel may round the other way.
-            let (drawn_c, scale_c) = (c.0.to_array(), relief::color(deviation));
+            let (drawn_c, scale_c) = (c.0.to_array(), relief::color(deviation, range_m));
             assert!(
                 drawn_c.iter().zip(scale_c).all(|(a, b)| a.abs_diff(b) <= 1),
                 "column {j}: {drawn_c:?} against the scale's {scale_c:?}"

@@ -748,6 +748,18 @@ fn refuse(control: &Control, lanes: &[Lane]) -> Option<String> {
             "compare mode runs both modes already; switch the vibration in a single run".into(),
         );
     }
+    // The set depth is the infeed of the grinding passes: in spark-out there is none
+    // left, and a new depth would show without changing anything.
+    if matches!(control, Control::DepthOfCutMm(_))
+        && lanes
+            .iter()
+            .all(|l| l.sim.pass() >= l.sim.scene().process.grinding_passes)
+    {
+        return Some(
+            "the depth of cut sets the infeed of the grinding passes, and the run is in spark-out (no infeed is left): a new depth would change nothing"
+                .into(),
+        );
+    }
     lanes.iter().find_map(|l| {
         let (mut scene, mut mode) = (l.sim.scene().clone(), l.sim.mode());
         control.apply(&mut scene, &mut mode);

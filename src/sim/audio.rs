@@ -3,12 +3,13 @@
 //! real time (chatter, beating and the exciter can be heard; Rerun has no audio).
 //!
 //! The force is resampled onto a uniform grid (the solver's steps are not uniform at
-//! breaking points), its jump at each pass start taken out (a step the high-pass
-//! would turn into a click; each pass keeps its own fluctuation), high-passed at
-//! [`HIGH_PASS_HZ`] to take away the static force and the spark-out's slow fall, and
-//! normalised so that the [`LOUD_QUANTILE`] of its magnitude is at [`LOUD_LEVEL`] of
-//! full scale (the clicks where contact is made or lost clip instead of making the
-//! rest inaudible). [`Sound::looped`] plays each pass over and over for at least
+//! breaking points), its jump at each pass start and at each event (a new depth or
+//! wheel speed) taken out (a step the high-pass would turn into a click; each pass
+//! keeps its own fluctuation), high-passed at [`HIGH_PASS_HZ`] to take away the
+//! static force and the spark-out's slow fall, normalised so that the
+//! [`LOUD_QUANTILE`] of its magnitude is at [`LOUD_LEVEL`] of full scale (the clicks
+//! where contact is made or lost clip instead of making the rest inaudible), and
+//! faded in over [`SEAM_S`], where the wheel first touches the work. [`Sound::looped`] plays each pass over and over for at least
 //! [`LOOPED_PASS_S`], so that a pass of 0.15 s can be heard; each pass's level is in
 //! [`Sound::passes`].
 
@@ -51,9 +52,11 @@ pub fn rate_hz(scene: &crate::scene::Scene) -> u32 {
 pub struct ForceTrace {
     times_s: Vec<f64>,
     f_n: Vec<f64>,
-    /// Where each pass starts: the sample's index, the pass, and the force's jump
-    /// there (after − before).
-    passes: Vec<(usize, u32, f64)>,
+    /// Where each pass starts: the sample's index and the pass.
+    passes: Vec<(usize, u32)>,
+    /// Where the force jumps: the sample's index and the jump (after − before), at
+    /// each pass start and at each time sampled twice (a breaking point: an event).
+    jumps: Vec<(usize, f64)>,
 }
 
 /// How loud a pass of a sound is and what it holds: over the pass, the RMS of the
@@ -87,30 +90,36 @@ pub struct Sound {
 
 /// A pass looped to at least this long in the looped sound (s).
 pub const LOOPED_PASS_S: f64 = 1.5;
-/// The crossfade at a loop's seam (s): long enough to hide the seam, short against
-/// the chatter's period of a few milliseconds.
+/// The crossfade at a loop's seam and the fade-in at the start (s): long enough to
+/// hide the seam, short against the chatter's period of a few milliseconds.
 const SEAM_S: f64 = 0.01;
 
 impl ForceTrace {
     /// Takes in F_n at `t_s` in `pass` (times must not go back; a sample at the time
-    /// of the last one replaces it, as the other side of a pass start).
+    /// of the last one replaces it, as the other side of a breaking point: a pass
+    /// start or an event).
     pub fn push(&mut self, t_s: f64, f_n_n: f64, pass: u32) {
         let before = self.f_n.last().copied();
-        match self.times_s.last() {
-            Some(&last) if t_s <= last => {
-                if let Some(f) = self.f_n.last_mut() {
-                    *f = f_n_n;
-                }
+        let again = self.times_s.last().is_some_and(|&last| t_s <= last);
+        if again {
+            if let Some(f) = self.f_n.last_mut() {
+                *f = f_n_n;
             }
-            _ => {
-                self.times_s.push(t_s);
-                self.f_n.push(f_n_n);
-            }
+        } else {
+            self.times_s.push(t_s);
+            self.f_n.push(f_n_n);
         }
-        if self.passes.last().is_none_or(|p| p.1 != pass) {
-            let at = self.f_n.len() - 1;
-            let jump = before.filter(|_| at > 0).map_or(0.0, |b| f_n_n - b);
-            self.passes.push((at, pass, jump));
+        let at = self.f_n.len() - 1;
+        let new_pass = self.passes.last().is_none_or(|p| p.1 != pass);
+        if new_pass {
+            self.passes.push((at, pass));
+        }
+        if let Some(b) = before.filter(|_| at > 0 && (again || new_pass)) {
+            // Twice at one sample (an event on a pass start) adds up.
+            match self.jumps.last_mut() {
+                Some(last) if last.0 == at && again => last.1 += f_n_n - b,
+                _ => self.jumps.push((at, f_n_n - b)),
+            }
         }
     }
 
@@ -123,23 +132,23 @@ impl ForceTrace {
     }
 
     /// The sound at `rate_hz`: resampled linearly, the force's jump at each pass start
-    /// taken out (a step the high-pass would turn into a click; each pass keeps its
-    /// own fluctuation), high-passed and normalised.
+    /// and event taken out (a step the high-pass would turn into a click; each pass
+    /// keeps its own fluctuation), high-passed, normalised and faded in.
     pub fn sound(&self, rate_hz: u32) -> Result<Sound, AudioError> {
         let n = self.len();
         if n < 2 {
             return Err(AudioError::TooShort(n));
         }
-        // The force made continuous: each pass start's jump taken out of what follows.
+        // The force made continuous: each jump taken out of what follows.
         let mut offset = 0.0;
-        let mut next = 1;
+        let mut next = 0;
         let continuous: Vec<f64> = self
             .f_n
             .iter()
             .enumerate()
             .map(|(i, f)| {
-                while self.passes.get(next).is_some_and(|p| p.0 <= i) {
-                    offset += self.passes[next].2;
+                while self.jumps.get(next).is_some_and(|j| j.0 <= i) {
+                    offset += self.jumps[next].1;
                     next += 1;
                 }
                 f - offset
@@ -160,7 +169,12 @@ impl ForceTrace {
             uniform.push(continuous[j] + k * (continuous[j + 1] - continuous[j]));
         }
         let filtered = high_pass(&uniform, HIGH_PASS_HZ, f64::from(rate_hz));
-        let samples = normalise(&filtered);
+        let mut samples = normalise(&filtered);
+        let fade = ((SEAM_S * f64::from(rate_hz)) as usize).min(samples.len());
+        for (i, s) in samples[..fade].iter_mut().enumerate() {
+            let w = 0.5 - 0.5 * (std::f64::consts::PI * (i as f64 + 0.5) / fade as f64).cos();
+            *s *= w as f32;
+        }
         let index_of = |t: f64| (((t - t0) / dt).round().max(0.0) as usize).min(count);
         let mut starts: Vec<usize> = self
             .passes
@@ -422,6 +436,39 @@ mod tests {
                 "{p:?}"
             );
         }
+    }
+
+    /// A jump of the force at an event inside a pass (sampled twice at its time, as
+    /// the solver lands on it) makes no click either, and the sound fades in from
+    /// silence instead of starting on a loud sample.
+    #[test]
+    fn an_events_jump_makes_no_click_and_the_sound_fades_in() {
+        let mut t = ForceTrace::default();
+        let rate = 10_000.0;
+        let tone = |time: f64| 0.1 * (std::f64::consts::TAU * 180.0 * time).sin();
+        for i in 0..=3000 {
+            let time = f64::from(i) / rate;
+            if i == 1500 {
+                t.push(time, 10.0 + tone(time), 0);
+            }
+            let level = if i < 1500 { 10.0 } else { 14.0 };
+            t.push(time, level + tone(time), 0);
+        }
+        let sound = t.sound(10_000).expect("a sound");
+        let largest_step = sound
+            .samples
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0f32, f32::max);
+        let tone_step = LOUD_LEVEL as f32 * (std::f32::consts::TAU * 180.0 / 10_000.0);
+        assert!(
+            largest_step < 1.2 * tone_step,
+            "{largest_step} vs {tone_step}"
+        );
+        assert!(sound.samples[0].abs() < 1e-3, "{}", sound.samples[0]);
+        let fade = (SEAM_S * rate) as usize;
+        let peak = |s: &[f32]| s.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        assert!(peak(&sound.samples[..fade / 4]) < 0.2 * peak(&sound.samples[fade..]));
     }
 
     #[test]

@@ -8,7 +8,7 @@ use rerun::blueprint::{
     TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    Background, EyeControls3D, LineGrid3D, PlotLegend, TimeAxis, VisualBounds2D,
+    Background, EyeControls3D, LineGrid3D, PlotLegend, TextLogColumns, TimeAxis, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::blueprint::components::{BackgroundKind, PlayState};
 use rerun::log::LogMsg;
@@ -242,20 +242,37 @@ fn text_tabs(lesson: bool) -> ContainerLike {
 /// under it; plots grouped on the right; and the view properties to log beside it.
 fn blueprint(shown: &Shown) -> (Blueprint, Vec<Property>) {
     let mut properties: Vec<Property> = Vec::new();
+    // The events show their time and text only: the notes are long, and their
+    // entity and level say nothing a student needs.
+    let events =
+        ContainerLike::from(TextLogView::new("events").with_origin(paths::rooted(paths::EVENTS)));
+    if let ContainerLike::View(v) = &events {
+        use rerun::external::re_sdk_types::blueprint::datatypes::{
+            TextLogColumn, TextLogColumnKind,
+        };
+        let column = |kind, visible: bool| TextLogColumn {
+            visible: visible.into(),
+            kind,
+        };
+        properties.push((
+            v.blueprint_path(),
+            "TextLogColumns",
+            Box::new(TextLogColumns::new().with_text_log_columns([
+                column(TextLogColumnKind::EntityPath, false),
+                column(TextLogColumnKind::LogLevel, false),
+                column(TextLogColumnKind::Body, true),
+            ])),
+        ));
+    }
+    // The verdict lane needs two rows; the captions get the height.
     let left = Vertical::new([
         Tabs::new(main_tabs(shown, &mut properties)).into(),
-        StateTimelineView::new("each pass: the analysis at its own depth, or contact lost")
+        StateTimelineView::new(super::spectrum::VERDICT_TITLE)
             .with_origin(paths::rooted(paths::VERDICT))
             .into(),
-        Horizontal::new([
-            text_tabs(shown.lesson),
-            TextLogView::new("events")
-                .with_origin(paths::rooted(paths::EVENTS))
-                .into(),
-        ])
-        .into(),
+        Horizontal::new([text_tabs(shown.lesson), events]).into(),
     ])
-    .with_row_shares([3.0, 1.0, 1.0]);
+    .with_row_shares([3.0, 0.7, 1.5]);
     let right = plot_tabs(shown.modes.len() > 1, &mut properties);
     let blueprint =
         Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
@@ -448,7 +465,19 @@ fn plot_tabs(compare: bool, properties: &mut Vec<Property>) -> Vertical {
         "one grit's contact length (mm)",
         "chip's profile line against n (°)",
     ];
-    let mut rest = vec![series_view("depth of cut (µm)", &["depth"]).into()];
+    // The depth's legend top right: its first passes, which lessons ask to watch, are
+    // bottom left, and spark-out leaves the top right empty.
+    let depth = ContainerLike::from(series_view("depth of cut (µm)", &["depth"]));
+    if let ContainerLike::View(v) = &depth {
+        properties.push((
+            v.blueprint_path(),
+            "PlotLegend",
+            Box::new(PlotLegend::new().with_corner(
+                rerun::external::re_sdk_types::blueprint::components::Corner2D::RightTop,
+            )),
+        ));
+    }
+    let mut rest = vec![depth];
     for (title, (name, _)) in chip.iter().zip(super::grit::SERIES) {
         rest.push(fast(title, &[name], properties));
     }
@@ -465,14 +494,19 @@ fn plot_tabs(compare: bool, properties: &mut Vec<Property>) -> Vertical {
     ])
 }
 
-/// Names and colours of every series, logged once.
+/// Every series of a run: entity name and legend.
+fn run_series() -> impl Iterator<Item = (&'static str, &'static str)> {
+    QUANTITIES.iter().map(|q| (q.name, q.legend)).chain([
+        (MEAN_FN, "running mean of F_n (N)"),
+        (DYNAMIC_Z_REL, "z_rel less its pass mean (µm)"),
+    ])
+}
+
+/// Names and colours of every series, logged once. Static: a plot of the last 50 ms
+/// finds no name logged before its window (and then shows the entity's leaf only).
 pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
     for mode in [Mode::Conventional, Mode::Vibratory] {
-        let quantities = QUANTITIES.iter().map(|q| (q.name, q.legend)).chain([
-            (MEAN_FN, "running mean of F_n (N)"),
-            (DYNAMIC_Z_REL, "z_rel less its pass mean (µm)"),
-        ]);
-        for (name, legend) in quantities {
+        for (name, legend) in run_series() {
             rec.log_static(
                 plots::path(name, mode),
                 &SeriesLines::new()
@@ -482,10 +516,7 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
             )?;
         }
     }
-    for (name, legend) in QUANTITIES.iter().map(|q| (q.name, q.legend)).chain([
-        (MEAN_FN, "running mean of F_n (N)"),
-        (DYNAMIC_Z_REL, "z_rel less its pass mean (µm)"),
-    ]) {
+    for (name, legend) in run_series() {
         rec.log_static(
             plots::run_path(name, plots::CONTROL),
             &SeriesLines::new()
@@ -571,7 +602,8 @@ fn scene_markdown(scene: &Scene, shown: &Shown) -> String {
          the dark line on the workpiece's edge is the profile it leaves, the red arc the contact length √(a·d_s), \
          the blue ring on the rim the wheel's own waviness W(θ) ×{relief} (the second delay).\n\n\
          **Ground surface:** {line}, its heights ×{relief} from the mean level of the pass that left them, coloured \
-         from −{range} µm (purple) to +{range} µm (green) on one scale for both machines.\n\n\
+         from purple below to green above on one scale for both machines, ±{range} µm at the start, widened in 1–2–5 \
+         steps as the waviness grows so that at most {saturated}% of the surface saturates (its legend gives the range).\n\n\
          | parameter | value |\n|---|---|\n\
          | wheel | d_s = {d} mm, b_D = {b} mm, v_s = {vs} m/s, A_0 = {a0} µm |\n\
          | feed v0 | {v0} m/min |\n\
@@ -584,7 +616,8 @@ fn scene_markdown(scene: &Scene, shown: &Shown) -> String {
         factors = shown.exaggeration.describe(),
         fscale = shown_factor(MACHINE_FORCE_SCALE_M_PER_N * 1e3),
         relief = shown_factor(shown.exaggeration.relief),
-        range = super::relief::COLOR_RANGE_M * 1e6,
+        range = super::relief::MIN_COLOR_RANGE_M * 1e6,
+        saturated = super::relief::SATURATED_SHARE * 100.0,
         travel = match p.passes {
             crate::scene::PassPattern::Continuous => {
                 "each pass starts the workpiece again at the wheel"

@@ -9,7 +9,7 @@ use crossbeam_channel::Receiver;
 use rerun::RecordingStream;
 
 use super::{
-    Recording, Shown, VizError, grit, layout, lesson, log_error, machine, plots, spectrum,
+    Recording, Shown, VizError, grit, layout, lesson, log_error, machine, plots, relief, spectrum,
 };
 use crate::scene::{ControlState, Mode, Scene};
 use crate::session::{ControlFrame, Frame, LiveStats, PassReport, report};
@@ -73,6 +73,8 @@ struct Logger<'a> {
     spectra: spectrum::SpectrumLog,
     difference: plots::Difference,
     control: Option<ControlRun>,
+    /// The relief's colour scale, one for all machines so that their colours compare.
+    color_scale: relief::ColorScale,
     /// After a restart the model's time starts again at 0; the recording's goes on.
     offset: f64,
 }
@@ -92,6 +94,7 @@ impl<'a> Logger<'a> {
             spectra: spectrum::SpectrumLog::default(),
             difference: plots::Difference::default(),
             control: None,
+            color_scale: relief::ColorScale::default(),
             offset: 0.0,
         })
     }
@@ -191,7 +194,13 @@ impl<'a> Logger<'a> {
         if let Some(old) = self.lanes.get_mut(mode.name()) {
             old.flush(rec)?;
         }
-        let machine = machine::Machine::new(&s, mode, self.shown.exaggeration, self.watched());
+        let machine = machine::Machine::new(
+            &s,
+            mode,
+            self.shown.exaggeration,
+            self.watched(),
+            self.color_scale.clone(),
+        );
         machine.log_static(rec).map_err(log_error)?;
         if self.scene.is_none() {
             layout::log_scene_text(rec, &s, &self.shown).map_err(log_error)?;

@@ -133,7 +133,14 @@ pub struct Machine {
 impl Machine {
     /// `watched`: a viewer follows the run, so that frames also go out after
     /// [`plots::BATCH_WALL`] of wall time.
-    pub fn new(scene: &Scene, mode: Mode, exaggeration: Exaggeration, watched: bool) -> Self {
+    /// The machine of `mode`, its relief coloured on the run's shared `scale`.
+    pub fn new(
+        scene: &Scene,
+        mode: Mode,
+        exaggeration: Exaggeration,
+        watched: bool,
+        scale: relief::ColorScale,
+    ) -> Self {
         Self {
             root: paths::machine(mode),
             mode,
@@ -142,7 +149,7 @@ impl Machine {
             layout: Layout::new(scene),
             exaggeration,
             peaks: ForcePeaks::default(),
-            relief: Relief::new(scene),
+            relief: Relief::new(scene, scale),
             ring: WheelRing::default(),
             pass: None,
             true_profile: scene.process.surface == SurfaceIndex::Position,
@@ -264,7 +271,8 @@ impl Machine {
         rec.set_duration_secs(paths::TIMELINE, 0.0);
         self.log_name(rec)?;
         self.log_rim(rec)?;
-        self.log_legend(rec)
+        self.log_legend(rec)?;
+        self.log_legend_ticks(rec)
     }
 
     /// The close-up's wheel: its rim near the contact, true to its curvature (the
@@ -326,7 +334,8 @@ impl Machine {
             let t = f64::from(i) / f64::from(stops - 1);
             // Low values on the right as the close-up sees it (the −x side).
             let x = half_l - 2.0 * half_l * t;
-            let c = relief::color((2.0 * t - 1.0) * relief::COLOR_RANGE_M);
+            // The gradient spans the scale whatever its range: the ticks give it.
+            let c = relief::color(2.0 * t - 1.0, 1.0);
             for y in [y0, y0 + 0.003] {
                 positions.push([x as f32, y as f32, 0.0]);
                 colors.push(c);
@@ -366,15 +375,22 @@ impl Machine {
                 .with_colors([LABEL])
                 .with_labels(["the wheel's way in a pass"])
                 .with_show_labels(true),
-        )?;
-        let range_um = relief::COLOR_RANGE_M * 1e6;
+        )
+    }
+
+    /// The colour scale's range on its legend, from the time it is logged at: the
+    /// scale widens as the waviness grows, and says so.
+    fn log_legend_ticks(&self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
+        let half_l = 0.5 * self.layout.workpiece_length_m;
+        let y0 = 0.5 * self.layout.wheel_width_m + 0.003;
+        let range_um = self.relief.color_range_m() * 1e6;
         let ticks = [
-            (half_l, format!("−{range_um:.2} µm")),
-            (0.0, "0 (the pass's mean level)".to_string()),
-            (-half_l, format!("+{range_um:.2} µm")),
+            (half_l, format!("−{range_um} µm")),
+            (0.0, "0: pass mean · the scale follows the run".to_string()),
+            (-half_l, format!("+{range_um} µm")),
         ];
-        rec.log_static(
-            format!("{legend}/ticks"),
+        rec.log(
+            format!("{}/ticks", self.path(paths::SURFACE_LEGEND)),
             &Points3D::new(
                 ticks
                     .iter()
@@ -418,8 +434,12 @@ impl Machine {
             self.frames
                 .turn(s.t_s, quat(DQuat::from_rotation_y(s.wheel_angle_rad)));
             let factor = self.exaggeration.relief;
-            self.relief
-                .log(rec, &self.path(paths::SURFACE), s.t_s, factor, false)?;
+            if self
+                .relief
+                .log(rec, &self.path(paths::SURFACE), s.t_s, factor, false)?
+            {
+                self.log_legend_ticks(rec)?;
+            }
             if self.ring.due(s.t_s) {
                 // In the close-up's magnified frame.
                 let m = CLOSE_UP_MAGNIFICATION;
@@ -457,13 +477,16 @@ impl Machine {
         }
         self.relief.profile(pass, spacing_m, cut_m);
         rec.set_duration_secs(paths::TIMELINE, t_s);
-        self.relief.log(
+        if self.relief.log(
             rec,
             &self.path(paths::SURFACE),
             t_s,
             self.exaggeration.relief,
             true,
-        )
+        )? {
+            self.log_legend_ticks(rec)?;
+        }
+        Ok(())
     }
 
     /// Sends the poses at `s`, the relative motion's dynamic part being

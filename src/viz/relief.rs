@@ -7,12 +7,15 @@
 //! the model's profile after each pass when the scene keeps one (the position form).
 //! Each column is drawn at its deviation from the mean level of the pass that left it,
 //! times the relief's factor, and coloured by that deviation on one diverging scale
-//! for every machine. It is cut into tiles along the feed, so that as the wheel
+//! for every machine ([`ColorScale`], which widens as the waviness grows so that it
+//! never saturates on most of the surface). It is cut into tiles along the feed, so that as the wheel
 //! advances only the tile under it is sent again (its positions, normals and colours;
 //! the triangles stay), and the whole relief at each pass end. Each tile's profile
 //! along the operator's edge is a line too, which a view along the spindle sees.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use rerun::{LineStrips3D, Mesh3D, RecordingStream, RecordingStreamError};
 
@@ -24,9 +27,11 @@ use crate::sim::Sample;
 pub const SPACING_M: f64 = 5e-5;
 /// Columns per tile (the tiles share their edge columns).
 pub const COLUMNS_PER_TILE: usize = 25;
-/// The colour scale's half range: ±0.15 µm, beyond which colours saturate (a
-/// 0.05 µm waviness spans a third of it).
-pub const COLOR_RANGE_M: f64 = 0.15e-6;
+/// The colour scale's half range at the start of a run, its smallest: ±0.1 µm (a
+/// 0.05 µm waviness spans half of it).
+pub const MIN_COLOR_RANGE_M: f64 = 0.1e-6;
+/// The share of the columns whose colour may saturate before the scale widens.
+pub const SATURATED_SHARE: f64 = 0.02;
 /// The tile under the wheel is sent again after this much simulated time at most:
 /// the relief then ends at most 0.67 mm (at 10 m/min) short of the wheel, and the
 /// 1 s compare recording stays within its 10 MB.
@@ -47,9 +52,9 @@ const LOW: [f32; 3] = [118.0, 42.0, 131.0];
 const MID: [f32; 3] = [247.0, 247.0, 247.0];
 const HIGH: [f32; 3] = [27.0, 120.0, 55.0];
 
-/// The colour of a deviation from the mean level.
-pub fn color(deviation_m: f64) -> [u8; 4] {
-    let t = (deviation_m / COLOR_RANGE_M).clamp(-1.0, 1.0) as f32;
+/// The colour of a deviation from the mean level on a scale of half range `range_m`.
+pub fn color(deviation_m: f64, range_m: f64) -> [u8; 4] {
+    let t = (deviation_m / range_m).clamp(-1.0, 1.0) as f32;
     let (from, to, k) = if t < 0.0 {
         (MID, LOW, -t)
     } else {
@@ -57,6 +62,55 @@ pub fn color(deviation_m: f64) -> [u8; 4] {
     };
     let c = |i: usize| (from[i] + (to[i] - from[i]) * k).round() as u8;
     [c(0), c(1), c(2), 255]
+}
+
+/// The half range that `deviations` call for: the smallest of 1, 2 and 5 times a
+/// power of ten, and at least [`MIN_COLOR_RANGE_M`], that at most [`SATURATED_SHARE`]
+/// of them exceed (a few spikes where contact is lost saturate; the waviness does not).
+pub fn color_range_m(deviations: impl Iterator<Item = f64>) -> f64 {
+    let mut magnitudes: Vec<f64> = deviations.map(f64::abs).filter(|m| m.is_finite()).collect();
+    if magnitudes.is_empty() {
+        return MIN_COLOR_RANGE_M;
+    }
+    magnitudes.sort_by(f64::total_cmp);
+    let at = ((1.0 - SATURATED_SHARE) * (magnitudes.len() - 1) as f64).floor() as usize;
+    let wanted = magnitudes[at];
+    let mut range = MIN_COLOR_RANGE_M;
+    for step in [2.0, 2.5, 2.0].iter().cycle() {
+        if range >= wanted {
+            break;
+        }
+        range *= step;
+    }
+    range
+}
+
+/// The colour scale all machines of a run share, so that their colours compare: its
+/// half range only grows, each machine widening it to what its own relief calls for
+/// (an atomic, as the machines may be drawn from other threads).
+#[derive(Debug, Clone)]
+pub struct ColorScale(Arc<AtomicU64>);
+
+impl Default for ColorScale {
+    fn default() -> Self {
+        Self(Arc::new(AtomicU64::new(MIN_COLOR_RANGE_M.to_bits())))
+    }
+}
+
+impl ColorScale {
+    /// The half range now (m).
+    pub fn range_m(&self) -> f64 {
+        f64::from_bits(self.0.load(Ordering::Relaxed))
+    }
+
+    /// Widens the scale to `range_m` if it is narrower.
+    fn widen_to(&self, range_m: f64) {
+        let _ = self
+            .0
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |bits| {
+                (range_m > f64::from_bits(bits)).then_some(range_m.to_bits())
+            });
+    }
 }
 
 /// One workpiece's relief: the surface height at each column, which pass left it,
@@ -78,10 +132,13 @@ pub struct Relief {
     dirty: Vec<bool>,
     started: Vec<bool>,
     next_log_s: f64,
+    /// The run's colour scale, and the half range the tiles sent so far use.
+    scale: ColorScale,
+    drawn_range_m: f64,
 }
 
 impl Relief {
-    pub fn new(scene: &Scene) -> Self {
+    pub fn new(scene: &Scene, scale: ColorScale) -> Self {
         let length_m = scene.process.workpiece_length_mm * 1e-3;
         let columns = (length_m / SPACING_M).round().max(1.0) as usize + 1;
         let tiles = (columns - 1).div_ceil(COLUMNS_PER_TILE);
@@ -95,7 +152,14 @@ impl Relief {
             dirty: vec![true; tiles],
             started: vec![false; tiles],
             next_log_s: 0.0,
+            drawn_range_m: scale.range_m(),
+            scale,
         }
+    }
+
+    /// The colour scale's half range the relief is drawn with.
+    pub fn color_range_m(&self) -> f64 {
+        self.drawn_range_m
     }
 
     pub fn columns(&self) -> usize {
@@ -210,7 +274,7 @@ impl Relief {
                 let len = (1.0 + slope * slope).sqrt();
                 [(-slope / len) as f32, 0.0, (1.0 / len) as f32]
             };
-            let c = color(self.deviation_m(j));
+            let c = color(self.deviation_m(j), self.drawn_range_m);
             for y in [-half, half] {
                 tile.positions.push([x as f32, y as f32, z as f32]);
                 tile.normals.push(n);
@@ -230,8 +294,10 @@ impl Relief {
         self.dirty.len()
     }
 
-    /// Sends the tiles changed since they were last sent (all of them the first time
-    /// and after a pass) under `path`, if `t_s` is due or `now`.
+    /// Sends the tiles changed since they were last sent (all of them the first time,
+    /// after a pass and when the colour scale widens) under `path`, if `t_s` is due or
+    /// `now`. Says whether the scale widened since the last call that sent tiles (its
+    /// legend is then due).
     pub fn log(
         &mut self,
         rec: &RecordingStream,
@@ -239,11 +305,19 @@ impl Relief {
         t_s: f64,
         factor: f64,
         now: bool,
-    ) -> Result<(), RecordingStreamError> {
+    ) -> Result<bool, RecordingStreamError> {
         if !now && t_s < self.next_log_s {
-            return Ok(());
+            return Ok(false);
         }
         self.next_log_s = t_s + LOG_EVERY_S;
+        self.scale.widen_to(color_range_m(
+            (0..self.columns()).map(|j| self.deviation_m(j)),
+        ));
+        let widened = self.scale.range_m() > self.drawn_range_m;
+        if widened {
+            self.drawn_range_m = self.scale.range_m();
+            self.dirty.fill(true);
+        }
         for k in 0..self.tiles() {
             if !std::mem::take(&mut self.dirty[k]) {
                 continue;
@@ -283,7 +357,7 @@ impl Relief {
                 )?;
             }
         }
-        Ok(())
+        Ok(widened)
     }
 }
 
@@ -362,10 +436,35 @@ mod tests {
 
     #[test]
     fn the_colour_scale_is_white_at_the_mean_and_saturates_beyond_its_range() {
-        assert_eq!(color(0.0), [247, 247, 247, 255]);
-        assert_eq!(color(COLOR_RANGE_M), [27, 120, 55, 255]);
-        assert_eq!(color(-5.0 * COLOR_RANGE_M), [118, 42, 131, 255]);
-        let half = color(0.5 * COLOR_RANGE_M);
+        let r = MIN_COLOR_RANGE_M;
+        assert_eq!(color(0.0, r), [247, 247, 247, 255]);
+        assert_eq!(color(r, r), [27, 120, 55, 255]);
+        assert_eq!(color(-5.0 * r, r), [118, 42, 131, 255]);
+        let half = color(0.5 * r, r);
         assert!(half[1] > 120 && half[1] < 247);
+    }
+
+    #[test]
+    fn the_scale_widens_in_1_2_5_steps_to_what_most_columns_need() {
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+        // A waviness of ±0.3 µm and one spike of 10 µm: the spike saturates.
+        let wavy = (0..100)
+            .map(|i| if i % 2 == 0 { 0.3e-6 } else { -0.3e-6 })
+            .chain([10e-6]);
+        assert!(close(color_range_m(wavy), 0.5e-6));
+        assert!(close(
+            color_range_m([0.01e-6].into_iter()),
+            MIN_COLOR_RANGE_M
+        ));
+        assert!(close(color_range_m([1.5e-6].into_iter()), 2e-6));
+        assert!(close(color_range_m([2.1e-6].into_iter()), 5e-6));
+        // Shared by the machines, and it never narrows.
+        let scale = ColorScale::default();
+        let other = scale.clone();
+        scale.widen_to(0.5e-6);
+        scale.widen_to(0.2e-6);
+        assert!(close(other.range_m(), 0.5e-6));
+        other.widen_to(1e-6);
+        assert!(close(scale.range_m(), 1e-6));
     }
 }

@@ -5,11 +5,14 @@
 //! pass's own depth), and a lane per mode with each pass's verdict.
 
 use super::paths;
-use rerun::{BarChart, RecordingStream, RecordingStreamError, StateChange, TextDocument, TextLog};
+use rerun::{
+    BarChart, RecordingStream, RecordingStreamError, StateChange, StateConfiguration, TextDocument,
+    TextLog,
+};
 
 use super::style::color;
 use crate::scene::Mode;
-use crate::session::{Motions, PassReport};
+use crate::session::{Motions, PassReport, Verdict};
 use crate::sim::Sample;
 use crate::sim::spectrum::{RATE_HZ, Record, SHOWN_TO_HZ, Spectra, Spectrum};
 
@@ -175,7 +178,24 @@ pub struct SpectrumLog {
     modes: Vec<Mode>,
     live: [Record; 2],
     next_live_s: [f64; 2],
+    /// Each mode's verdicts so far with their colours: the verdict lane's key.
+    verdicts: [Vec<(String, u32)>; 2],
 }
+
+/// A verdict's colour in the verdict lane, the same in every viewer: chatter growing
+/// red, stable green, contact lost dark grey, no analysis pale.
+fn verdict_color(v: &Verdict) -> u32 {
+    match v {
+        Verdict::ChatterGrows { .. } => 0xE0_4B_3A_FF,
+        Verdict::Stable { .. } => 0x3A_A3_5B_FF,
+        Verdict::ContactLost { .. } => 0x6E_6E_78_FF,
+        Verdict::Unanalysed { .. } | Verdict::NoCut => 0xC8_C8_D0_FF,
+    }
+}
+
+/// The verdict lane's title: what its colours mean.
+pub const VERDICT_TITLE: &str =
+    "each pass, analysed at its own depth: red chatter grows, green stable, grey contact lost";
 
 fn index(mode: Mode) -> usize {
     match mode {
@@ -195,6 +215,7 @@ impl Default for SpectrumLog {
             modes: Vec::new(),
             live: [live_record(), live_record()],
             next_live_s: [0.0; 2],
+            verdicts: [Vec::new(), Vec::new()],
         }
     }
 }
@@ -259,11 +280,20 @@ impl SpectrumLog {
             gain_per_pass: a.gain_per_pass,
             depth_um: a.depth_um,
         });
+        let text = report.verdict.text();
+        let seen = &mut self.verdicts[index(mode)];
+        if !seen.iter().any(|(v, _)| *v == text) {
+            seen.push((text.clone(), verdict_color(&report.verdict)));
+            // The key of every verdict so far (static: the latest is the whole key).
+            rec.log_static(
+                paths::verdict(mode),
+                &StateConfiguration::new()
+                    .with_values(seen.iter().map(|(v, _)| v.clone()))
+                    .with_colors(seen.iter().map(|&(_, c)| c)),
+            )?;
+        }
         rec.set_duration_secs(paths::TIMELINE, metrics.start_s + t_offset_s);
-        rec.log(
-            paths::verdict(mode),
-            &StateChange::single(report.verdict.text()),
-        )?;
+        rec.log(paths::verdict(mode), &StateChange::single(text))?;
         rec.set_duration_secs(paths::TIMELINE, metrics.end_s + t_offset_s);
         rec.log(
             paths::EVENTS,
