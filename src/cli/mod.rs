@@ -20,6 +20,7 @@ macro_rules! say_raw {
 
 mod bench;
 mod check;
+mod class;
 mod converge;
 mod fit;
 mod frf;
@@ -141,6 +142,10 @@ enum Command {
     Fit(fit::FitArgs),
     /// Open a saved recording (.rrd) in the native viewer, or serve it to browsers.
     View(view::ViewArgs),
+    /// A class run from the browser: the web viewer and beside it a control page for
+    /// the teacher (a token in its URL), which students open to watch; the run waits
+    /// for the teacher's start.
+    Class(class::ClassArgs),
     /// Write a folder of lessons for any static web host: an index of the recordings
     /// with their titles and first captions, the pinned web viewer and the recordings.
     Publish(publish::PublishArgs),
@@ -205,6 +210,7 @@ pub fn main() -> Result<ExitCode> {
         Command::Reproduce(args) => args.run(),
         Command::View(args) => args.run(),
         Command::Publish(args) => args.run(),
+        Command::Class(args) => args.run(),
         Command::Sweep(args) => args.run(),
     }
     .map(|()| ExitCode::SUCCESS)

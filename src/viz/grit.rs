@@ -290,10 +290,11 @@ impl GritLog {
         let angle = d.profile_angle_deg;
         let chip_line = match angle {
             Some(a) => format!(
-                "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (green) at {a:.3}° to n (the drawing's angles are not true)",
+                "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (green) at {a:.3}° to n (yellow arrow, {:.0} Hz mode; the drawing's angles are not true)",
                 chip.contact_length_m * 1e3,
                 chip.max_thickness_m * 1e6,
-                chip.mean_thickness_m * 1e6
+                chip.mean_thickness_m * 1e6,
+                d.n_hz
             ),
             None => "no chip: this grit finds no material".to_string(),
         };
@@ -359,8 +360,7 @@ impl GritLog {
                     ]])
                     .with_origins([[x(b), y(g.height_m(b))]])
                     .with_colors([[255, 210, 60]])
-                    .with_radii([0.003])
-                    .with_labels([format!("n ({:.0} Hz mode)", d.n_hz)]),
+                    .with_radii([0.003]),
                 )?;
             }
             None => {

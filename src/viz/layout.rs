@@ -402,6 +402,12 @@ fn grit_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
             );
             if let ContainerLike::View(v) = &view {
                 let (x, y) = shown.grit.bounds_mm();
+                // Dark in either theme: the work's surface is drawn in white.
+                properties.push((
+                    v.blueprint_path(),
+                    "Background",
+                    Box::new(Background::new(BackgroundKind::SolidColor).with_color([44, 47, 52])),
+                ));
                 properties.push((
                     v.blueprint_path(),
                     "VisualBounds2D",

@@ -2,6 +2,8 @@
 //! (a spawned or running viewer, a file, or standard output), and its logger turns
 //! the simulation's plain [`Frame`]s into the 3D machine, the plots and the text.
 
+#[cfg(feature = "web")]
+pub mod class;
 mod detached;
 mod fit;
 mod grit;

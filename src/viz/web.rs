@@ -167,7 +167,7 @@ fn listen(bind: IpAddr, port: u16) -> Result<TcpListener, WebError> {
 /// (0.0.0.0) this machine's address on its default route, which other machines can
 /// reach (the page passes the stream's URL on to the browser, so it must not say
 /// 127.0.0.1 to a student's laptop).
-fn host(bind: IpAddr) -> String {
+pub fn host(bind: IpAddr) -> String {
     let ip = if bind.is_unspecified() {
         std::net::UdpSocket::bind((bind, 0))
             // A UDP connect sends nothing; it only asks the routing table.
