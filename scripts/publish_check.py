@@ -8,7 +8,7 @@ recording: the conventional colour (orange, src/viz/layout.rs) must cover part o
 canvas, which the welcome screen does not have. The console must show no error of
 ours: the only errors allowed are the viewer's own attempts to reach other sites
 (rerun.io's analytics, a Google font), which the page's policy blocks.
-The screenshot shows the index beside the lesson in the viewer.
+The screenshot shows the index beside the lesson in the viewer, once its plots show.
 """
 
 import io
@@ -75,7 +75,10 @@ def main(url, lessons, out):
             conv = share(shot, orange)
             waited = time.time() - start
             print(f"publish-check: {waited:4.0f} s: conventional {conv:.4f}")
-            if conv >= MIN_SHARE:
+            # The machine first; the picture once the plots (the right third) have
+            # their lines too, or after the timeout.
+            plots = share(shot.crop((int(shot.width * 0.62), 0, shot.width, shot.height)), orange)
+            if conv >= MIN_SHARE and (plots >= MIN_SHARE or waited > TIMEOUT_S / 2):
                 time.sleep(5)
                 shot = Image.open(io.BytesIO(page.screenshot()))
                 break

@@ -5,12 +5,18 @@
 //! them, and goes on serving until Ctrl-C.
 
 use std::path::PathBuf;
+#[cfg(feature = "web")]
 use std::sync::atomic::Ordering;
+#[cfg(feature = "web")]
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+#[cfg(feature = "web")]
+use anyhow::Context;
+use anyhow::Result;
 
-use super::{WebArgs, parse_speed};
+#[cfg(feature = "web")]
+use super::WebArgs;
+use super::parse_speed;
 use vibrogrind::session::Pace;
 
 #[derive(clap::Args)]
