@@ -11,31 +11,16 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-if [ ! -x /usr/bin/chromium ]; then
-  apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-fi
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -c 'import playwright, PIL' 2>/dev/null ||
-  .venv/bin/pip install --quiet playwright pillow
-
-cargo build --release --quiet
-bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/vibrogrind")
+. scripts/browser.sh
+browser_setup
 
 work=$(mktemp -d)
 trap 'kill -INT "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 cat >"$work/short.toml" <<TOML
 extends = "$PWD/scenes/paper-vibratory.toml"
-t_end_s = 0.6
+t_end_s = 1.5
 TOML
-port=$(python3 -c 'import socket
-for p in range(19190, 19990, 3):
-    try:
-        for q in (p, p + 1, p + 2):
-            s = socket.socket(); s.bind(("127.0.0.1", q)); s.close()
-        print(p); break
-    except OSError:
-        pass')
+port=$(free_ports 3 19190)
 (cd "$work" && exec "$bin" class short.toml --port "$port" --speed 0.05 \
   --record-controls "$work/controls.toml" </dev/null 2>"$work/log") &
 pid=$!

@@ -16,23 +16,14 @@ import time
 from PIL import Image
 from playwright.sync_api import sync_playwright
 
+from browser import blue, launch, share
+
 TIMEOUT_S = 240
-
-
-def blue(p):
-    r, g, b = p
-    return b > 150 and b - r > 100 and b > g + 40
-
-
-def share(image, test):
-    small = image.convert("RGB").resize((560, 340))
-    pixels = list(small.get_flattened_data())
-    return sum(1 for p in pixels if test(p)) / len(pixels)
 
 
 def state(page):
     return page.evaluate(
-        "async () => (await fetch('api/state' + location.search.replace('?', '?'))).json()"
+        "async () => (await fetch('api/state' + location.search)).json()"
     )
 
 
@@ -46,15 +37,7 @@ def wait_for(what, test, timeout=TIMEOUT_S):
 
 def main(teacher_url, student_url, out):
     with sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path="/usr/bin/chromium",
-            args=[
-                "--no-sandbox",
-                "--use-angle=swiftshader",
-                "--enable-unsafe-swiftshader",
-                "--ignore-gpu-blocklist",
-            ],
-        )
+        browser = launch(p)
         teacher = browser.new_page(viewport={"width": 1400, "height": 850})
         teacher.goto(teacher_url)
         wait_for("the teacher's page", lambda: "teacher" in teacher.inner_text("#who"))

@@ -10,16 +10,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-if [ ! -x /usr/bin/chromium ]; then
-  apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-fi
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -c 'import playwright, PIL' 2>/dev/null ||
-  .venv/bin/pip install --quiet playwright pillow
-
-cargo build --release --quiet
-bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/vibrogrind")
+. scripts/browser.sh
+browser_setup
 
 work=$(mktemp -d)
 trap 'kill "$server" 2>/dev/null || true; rm -rf "$work"' EXIT
@@ -32,8 +24,7 @@ done
 "$bin" publish "${lessons[@]}" --out "$work/site"
 echo "publish-check: the folder holds $(du -sh --apparent-size "$work/site" | cut -f1)B"
 
-port=$(python3 -c 'import socket
-s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1]); s.close()')
+port=$(free_ports 1 19600)
 python3 -m http.server "$port" --bind 127.0.0.1 -d "$work/site" >"$work/http.log" 2>&1 &
 server=$!
 for _ in $(seq 1 50); do

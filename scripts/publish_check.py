@@ -19,6 +19,8 @@ import time
 from PIL import Image
 from playwright.sync_api import sync_playwright
 
+from browser import launch, orange, share
+
 MIN_SHARE = 0.001
 TIMEOUT_S = 180
 LESSON = "A step in the depth of cut."
@@ -28,29 +30,10 @@ THEIRS = re.compile(
 )
 
 
-def orange(p):
-    r, g, b = p
-    return r > 150 and r - b > 100 and r > g + 40
-
-
-def share(image, test):
-    small = image.convert("RGB").resize((640, 360))
-    pixels = list(small.get_flattened_data())
-    return sum(1 for p in pixels if test(p)) / len(pixels)
-
-
 def main(url, lessons, out):
     errors = []
     with sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path="/usr/bin/chromium",
-            args=[
-                "--no-sandbox",
-                "--use-angle=swiftshader",
-                "--enable-unsafe-swiftshader",
-                "--ignore-gpu-blocklist",
-            ],
-        )
+        browser = launch(p)
         page = browser.new_page(viewport={"width": 1400, "height": 850})
         page.on(
             "console",

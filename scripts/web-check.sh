@@ -11,16 +11,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-if [ ! -x /usr/bin/chromium ]; then
-  apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-fi
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -c 'import playwright, PIL, rerun' 2>/dev/null ||
-  .venv/bin/pip install --quiet playwright pillow rerun-sdk==0.36.3
-
-cargo build --release --quiet
-bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/vibrogrind")
+. scripts/browser.sh
+browser_setup rerun=rerun-sdk==0.36.3
 
 work=$(mktemp -d)
 trap 'kill -INT "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
@@ -28,14 +20,7 @@ cat >"$work/short.toml" <<EOF
 extends = "$PWD/scenes/paper-compare.toml"
 t_end_s = 0.3
 EOF
-port=$(python3 -c 'import socket
-for p in range(19090, 19990, 2):
-    try:
-        for q in (p, p + 1):
-            s = socket.socket(); s.bind(("127.0.0.1", q)); s.close()
-        print(p); break
-    except OSError:
-        pass')
+port=$(free_ports 2 19090)
 (cd "$work" && exec "$bin" run short.toml --web --port "$port" --speed max --no-controls \
   </dev/null 2>"$work/log") &
 pid=$!

@@ -16,6 +16,8 @@ import time
 from PIL import Image
 from playwright.sync_api import sync_playwright
 
+from browser import blue, launch, orange, share
+
 # Share of the page each mode's colour must cover (its wheel, lines and legend). The
 # run shows about 0.002 orange and 0.008 blue; the viewer's own orange notice
 # ("Software rasterizer") alone is about 0.0003.
@@ -23,36 +25,9 @@ MIN_SHARE = 0.001
 TIMEOUT_S = 180
 
 
-def orange(p):
-    """The conventional colour (230, 120, 20), shaded or not."""
-    r, g, b = p
-    return r > 150 and r - b > 100 and r > g + 40
-
-
-def blue(p):
-    """The vibratory colour (30, 120, 220), shaded or not."""
-    r, g, b = p
-    return b > 150 and b - r > 100 and b > g + 40
-
-
-def share(image, test):
-    """Share of the page's pixels that pass `test`."""
-    small = image.convert("RGB").resize((640, 360))
-    pixels = list(small.get_flattened_data())
-    return sum(1 for p in pixels if test(p)) / len(pixels)
-
-
 def main(url, out):
     with sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path="/usr/bin/chromium",
-            args=[
-                "--no-sandbox",
-                "--use-angle=swiftshader",
-                "--enable-unsafe-swiftshader",
-                "--ignore-gpu-blocklist",
-            ],
-        )
+        browser = launch(p)
         page = browser.new_page(viewport={"width": 1280, "height": 720})
         page.goto(url)
         start = time.time()

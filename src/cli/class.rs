@@ -66,7 +66,7 @@ fn token() -> String {
 
 #[cfg(feature = "web")]
 fn class(args: &ClassArgs) -> Result<()> {
-    use vibrogrind::scene::{self, CONTROLS, ControlState, Mode};
+    use vibrogrind::scene::{CONTROLS, ControlState, Mode};
     use vibrogrind::session::{self, StreamOptions};
     use vibrogrind::viz::class::{ClassOptions, ClassServer};
     use vibrogrind::viz::{self, Shown, Target};
@@ -151,16 +151,7 @@ fn class(args: &ClassArgs) -> Result<()> {
         anyhow::anyhow!("{e:#}; the recording up to there is in {}", copy.display())
     })?;
     if let Some(file) = &args.record_controls {
-        let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
-        let text = scene::recorded_scene(&base, file, &streamed.applied)
-            .with_context(|| format!("cannot write the recorded controls to {}", file.display()))?;
-        std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
-        eprintln!(
-            "  class: {} changes recorded in {} (replay: vibrogrind run {})",
-            streamed.applied.len(),
-            file.display(),
-            file.display()
-        );
+        super::write_recorded_controls(&args.scene, file, &streamed.applied)?;
     }
     // The file's footer is written here; the servers stay up for scrubbing.
     drop(recording.stream);

@@ -283,6 +283,27 @@ fn interrupt_flag() -> std::sync::Arc<AtomicBool> {
     .clone()
 }
 
+/// Writes the changes made during a live run of `scene` as a scene that replays it.
+#[cfg(feature = "viewer")]
+fn write_recorded_controls(
+    scene: &Path,
+    file: &Path,
+    applied: &[vibrogrind::scene::Event],
+) -> Result<()> {
+    use anyhow::Context as _;
+    let base = std::fs::canonicalize(scene).unwrap_or_else(|_| scene.to_path_buf());
+    let text = vibrogrind::scene::recorded_scene(&base, file, applied)
+        .with_context(|| format!("cannot write the recorded controls to {}", file.display()))?;
+    std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
+    eprintln!(
+        "{} changes recorded in {} (replay: vibrogrind run {})",
+        applied.len(),
+        file.display(),
+        file.display()
+    );
+    Ok(())
+}
+
 pub(super) fn load(path: &Path) -> Result<Scene> {
     Ok(sim::load(path)?)
 }

@@ -102,7 +102,7 @@ mod live {
 
     use anyhow::{Context, Result};
 
-    use vibrogrind::scene::{self, Mode, View};
+    use vibrogrind::scene::{Mode, View};
     use vibrogrind::session;
     use vibrogrind::session::{Exaggeration, Pace, StreamOptions};
     use vibrogrind::sim::audio::ForceTrace;
@@ -166,7 +166,7 @@ mod live {
             }
         };
         if let Some(file) = &args.record_controls {
-            record_controls(args, file, &streamed)?;
+            crate::cli::write_recorded_controls(&args.scene, file, &streamed.applied)?;
         }
         let viewer_dropped = recording.viewer_dropped();
         // The file's footer is written here; the web viewer's servers stay up.
@@ -344,21 +344,6 @@ mod live {
             }
         }
         (streamed, traces)
-    }
-
-    /// Writes the run's changes as a scene that replays it.
-    fn record_controls(args: &RunArgs, file: &Path, streamed: &session::Streamed) -> Result<()> {
-        let base = std::fs::canonicalize(&args.scene).unwrap_or_else(|_| args.scene.clone());
-        let text = scene::recorded_scene(&base, file, &streamed.applied)
-            .with_context(|| format!("cannot write the recorded controls to {}", file.display()))?;
-        std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
-        eprintln!(
-            "{} changes recorded in {} (replay: vibrogrind run {})",
-            streamed.applied.len(),
-            file.display(),
-            file.display()
-        );
-        Ok(())
     }
 
     /// Each run's figures in a line, and β of a comparison.
