@@ -290,7 +290,7 @@ impl GritLog {
         let angle = d.profile_angle_deg;
         let chip_line = match angle {
             Some(a) => format!(
-                "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (green) at {a:.3}° to n (yellow arrow, {:.0} Hz mode; the drawing's angles are not true)",
+                "chip: {:.3} mm long, {:.4} µm thick at most, {:.4} µm on average\nprofile line (green) at {a:.3}° to n, the yellow arrow ({:.0} Hz mode)\nthe drawing's angles are not true",
                 chip.contact_length_m * 1e3,
                 chip.max_thickness_m * 1e6,
                 chip.mean_thickness_m * 1e6,
