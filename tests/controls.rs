@@ -122,6 +122,11 @@ fn a_change_takes_effect_at_the_next_step_and_shows_in_the_samples() {
     assert_eq!(sim.sample().f_w2_n, 0.0);
 }
 
+/// The refusal in one of the next twenty status reports, if any.
+fn refusal(status: &Receiver<Status>) -> Option<String> {
+    (0..20).find_map(|_| next_status(status).message)
+}
+
 /// A new depth in spark-out would change nothing (no infeed is left): it is refused
 /// with the reason, not shown as if it had been applied.
 #[test]
@@ -135,13 +140,7 @@ fn a_depth_in_spark_out_is_refused_saying_why() {
     commands
         .send(Command::Control(Control::DepthOfCutMm(0.010)))
         .unwrap();
-    let mut refused = None;
-    for _ in 0..20 {
-        if let Some(m) = next_status(&status).message {
-            refused = Some(m);
-            break;
-        }
-    }
+    let refused = refusal(&status);
     let why = refused.expect("the depth was not refused");
     assert!(why.contains("spark-out"), "{why}");
     commands.send(Command::Quit).unwrap();
@@ -166,13 +165,7 @@ fn out_of_range_values_are_refused_and_never_reach_the_model() {
     commands
         .send(Command::Control(Control::ExciterFrequencyHz(5000.0)))
         .unwrap();
-    let mut refused = None;
-    for _ in 0..20 {
-        if let Some(m) = next_status(&status).message {
-            refused = Some(m);
-            break;
-        }
-    }
+    let refused = refusal(&status);
     assert!(refused.is_some_and(|m| m.contains("5000")));
     commands.send(Command::Quit).unwrap();
     let (streamed, _) = handle.join().unwrap();

@@ -396,6 +396,15 @@ mod tests {
         assert!(after.abs() < 0.05, "{after}");
     }
 
+    /// The largest step from sample to sample.
+    fn largest_step(sound: &Sound) -> f32 {
+        sound
+            .samples
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0f32, f32::max)
+    }
+
     /// A jump of the force at each pass start makes no click: the largest step from
     /// sample to sample stays that of the tone, and each pass keeps its level.
     #[test]
@@ -412,11 +421,7 @@ mod tests {
             }
         }
         let sound = t.sound(10_000).expect("a sound");
-        let largest_step = sound
-            .samples
-            .windows(2)
-            .map(|w| (w[1] - w[0]).abs())
-            .fold(0.0f32, f32::max);
+        let largest_step = largest_step(&sound);
         // The loudest tone moves by 2π·180/10⁴ of its amplitude per sample.
         let tone_step = LOUD_LEVEL as f32 * (std::f32::consts::TAU * 180.0 / 10_000.0);
         assert!(
@@ -455,11 +460,7 @@ mod tests {
             t.push(time, level + tone(time), 0);
         }
         let sound = t.sound(10_000).expect("a sound");
-        let largest_step = sound
-            .samples
-            .windows(2)
-            .map(|w| (w[1] - w[0]).abs())
-            .fold(0.0f32, f32::max);
+        let largest_step = largest_step(&sound);
         let tone_step = LOUD_LEVEL as f32 * (std::f32::consts::TAU * 180.0 / 10_000.0);
         assert!(
             largest_step < 1.2 * tone_step,
