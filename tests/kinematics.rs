@@ -71,7 +71,7 @@ fn a_steady_conventional_chip_is_the_textbooks() {
 fn each_grit_removes_its_share_of_the_material() {
     let sc = quiet();
     let mut sim = Simulation::new(&sc, Mode::Conventional).expect("the scene runs");
-    let mut grits = Grits::new(&sc).expect("continuous passes");
+    let mut grits = Grits::new(&sc);
     let mut checked = 0;
     while !sim.done() && sim.t() < 0.135 {
         let s = sim.sample();
@@ -100,7 +100,7 @@ fn vibratory_chips() -> Vec<(kinematics::GritPath, kinematics::Chip)> {
     let sc = common::scene("paper-vibratory.toml");
     let period_s = 1.0 / sc.exciter.frequency_hz;
     let mut sim = Simulation::new(&sc, Mode::Vibratory).expect("the scene runs");
-    let mut grits = Grits::new(&sc).expect("continuous passes");
+    let mut grits = Grits::new(&sc);
     let mut out = Vec::new();
     while !sim.done() && sim.t() < 0.07 + period_s {
         let s = sim.sample();
@@ -172,13 +172,62 @@ fn grits_find_no_material_where_the_work_runs_backwards() {
     assert!(shares.without_chip < 1.0, "{shares:?}");
 }
 
+/// On a reciprocating table the grits cut both ways over the same workpiece: away
+/// from the ends each grit removes its share, `|v_w|·(L/v_s)·a`, on the forward
+/// stroke (up-cut) and on the return stroke (down-cut, over the surface the forward
+/// stroke left), to the same 2 % as on continuous passes; past the ends it cuts
+/// nothing.
 #[test]
-fn kinematics_refuses_what_it_cannot_do() {
-    let sc = common::scene("what-if-reciprocating.toml");
-    assert!(matches!(
-        kinematics::at(&sc, Mode::Vibratory, 0.1),
-        Err(KinematicsError::Reciprocating)
-    ));
+fn a_reciprocating_table_cuts_chips_both_ways() {
+    let mut sc = quiet();
+    sc.process.passes = vibrogrind::scene::PassPattern::Reciprocating;
+    sc.process.overrun_mm = Some(10.0);
+    sc.process.surface = vibrogrind::scene::SurfaceIndex::Position;
+    sc.t_end_s = 0.6;
+    let length_m = sc.process.workpiece_length_mm * 1e-3;
+    let mut sim = Simulation::new(&sc, Mode::Conventional).expect("the scene runs");
+    let mut grits = Grits::new(&sc);
+    let (mut forward, mut back, mut past_ends) = (0, 0, 0);
+    while !sim.done() {
+        let s = sim.sample();
+        grits.push(&s);
+        let added: Vec<_> = grits.added().copied().collect();
+        for g in added.iter().filter(|g| g.t_s > 0.05) {
+            let chip = grits.chip(g);
+            let middle = (g.along_m - 0.5 * length_m).abs() < 0.3 * length_m;
+            if g.along_m < -2e-3 || g.along_m > length_m + 2e-3 {
+                assert_eq!(chip.area_m2, 0.0, "a chip past an end at {} s", g.t_s);
+                past_ends += 1;
+            }
+            if !middle || g.depth_m <= 0.0 {
+                continue;
+            }
+            let advance_m = g.speed_along_m_per_s.abs() * sc.wheel.grit_spacing_mm * 1e-3
+                / g.wheel_speed_m_per_s;
+            let expected = advance_m * g.depth_m;
+            assert!(
+                rel(chip.area_m2, expected) < 0.02,
+                "at {} s ({} m/s along): {} against {expected} m²",
+                g.t_s,
+                g.speed_along_m_per_s,
+                chip.area_m2
+            );
+            if g.speed_along_m_per_s > 0.0 {
+                forward += 1;
+            } else {
+                back += 1;
+            }
+        }
+        sim.advance().expect("steps");
+    }
+    assert!(
+        forward > 400 && back > 400 && past_ends > 100,
+        "{forward} forward, {back} back, {past_ends} past the ends"
+    );
+}
+
+#[test]
+fn kinematics_refuses_a_time_outside_the_run() {
     let sc = common::scene("paper-vibratory.toml");
     for t in [0.0, -1.0, 1.5, f64::NAN] {
         assert!(

@@ -297,6 +297,43 @@ fn the_relief_after_a_pass_is_the_models_profile() {
     assert!(seen >= 2 * columns, "{seen} vertices for {columns} columns");
 }
 
+/// The one-grit drawing stays inside its view's bounds: at a low work speed with a
+/// vibration larger than the depth, the scene's factors drew the grit's path and the
+/// period's chips far outside them (issue 35, lesson-grain-path's view was nearly
+/// empty), and the drawing now lowers them. Every line of the vibratory drawing of
+/// that lesson to 0.6 s (the exciter at 6 and then 12 µm against a 6 µm depth).
+#[test]
+fn the_one_grit_drawing_stays_in_its_view() {
+    let mut sc = scene("lesson-grain-path.toml", 0.6);
+    let t_end_s = sc.t_end_s;
+    sc.events.retain(|e| e.t_s < t_end_s);
+    sc.captions.retain(|c| c.t_s < t_end_s);
+    let file = temp("grit.rrd");
+    record(
+        &sc,
+        &options(vec![Mode::Vibratory], Arc::default(), Pace::Max),
+        &file,
+    );
+    let ([x0, x1], [y0, y1]) = viz::Shown::new(&sc, &[Mode::Vibratory]).grit.bounds_mm();
+    let store = load(&file);
+    let strips = rerun::LineStrips2D::descriptor_strips().component;
+    for part in ["path", "material", "chip/outline", "chip/over_the_cycle"] {
+        let entity = format!("grit/vibratory/{part}");
+        let rows: Vec<(i64, Vec<rerun::components::LineStrip2D>)> = rows(&store, &entity, strips);
+        assert!(rows.len() > 10, "{entity}: {} drawings", rows.len());
+        for (t_ns, row) in &rows {
+            for p in row.iter().flat_map(|s| s.0.iter()) {
+                assert!(
+                    (x0..=x1).contains(&p.x()) && (y0..=y1).contains(&p.y()),
+                    "{entity} at {t_ns} ns: ({}, {}) outside x {x0}…{x1}, y {y0}…{y1} mm",
+                    p.x(),
+                    p.y()
+                );
+            }
+        }
+    }
+}
+
 /// The machine is its parts (issue "The machine and its surface"): every part the
 /// layout places is its committed `.glb` at its entity, the wheel is scaled to the
 /// scene's diameter, and the moving parts' poses are sent at least eight times per

@@ -62,7 +62,7 @@ fn every_grits_figures_are_its_drawn_chips_to_the_bit() {
     let mut sc = scene("paper-vibratory.toml");
     sc.t_end_s = 0.05;
     let mut sim = Simulation::new(&sc, Mode::Vibratory).unwrap();
-    let mut grits = kinematics::Grits::new(&sc).unwrap();
+    let mut grits = kinematics::Grits::new(&sc);
     let mut compared = 0;
     loop {
         grits.push(&sim.sample());

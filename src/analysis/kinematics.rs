@@ -15,6 +15,10 @@ use thiserror::Error;
 
 use crate::model::{GrindingLaw, Structure};
 use crate::scene::{Mode, PassPattern, Scene};
+
+/// The material's height where there is no workpiece: past a reciprocating table's
+/// ends a grit cuts nothing.
+const AIR_M: f64 = f64::NEG_INFINITY;
 use crate::sim::{Sample, SimError, Simulation};
 
 /// Node spacing of the workpiece's surface ring: the chip bounds are interpolated
@@ -27,8 +31,6 @@ const REFINE: usize = 64;
 
 #[derive(Debug, Error)]
 pub enum KinematicsError {
-    #[error("grit kinematics: reciprocating passes are not supported (process.passes)")]
-    Reciprocating,
     #[error("grit kinematics: --t {t_s} s is outside the run (0 < t ≤ t_end_s = {t_end_s} s)")]
     OutsideRun { t_s: f64, t_end_s: f64 },
     #[error("grit kinematics: no grit passed the contact by t = {0} s")]
@@ -127,7 +129,12 @@ struct Point {
 pub struct Grits {
     radius_m: f64,
     spacing_m: f64,
+    /// The workpiece's surface at nodes `node_m` apart: a ring for continuous passes
+    /// (each pass grinds on over the last), the workpiece from end to end for a
+    /// reciprocating table (its strokes run both ways over the same nodes).
     ring: Vec<f64>,
+    node_m: f64,
+    wraps: bool,
     /// An upper bound of the ring's heights: its highest node at the pass's start.
     ring_max_m: f64,
     length_m: f64,
@@ -147,16 +154,18 @@ pub struct Grits {
 }
 
 impl Grits {
-    pub fn new(scene: &Scene) -> Result<Self, KinematicsError> {
-        if scene.process.passes == PassPattern::Reciprocating {
-            return Err(KinematicsError::Reciprocating);
-        }
+    pub fn new(scene: &Scene) -> Self {
+        let wraps = scene.process.passes == PassPattern::Continuous;
         let length_m = scene.process.workpiece_length_mm * 1e-3;
         let nodes = ((length_m / NODE_M).round() as usize).max(16);
-        Ok(Self {
+        // The ends' nodes both exist on a workpiece that does not wrap.
+        let stored = if wraps { nodes } else { nodes + 1 };
+        Self {
             radius_m: 0.5e-3 * scene.wheel.diameter_mm,
             spacing_m: scene.wheel.grit_spacing_mm * 1e-3,
-            ring: vec![0.0; nodes],
+            ring: vec![0.0; stored],
+            node_m: length_m / nodes as f64,
+            wraps,
             ring_max_m: 0.0,
             length_m,
             depth_before_m: 0.0,
@@ -166,15 +175,25 @@ impl Grits {
             recent: VecDeque::new(),
             added: 0,
             ring_latest_s: f64::NEG_INFINITY,
-        })
+        }
     }
 
     fn node_m(&self) -> f64 {
-        self.length_m / self.ring.len() as f64
+        self.node_m
+    }
+
+    /// The ring's index of node `i`, if it is on the workpiece.
+    fn index(&self, i: i64) -> Option<usize> {
+        let n = self.ring.len() as i64;
+        if self.wraps {
+            Some(i.rem_euclid(n) as usize)
+        } else {
+            usize::try_from(i).ok().filter(|&i| i < self.ring.len())
+        }
     }
 
     fn ring_at(&self, i: i64) -> f64 {
-        self.ring[i.rem_euclid(self.ring.len() as i64) as usize]
+        self.index(i).map_or(AIR_M, |i| self.ring[i])
     }
 
     /// The wheel at a sample: along the workpiece `pass·L + along − x_rel` (its rate
@@ -192,9 +211,16 @@ impl Grits {
             _ => {}
         }
         let level_m = -(self.depth_before_m + s.set_depth_m);
+        // Continuous passes run on along the ring; a reciprocating table's wheel
+        // runs back and forth between the workpiece's ends.
+        let laps_m = if self.wraps {
+            f64::from(s.pass) * self.length_m
+        } else {
+            0.0
+        };
         Point {
             t_s: s.t_s,
-            along_m: f64::from(s.pass) * self.length_m + s.along_m - s.x_rel_m,
+            along_m: laps_m + s.along_m - s.x_rel_m,
             bottom_m: level_m + s.z_rel_m + s.wheel_wear_m,
             turned_m: s.wheel_angle_rad * self.radius_m,
             depth_m: s.depth_m,
@@ -308,11 +334,11 @@ impl Grits {
     /// Lowers the ring's nodes under `path` to it.
     fn cut(&mut self, path: &GritPath) {
         let node = self.node_m();
-        let n = self.ring.len() as i64;
         for i in self.span(path) {
             let h = path.height_m(i as f64 * node);
-            let r = &mut self.ring[i.rem_euclid(n) as usize];
-            *r = r.min(h);
+            if let Some(k) = self.index(i) {
+                self.ring[k] = self.ring[k].min(h);
+            }
         }
     }
 
@@ -329,8 +355,12 @@ impl Grits {
         let x = s_m / self.node_m();
         let i = x.floor();
         let w = x - i;
-        let i = i as i64;
-        self.ring_at(i) * (1.0 - w) + self.ring_at(i + 1) * w
+        let (a, b) = (self.ring_at(i as i64), self.ring_at(i as i64 + 1));
+        if a == AIR_M || b == AIR_M {
+            // At an end: no material to interpolate into.
+            return AIR_M;
+        }
+        a * (1.0 - w) + b * w
     }
 
     /// The chip of `grit`, one of the grits since the ring's last cut (call it
@@ -724,7 +754,7 @@ pub fn at_with_chips(
     let mut run = scene.clone();
     run.t_end_s = scene.t_end_s.max(t_s + half_period_s + 1e-3);
     let mut sim = Simulation::new(&run, mode)?;
-    let mut grits = Grits::new(&run)?;
+    let mut grits = Grits::new(&run);
     let (from_s, to_s) = (t_s - half_period_s, t_s + half_period_s);
     let (main_mode_hz, n) = main_mode(&run, mode);
     let mut chosen: Option<Chip> = None;
@@ -740,7 +770,10 @@ pub fn at_with_chips(
         {
             // The time v_w < 0 in the window, linearly between samples.
             let (a, b) = (p.t_s.max(from_s), s.t_s.min(to_s));
-            let (va, vb) = (p.v_w_m_per_s, s.v_w_m_per_s);
+            // The speed in the direction of cut (a reciprocating table's return
+            // stroke cuts the other way).
+            let cut = |x: &Sample| x.v_w_m_per_s * x.drive_m_per_s.signum();
+            let (va, vb) = (cut(&p), cut(&s));
             let share = match (va < 0.0, vb < 0.0) {
                 (true, true) => 1.0,
                 (false, false) => 0.0,

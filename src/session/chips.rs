@@ -113,11 +113,10 @@ pub struct ChipTracker {
 }
 
 impl ChipTracker {
-    /// None where the grit kinematics do not apply (a reciprocating table).
-    pub fn new(scene: &Scene, machine: Mode) -> Option<Self> {
-        let grits = Grits::new(scene).ok()?;
+    pub fn new(scene: &Scene, machine: Mode) -> Self {
+        let grits = Grits::new(scene);
         let (n_hz, n) = main_mode(scene, machine);
-        Some(Self {
+        Self {
             grits,
             n,
             n_hz,
@@ -126,7 +125,7 @@ impl ChipTracker {
             pass: ChipStats::default(),
             next_chip_s: f64::NEG_INFINITY,
             next_drawing_s: f64::NEG_INFINITY,
-        })
+        }
     }
 
     /// The parameters in force changed: the main mode and the exciter's period

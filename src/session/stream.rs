@@ -295,7 +295,7 @@ struct Lane {
     /// The last reports, for the captions (a caption quotes the last pass finished
     /// by its time).
     reports: Vec<PassReport>,
-    /// Every grit's chip (none for a control run or a reciprocating table).
+    /// Every grit's chip (none for a control run).
     chips: Option<ChipTracker>,
     motions: Motions,
     /// The relative z motion's sum and count over the pass under way.
@@ -340,7 +340,7 @@ impl Lane {
                 mode: sim.mode(),
             },
             reports: Vec::new(),
-            chips: grits.then(|| ChipTracker::new(scene, mode)).flatten(),
+            chips: grits.then(|| ChipTracker::new(scene, mode)),
             motions: Motions::new(scene, mode),
             pass_z_rel: (0, 0.0, 0),
             clock: (0, 0.0),

@@ -27,7 +27,8 @@ pub const SERIES: [(&str, &str); 3] = [
 /// How the drawing is scaled, from the session's [`ChipScale`]: for the depth the
 /// first pass cuts, the textbook's contact length l and chip h, the depth drawn about
 /// l high and the chip 0.35·l (factors rounded down to 1, 2 or 5 times a power of
-/// ten).
+/// ten). These are the largest factors: a drawing whose heights or chips would leave
+/// their room is drawn smaller ([`Factors::fitting`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GritScale {
     /// Heights in the contact drawing, against lengths along the workpiece.
@@ -56,7 +57,54 @@ impl GritScale {
     /// The view's bounds: x and y ranges (mm).
     pub fn bounds_mm(&self) -> ([f32; 2], [f32; 2]) {
         let l = self.length_mm as f32;
-        ([-0.3 * l, 1.3 * l], [-1.45 * l, 0.7 * l])
+        ([-0.5 * l, 1.5 * l], [-1.45 * l, 0.7 * l])
+    }
+}
+
+/// The factors one drawing is drawn at: the scene's, lowered in 1–2–5 steps where
+/// the run's heights or chips outgrow them (a vibration larger than the depth, chips
+/// far thicker than the textbook's at a low work speed), so that the drawing stays
+/// in its bounds. The drawing's text says them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Factors {
+    heights: f64,
+    chip_thickness: f64,
+    /// The height drawn at the middle of the heights' room (m, against the stock's
+    /// top): the middle of what is drawn.
+    centre_m: f64,
+    /// Where the grit's lowest point is drawn (mm): the shown nodes centred in the
+    /// view.
+    lowest_x_mm: f32,
+}
+
+/// The middle of the heights' room, and its height, in units of the contact length
+/// (the view's y runs down; the chip's room is below it, the figures above).
+const HEIGHTS_CENTRE_L: f32 = -0.4;
+const HEIGHTS_ROOM_L: f64 = 1.0;
+
+impl Factors {
+    /// At most `scale`'s factors, with the heights' range `[low_m, high_m]` drawn
+    /// within [`HEIGHTS_ROOM_L`]·l and the thickest chip (m) within 0.35·l.
+    fn fitting(
+        scale: &GritScale,
+        (low_m, high_m): (f64, f64),
+        thickest_m: f64,
+        lowest_x_mm: f32,
+    ) -> Self {
+        let l_mm = scale.length_mm;
+        let fit = |largest: f64, room_mm: f64, size_m: f64| {
+            if size_m > 0.0 && size_m.is_finite() {
+                largest.min(round_down_125(room_mm / (size_m * 1e3)))
+            } else {
+                largest
+            }
+        };
+        Self {
+            heights: fit(scale.heights, HEIGHTS_ROOM_L * l_mm, high_m - low_m),
+            chip_thickness: fit(scale.chip_thickness, 0.35 * l_mm, thickest_m),
+            centre_m: 0.5 * (low_m + high_m),
+            lowest_x_mm,
+        }
     }
 }
 
@@ -82,6 +130,8 @@ pub fn root(mode: Mode) -> String {
 pub struct GritLog {
     mode: Mode,
     scale: GritScale,
+    /// The factors of the drawing being drawn.
+    drawn: Factors,
     times: Vec<f64>,
     thickness_um: Vec<f64>,
     length_mm: Vec<f64>,
@@ -97,6 +147,12 @@ impl GritLog {
         Self {
             mode,
             scale,
+            drawn: Factors {
+                heights: scale.heights,
+                chip_thickness: scale.chip_thickness,
+                centre_m: 0.0,
+                lowest_x_mm: 0.0,
+            },
             times: Vec::new(),
             thickness_um: Vec::new(),
             length_mm: Vec::new(),
@@ -154,8 +210,8 @@ impl GritLog {
             .iter()
             .map(|[s, h]| {
                 [
-                    (s * 1e3) as f32,
-                    base - (h * 1e3 * self.scale.chip_thickness) as f32,
+                    self.drawn.lowest_x_mm + (s * 1e3) as f32,
+                    base - (h * 1e3 * self.drawn.chip_thickness) as f32,
                 ]
             })
             .collect()
@@ -177,19 +233,61 @@ impl GritLog {
         }
         rec.set_duration_secs(paths::TIMELINE, t_s);
         let thin = self.shown_nodes(d);
+        self.drawn = self.factors(d, &thin);
         self.draw_paths(rec, d, &thin)?;
         self.draw_chip(rec, d, &thin)?;
         self.draw_profile_line(rec, d)
     }
 
-    /// Lengths in mm from the grit's lowest point, heights up (the 2D view's y runs
-    /// down).
+    /// The factors that keep `d` in its bounds: its heights over the shown nodes
+    /// (the material, the grit's path and those before it) and its chip and the
+    /// pale chips of the period.
+    fn factors(&self, d: &GritDrawing, thin: &[[f64; 3]]) -> Factors {
+        let bottom = d.chip.grit.bottom_m;
+        let range_m = thin
+            .iter()
+            .flat_map(|n| {
+                let befores = d.before.iter().map(|p| p.height_m(n[0]));
+                [n[1], n[2]].into_iter().chain(befores)
+            })
+            .filter(|z| z.is_finite())
+            .fold((bottom, bottom), |(lo, hi), z| (lo.min(z), hi.max(z)));
+        let thickest_m = self
+            .cycle
+            .iter()
+            .flat_map(|(_, o)| o.iter().map(|p| p[1]))
+            .fold(d.chip.max_thickness_m, f64::max);
+        // The middle of the shown nodes and the period's chips (lengths from their
+        // grit's lowest point) at the bounds' middle, 0.5·l.
+        let along_m = d.chip.grit.along_m;
+        let (first_m, last_m) = thin
+            .iter()
+            .map(|n| n[0] - along_m)
+            .chain(self.cycle.iter().flat_map(|(_, o)| o.iter().map(|p| p[0])))
+            .fold((f64::MAX, f64::MIN), |(lo, hi), s| (lo.min(s), hi.max(s)));
+        let middle_mm = if first_m <= last_m {
+            (0.5 * (first_m + last_m) * 1e3) as f32
+        } else {
+            0.0
+        };
+        let lowest_x_mm = 0.5 * self.scale.length_mm as f32 - middle_mm;
+        Factors::fitting(&self.scale, range_m, thickest_m, lowest_x_mm)
+    }
+
+    /// Lengths in mm along the workpiece with the shown nodes centred, heights up
+    /// from the middle of their room (the 2D view's y runs down).
     fn xy(&self, d: &GritDrawing) -> (impl Fn(f64) -> f32, impl Fn(f64) -> f32) {
         let g = d.chip.grit;
-        let heights = self.scale.heights;
+        let Factors {
+            heights,
+            centre_m,
+            lowest_x_mm,
+            ..
+        } = self.drawn;
+        let centre = HEIGHTS_CENTRE_L * self.scale.length_mm as f32;
         (
-            move |s: f64| ((s - g.along_m) * 1e3) as f32,
-            move |z: f64| (-(z - g.bottom_m) * 1e3 * heights) as f32,
+            move |s: f64| lowest_x_mm + ((s - g.along_m) * 1e3) as f32,
+            move |z: f64| centre - ((z - centre_m) * 1e3 * heights) as f32,
         )
     }
 
@@ -233,7 +331,12 @@ impl GritLog {
     ) -> Result<(), RecordingStreamError> {
         let root = root(self.mode);
         let (x, y) = self.xy(d);
-        let material: Vec<[f32; 2]> = thin.iter().map(|n| [x(n[0]), y(n[1])]).collect();
+        // Past a reciprocating table's ends there is no material to draw.
+        let material: Vec<[f32; 2]> = thin
+            .iter()
+            .filter(|n| n[1].is_finite())
+            .map(|n| [x(n[0]), y(n[1])])
+            .collect();
         let path: Vec<[f32; 2]> = thin.iter().map(|n| [x(n[0]), y(n[2])]).collect();
         let befores: Vec<Vec<[f32; 2]>> = d
             .before
@@ -254,8 +357,8 @@ impl GritLog {
         rec.log(
             format!("{root}/grits_before"),
             &LineStrips2D::new(befores)
-                .with_colors([[mode_color[0], mode_color[1], mode_color[2], 60]])
-                .with_radii([0.001]),
+                .with_colors([[mode_color[0], mode_color[1], mode_color[2], 120]])
+                .with_radii([0.0025]),
         )?;
         rec.log(
             format!("{root}/path"),
@@ -279,7 +382,7 @@ impl GritLog {
         let mode_color = color(self.mode);
         let base = self.scale.base_mm();
         let h = |n: &[f64; 3]| (n[1] - n[2]).max(0.0);
-        let yc = |h: f64| base - (h * 1e3 * self.scale.chip_thickness) as f32;
+        let yc = |h: f64| base - (h * 1e3 * self.drawn.chip_thickness) as f32;
         let outline: Vec<[f32; 2]> = thin.iter().map(|n| [x(n[0]), yc(h(n))]).collect();
         let hatch: Vec<Vec<[f32; 2]>> = thin
             .iter()
@@ -299,10 +402,12 @@ impl GritLog {
             None => "no chip: this grit finds no material".to_string(),
         };
         let label = format!(
-            "{}, {:.2} m/min: grit path (bold), {GRITS_BEFORE} before (faint), work (white)\n{chip_line}\npale: the chips over the last {:.1} ms",
+            "{}, {:.2} m/min: grit path (bold), {GRITS_BEFORE} before (faint), work (white)\n{chip_line}\npale: the chips over the last {:.1} ms\nheights ×{}, chip thickness ×{}",
             self.mode.name(),
             g.speed_along_m_per_s * 60.0,
             d.period_s * 1e3,
+            crate::session::shown_factor(self.drawn.heights),
+            crate::session::shown_factor(self.drawn.chip_thickness),
         );
         rec.log(
             format!("{root}/chip/outline"),

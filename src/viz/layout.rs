@@ -393,10 +393,8 @@ fn grit_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
         .map(|m| {
             let view = ContainerLike::from(
                 Spatial2DView::new(format!(
-                    "one grit, {}: heights ×{}, the chip under it ×{}",
+                    "one grit, {}: heights and the chip magnified (factors in the drawing)",
                     m.name(),
-                    shown_factor(shown.grit.heights),
-                    shown_factor(shown.grit.chip_thickness)
                 ))
                 .with_origin(format!("/{}", super::grit::root(*m))),
             );
