@@ -69,7 +69,9 @@ fn the_class_page_controls_the_run_with_the_token_only() {
     std::fs::write(
         &scene,
         format!(
-            "extends = \"{}\"\nt_end_s = 0.3\n",
+            "extends = \"{}\"\nt_end_s = 0.3\n\
+             [[captions]]\nt_s = 0.0\ntext = \"**Watch** the depth.\"\n\
+             [[captions]]\nt_s = 0.16\ntext = \"The first pass cut {{depth_um}} µm.\"\n",
             root().join("scenes/paper-conventional.toml").display()
         ),
     )
@@ -164,6 +166,19 @@ fn the_class_page_controls_the_run_with_the_token_only() {
     });
     // After the end a key says why it does nothing.
     wait_for("the end", || state(class, "")["ended"] == true);
+    // The caption in force is the lesson's, with the run's own figure in it.
+    let caption = state(class, "")["caption"].as_str().unwrap().to_string();
+    assert!(
+        caption.starts_with("The first pass cut ") && !caption.contains('…'),
+        "{caption}"
+    );
+    let depth_um: f64 = caption["The first pass cut ".len()..]
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap_or_else(|_| panic!("no figure in `{caption}`"));
+    assert!(depth_um > 0.0 && depth_um < 5.0, "{caption}");
     let (_, answer) = command(class, &with(r#""action": "key", "key": "W""#));
     assert_eq!(answer["ok"], false);
     assert!(

@@ -250,7 +250,6 @@ fn the_relief_after_a_pass_is_the_models_profile() {
     assert!(deepest > 1e-7, "pass 0 cut {deepest} m");
 
     let store = load(&file);
-    let factor = vibrogrind::session::Exaggeration::default().relief;
     let positions_c = rerun::Mesh3D::descriptor_vertex_positions().component;
     let colors_c = rerun::Mesh3D::descriptor_vertex_colors().component;
     let labels: Vec<rerun::components::Text> = at_pass_end(
@@ -259,6 +258,14 @@ fn the_relief_after_a_pass_is_the_models_profile() {
         rerun::Points3D::descriptor_labels().component,
         t_end_ns,
     );
+    // The heights' factor the middle tick gives (the scene's, or less on a wide
+    // scale).
+    let factor = labels[1]
+        .as_str()
+        .split_once("heights ×")
+        .and_then(|(_, rest)| rest.split_once(' '))
+        .and_then(|(f, _)| f.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("the legend's middle tick `{}`", labels[1].as_str()));
     let top = labels[2].as_str();
     let range_m = top
         .strip_prefix('+')

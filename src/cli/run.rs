@@ -171,13 +171,14 @@ mod live {
         let viewer_dropped = recording.viewer_dropped();
         // The file's footer is written here; the web viewer's servers stay up.
         drop(recording.stream);
-        if viewer_dropped > 0 {
+        // One line about the viewer: a lost connection says how much it missed.
+        if viewer_dropped > 0 && sink_error.is_none() {
             eprintln!(
                 "vibrogrind: the viewer fell behind or went away; {viewer_dropped} messages did not reach it (the file copy has them all)"
             );
         }
-        let sink_failure =
-            sink_error.and_then(|e| sink_failure(&target, recording.file.as_deref(), &e));
+        let sink_failure = sink_error
+            .and_then(|e| sink_failure(&target, recording.file.as_deref(), &e, viewer_dropped));
         print_results(&streamed);
         if let Some(failure) = sink_failure {
             return Err(failure);
@@ -385,6 +386,7 @@ mod live {
         target: &Target,
         file: Option<&std::path::Path>,
         error: &viz::VizError,
+        viewer_dropped: u64,
     ) -> Option<anyhow::Error> {
         let viewer = !matches!(target, Target::Save(_) | Target::Stdout);
         let Some(file) = file else {
@@ -396,8 +398,13 @@ mod live {
                 .collect();
         match viz::file_problem(file) {
             None if viewer => {
+                let missed = if viewer_dropped > 0 {
+                    format!(", which missed {viewer_dropped} messages")
+                } else {
+                    String::new()
+                };
                 eprintln!(
-                    "vibrogrind: lost the viewer ({}); the run went on and its copy is in {}",
+                    "vibrogrind: lost the viewer ({}){missed}; the run went on and its copy is in {}",
                     why.join(": "),
                     file.display()
                 );

@@ -207,6 +207,9 @@ pub struct Status {
     pub beta: Option<f64>,
     /// The answer to the last command, if it was refused.
     pub message: Option<String>,
+    /// The lesson's caption in force, with the runs' figures filled in, from its
+    /// time on (none before a lesson's first, or until every run has reached it).
+    pub caption: Option<(f64, String)>,
 }
 
 /// One run in a [`Status`].
@@ -413,6 +416,8 @@ struct Runs {
     lanes: Vec<Lane>,
     control: Option<Lane>,
     captions: Captions,
+    /// The last caption sent, with its figures filled in, and its time.
+    caption: Option<(f64, String)>,
 }
 
 impl Runs {
@@ -458,6 +463,7 @@ impl Runs {
                 lanes,
                 control,
                 captions,
+                caption: None,
             },
             open,
         ))
@@ -538,10 +544,10 @@ impl Runs {
                 self.captions.keep(k, i, figures);
             }
         }
-        self.captions
-            .due()
-            .into_iter()
-            .all(|(t_s, text)| tx.send(Frame::Caption { t_s, text }).is_ok())
+        self.captions.due().into_iter().all(|(t_s, text)| {
+            self.caption = Some((t_s, text.clone()));
+            tx.send(Frame::Caption { t_s, text }).is_ok()
+        })
     }
 
     /// Ends every run: its last pass is reported and its metrics sent and returned,
@@ -639,7 +645,7 @@ pub fn stream(
                 let rtf = (t_min - pacer.last_status.1).max(0.0) / wall;
                 pacer.last_status = (Instant::now(), t_min);
                 // A panel that is slow to read misses a report, never the run.
-                let _ = status.try_send(status_of(&runs.lanes, scene, &pacer, rtf));
+                let _ = status.try_send(status_of(&runs, scene, &pacer, rtf));
             }
         }
         open &= runs.announce(tx);
@@ -768,7 +774,8 @@ fn refuse(control: &Control, lanes: &[Lane]) -> Option<String> {
     })
 }
 
-fn status_of(lanes: &[Lane], scene: &Scene, pacer: &Pacer, rtf: f64) -> Status {
+fn status_of(all: &Runs, scene: &Scene, pacer: &Pacer, rtf: f64) -> Status {
+    let lanes = all.lanes.as_slice();
     let runs = lanes
         .iter()
         .map(|l| RunStatus {
@@ -794,6 +801,7 @@ fn status_of(lanes: &[Lane], scene: &Scene, pacer: &Pacer, rtf: f64) -> Status {
         runs,
         beta,
         message: pacer.message.clone(),
+        caption: all.caption.clone(),
     }
 }
 

@@ -317,11 +317,16 @@ async fn state(State(app): State<App>, Query(q): Query<TokenQuery>) -> Json<Stat
     let shared = app.lock();
     let status = shared.status.as_ref();
     let t_s = status.map_or(0.0, |s| s.t_s);
-    let caption = app
-        .captions
-        .iter()
-        .rfind(|c| c.t_s <= t_s + 1e-9)
-        .map(|c| caption_text(&c.text));
+    // The session's caption with the runs' figures; before the runs have all
+    // reached the next one, the scene's, its figures still to come.
+    let filled = status.and_then(|s| s.caption.clone());
+    let scene_caption = app.captions.iter().rfind(|c| c.t_s <= t_s + 1e-9);
+    let caption = match (filled, scene_caption) {
+        (Some((t, text)), Some(c)) if t + 1e-9 >= c.t_s => Some(caption_text(&text)),
+        (_, Some(c)) => Some(caption_text(&c.text)),
+        (Some((_, text)), None) => Some(caption_text(&text)),
+        (None, None) => None,
+    };
     Json(StateView {
         scene: app.scene.to_string(),
         viewer_url: app.viewer_url.to_string(),
@@ -348,8 +353,8 @@ async fn state(State(app): State<App>, Query(q): Query<TokenQuery>) -> Json<Stat
     })
 }
 
-/// A caption as the page shows it: its placeholders (filled in the viewer with the
-/// runs' figures) as an ellipsis, its emphasis marks removed.
+/// A caption as the page shows it: its emphasis marks removed, and the
+/// placeholders of one the runs have not yet reached as an ellipsis.
 fn caption_text(text: &str) -> String {
     let mut out = String::new();
     let mut in_placeholder = false;

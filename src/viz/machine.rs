@@ -82,11 +82,15 @@ const LABEL: [u8; 3] = [250, 250, 250];
 /// comparison tell apart at a glance.
 const TINTED: [&str; 2] = ["wheel_guard", "belt_guard"];
 
-/// Rates at which the slower things are sent: the wheel's turn and the relief at
-/// 500 Hz of simulated time (the relief's tiles at most every
-/// [`relief::LOG_EVERY_S`]), the labels at 25 Hz.
+/// Rates at which the slower things are sent: the wheel's turn and its waviness
+/// ring at 500 Hz of simulated time, the labels at 25 Hz (the relief's tiles at
+/// most every [`relief::LOG_EVERY_S`], with the frames).
 const SLOW_EVERY_S: f64 = 0.002;
 const LABEL_EVERY_S: f64 = 0.04;
+/// How deep the close-up draws the wheel's face from its periphery (m).
+const RIM_BAND_M: f64 = 1.2e-3;
+/// The close-up's force labels, beside its arrows.
+const CONTACT_FORCE_LABELS: &str = "contact/force_labels";
 /// The poses are sent at least this often, and at least [`FRAMES_PER_PERIOD`] times
 /// per period of the fastest motion drawn.
 const MIN_FRAMES_PER_S: f64 = 500.0;
@@ -275,30 +279,47 @@ impl Machine {
         self.log_legend_ticks(rec)
     }
 
-    /// The close-up's wheel: its rim near the contact, true to its curvature (the
-    /// magnified frame's heights are not exaggerated but the relief's are, so a
-    /// solid wheel would hide the relief it rides on). The rim's waviness is the
-    /// ring that turns with it.
+    /// The close-up's wheel: its rim near the contact, true to its curvature, as a
+    /// band of the wheel's face [`RIM_BAND_M`] deep with its periphery drawn darker
+    /// (the magnified frame's heights are not exaggerated but the relief's are, so
+    /// a whole solid wheel would hide the relief it rides on). The rim's waviness is
+    /// the ring that turns with it.
     fn log_rim(&self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
         let m = CLOSE_UP_MAGNIFICATION;
         let r = self.layout.wheel_radius_m;
         let y = 0.5 * self.layout.wheel_width_m;
         let half_angle = 0.03 / r;
-        let rim: Vec<[f32; 3]> = (0..=240)
-            .map(|i| {
-                let a = std::f64::consts::PI + half_angle * (f64::from(i) / 120.0 - 1.0);
-                [
-                    (m * r * a.sin()) as f32,
-                    (m * y) as f32,
-                    (m * r * a.cos()) as f32,
-                ]
+        const STEPS: u32 = 240;
+        let at = |i: u32, radius: f64| {
+            let a = std::f64::consts::PI + half_angle * (f64::from(i) / 120.0 - 1.0);
+            [
+                (m * radius * a.sin()) as f32,
+                (m * y) as f32,
+                (m * radius * a.cos()) as f32,
+            ]
+        };
+        let periphery: Vec<[f32; 3]> = (0..=STEPS).map(|i| at(i, r)).collect();
+        let band: Vec<[f32; 3]> = (0..=STEPS)
+            .flat_map(|i| [at(i, r), at(i, r - RIM_BAND_M)])
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..STEPS)
+            .flat_map(|i| {
+                let (a, b, c, d) = (2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3);
+                [[a, b, c], [b, d, c]]
             })
             .collect();
         rec.log_static(
             self.path("contact/wheel/rim"),
-            &LineStrips3D::new([rim])
-                .with_radii([(m * 0.00008) as f32])
-                .with_colors([[176, 160, 120]]),
+            &LineStrips3D::new([periphery])
+                .with_radii([(m * 0.00005) as f32])
+                .with_colors([[120, 100, 60]]),
+        )?;
+        rec.log_static(
+            self.path("contact/wheel/face"),
+            &Mesh3D::new(band)
+                .with_vertex_normals(vec![[0.0f32, 1.0, 0.0]; 2 * (STEPS as usize + 1)])
+                .with_triangle_indices(triangles)
+                .with_albedo_factor(rerun::Rgba32::from_rgb(176, 160, 120)),
         )
     }
 
@@ -384,9 +405,14 @@ impl Machine {
         let half_l = 0.5 * self.layout.workpiece_length_m;
         let y0 = 0.5 * self.layout.wheel_width_m + 0.003;
         let range_um = self.relief.color_range_m() * 1e6;
+        let heights =
+            crate::session::shown_factor(self.relief.height_factor(self.exaggeration.relief));
         let ticks = [
             (half_l, format!("−{range_um} µm")),
-            (0.0, "0: pass mean · the scale follows the run".to_string()),
+            (
+                0.0,
+                format!("0: pass mean · heights ×{heights} · the scale follows the run"),
+            ),
             (-half_l, format!("+{range_um} µm")),
         ];
         rec.log(
@@ -424,6 +450,17 @@ impl Machine {
         if s.t_s >= self.next_frame_s {
             self.next_frame_s = s.t_s + self.frame_every_s;
             self.log_frame(rec, s, s.z_rel_m - stats.z_rel_pass_mean_m)?;
+            // The tile under the wheel follows at the frames' pace (at most every
+            // relief::LOG_EVERY_S), so that the relief keeps up with the wheel.
+            if self.relief.log(
+                rec,
+                &self.path(paths::SURFACE),
+                s.t_s,
+                self.exaggeration.relief,
+                false,
+            )? {
+                self.log_legend_ticks(rec)?;
+            }
             if self.frames.due() {
                 self.flush(rec)?;
             }
@@ -433,20 +470,14 @@ impl Machine {
             // The wheel turns at 48 rev/s: the slower rate still gives it ten frames a turn.
             self.frames
                 .turn(s.t_s, quat(DQuat::from_rotation_y(s.wheel_angle_rad)));
-            let factor = self.exaggeration.relief;
-            if self
-                .relief
-                .log(rec, &self.path(paths::SURFACE), s.t_s, factor, false)?
-            {
-                self.log_legend_ticks(rec)?;
-            }
+            let drawn = self.relief.height_factor(self.exaggeration.relief);
             if self.ring.due(s.t_s) {
                 // In the close-up's magnified frame.
                 let m = CLOSE_UP_MAGNIFICATION;
                 let y = 0.5 * self.layout.wheel_width_m + 0.0004;
                 let points = self
                     .ring
-                    .points(m * self.layout.wheel_radius_m, m * y, m * factor);
+                    .points(m * self.layout.wheel_radius_m, m * y, m * drawn);
                 rec.log(
                     self.path("contact/wheel/rotor/waviness"),
                     &LineStrips3D::new([points])
@@ -460,7 +491,8 @@ impl Machine {
 
     /// Sends the frames buffered so far.
     pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), RecordingStreamError> {
-        self.frames.send(rec, &self.root)
+        self.frames.send(rec, &self.root)?;
+        self.relief.flush(rec, &self.path(paths::SURFACE))
     }
 
     /// The model's own profile after `pass` (the position form) replaces the relief.
@@ -497,11 +529,16 @@ impl Machine {
         s: &Sample,
         z_rel_dynamic_m: f64,
     ) -> Result<(), RecordingStreamError> {
+        // The close-up's wheel rides on the relief at the relief's drawn factor.
+        let exaggeration = Exaggeration {
+            relief: self.relief.height_factor(self.exaggeration.relief),
+            ..self.exaggeration
+        };
         let pose = MachinePose::new(
             &self.layout,
             self.in_force,
             s,
-            &self.exaggeration,
+            &exaggeration,
             z_rel_dynamic_m,
             &self.peaks,
         );
@@ -510,18 +547,19 @@ impl Machine {
         if labels {
             self.next_label_s = s.t_s + LABEL_EVERY_S;
         }
-        for (entity, arrows, show) in [
-            ("forces", &pose.arrows, false),
-            ("contact/forces", &pose.contact_arrows, true),
+        for (entity, arrows, radius) in [
+            ("forces", &pose.arrows, 0.003),
+            ("contact/forces", &pose.contact_arrows, 0.0006),
         ] {
             // What does not change goes once; the vectors and origins go in columns.
+            // The arrows' own labels (in their colour, over them) show on hover only.
             if !self.arrows_started {
                 rec.log(
                     self.path(entity),
                     &Arrows3D::update_fields()
                         .with_colors(arrows.iter().map(|a| a.color))
-                        .with_radii([if show { 0.0006 } else { 0.003 }])
-                        .with_show_labels(show),
+                        .with_radii([radius])
+                        .with_show_labels(false),
                 )?;
             }
             if labels {
@@ -530,6 +568,24 @@ impl Machine {
                     &Arrows3D::update_fields().with_labels(arrows.iter().map(|a| a.label.clone())),
                 )?;
             }
+        }
+        // The close-up's forces are read at their tips, in the labels' light colour
+        // (a red label over the red arrow could not be read).
+        if !self.arrows_started {
+            rec.log(
+                self.path(CONTACT_FORCE_LABELS),
+                &Points3D::update_fields()
+                    .with_colors([LABEL])
+                    .with_radii([0.0])
+                    .with_show_labels(true),
+            )?;
+        }
+        if labels {
+            rec.log(
+                self.path(CONTACT_FORCE_LABELS),
+                &Points3D::update_fields()
+                    .with_labels(pose.contact_arrows.iter().map(|a| a.label.clone())),
+            )?;
         }
         self.arrows_started = true;
         if labels {
@@ -603,8 +659,10 @@ struct Frames {
     spindle: Vec<([f32; 3], Quat)>,
     contact: Vec<[f32; 3]>,
     contact_wheel: Vec<[f32; 3]>,
-    /// The machine view's arrows and the close-up's.
+    /// The machine view's arrows and the close-up's, and where the close-up's
+    /// labels stand.
     arrows: [ArrowFrames; 2],
+    contact_labels: Vec<[f32; 3]>,
     turn_times_s: Vec<f64>,
     turns: Vec<Quat>,
     watched: bool,
@@ -628,6 +686,7 @@ impl Frames {
             contact: Vec::new(),
             contact_wheel: Vec::new(),
             arrows: Default::default(),
+            contact_labels: Vec::new(),
             turn_times_s: Vec::new(),
             turns: Vec::new(),
             watched,
@@ -652,6 +711,8 @@ impl Frames {
             buffer.1.extend(arrows.iter().map(|a| v3(a.origin)));
             buffer.2 = arrows.len();
         }
+        self.contact_labels
+            .extend(pose.contact_arrows.iter().map(|a| v3(a.label_at())));
     }
 
     fn turn(&mut self, t_s: f64, rotation: Quat) {
@@ -708,6 +769,12 @@ impl Frames {
                     .columns(lengths)?;
                 rec.send_columns(path(tail), [time()], columns)?;
             }
+            let labels = std::mem::take(&mut self.contact_labels);
+            let per_frame = labels.len() / times.len();
+            let columns = Points3D::update_fields()
+                .with_positions(labels)
+                .columns(vec![per_frame; times.len()])?;
+            rec.send_columns(path(CONTACT_FORCE_LABELS), [time()], columns)?;
         }
         if !self.turn_times_s.is_empty() {
             let time = || {

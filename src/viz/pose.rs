@@ -192,6 +192,13 @@ pub struct ForceArrow {
     pub color: [u8; 3],
 }
 
+impl ForceArrow {
+    /// Where the arrow's value is written: just past its tip.
+    pub fn label_at(&self) -> DVec3 {
+        self.origin + 1.12 * self.vector
+    }
+}
+
 /// The power of ten a force of `peak_n` needs at `scale_m_per_n` to be drawn at
 /// least [`MIN_ARROW_M`] long (1 for a force long enough, or none at all).
 pub fn magnification(peak_n: f64, scale_m_per_n: f64) -> f64 {

@@ -25,17 +25,25 @@ use crate::sim::Sample;
 /// Spacing of the relief's columns along the feed: 0.05 mm, a tenth of the
 /// wavelength of 285 Hz chatter at the paper's 10 m/min.
 pub const SPACING_M: f64 = 5e-5;
-/// Columns per tile (the tiles share their edge columns).
-pub const COLUMNS_PER_TILE: usize = 25;
+/// Columns per tile (the tiles share their edge columns): 0.4 mm, a little more
+/// than the wheel's advance between two sends at the paper's feed, so that a send
+/// is mostly one tile.
+pub const COLUMNS_PER_TILE: usize = 8;
 /// The colour scale's half range at the start of a run, its smallest: ±0.1 µm (a
 /// 0.05 µm waviness spans half of it).
 pub const MIN_COLOR_RANGE_M: f64 = 0.1e-6;
+/// The largest deviation drawn at the scene's full height factor: once the colour
+/// scale widens beyond ±0.5 µm the heights are lowered with it (×5000 draws its end
+/// 2.5 mm high, a tenth of the paper's workpiece), so that micrometre waviness
+/// does not stand in spikes over the view.
+pub const FULL_HEIGHT_RANGE_M: f64 = 0.5e-6;
 /// The share of the columns whose colour may saturate before the scale widens.
 pub const SATURATED_SHARE: f64 = 0.02;
 /// The tile under the wheel is sent again after this much simulated time at most:
-/// the relief then ends at most 0.67 mm (at 10 m/min) short of the wheel, and the
-/// 1 s compare recording stays within its 10 MB.
-pub const LOG_EVERY_S: f64 = 0.004;
+/// the relief then ends at most 0.17 mm (at 10 m/min) short of the wheel, a
+/// fiftieth of the close-up's width, and a compare recording stays within its
+/// 10 MB per simulated second.
+pub const LOG_EVERY_S: f64 = 0.001;
 /// The profile line along the operator's edge: this far in front of the side face,
 /// this thick, this colour.
 const EDGE_OFFSET_M: f64 = 2e-5;
@@ -132,6 +140,10 @@ pub struct Relief {
     dirty: Vec<bool>,
     started: Vec<bool>,
     next_log_s: f64,
+    /// The tiles made since the last [`Relief::flush`], with their times: sent in
+    /// columns, one message per tile and batch (a message per update costs more
+    /// than the update's own bytes).
+    pending: BTreeMap<usize, (Vec<f64>, Vec<Tile>)>,
     /// The run's colour scale, and the half range the tiles sent so far use.
     scale: ColorScale,
     drawn_range_m: f64,
@@ -152,6 +164,7 @@ impl Relief {
             dirty: vec![true; tiles],
             started: vec![false; tiles],
             next_log_s: 0.0,
+            pending: BTreeMap::new(),
             drawn_range_m: scale.range_m(),
             scale,
         }
@@ -160,6 +173,13 @@ impl Relief {
     /// The colour scale's half range the relief is drawn with.
     pub fn color_range_m(&self) -> f64 {
         self.drawn_range_m
+    }
+
+    /// The height factor the relief is drawn with, for the scene's `factor`: that,
+    /// lowered in proportion once the colour scale is wider than
+    /// [`FULL_HEIGHT_RANGE_M`] (the scale's 1–2–5 steps keep it a round number).
+    pub fn height_factor(&self, factor: f64) -> f64 {
+        factor * (FULL_HEIGHT_RANGE_M / self.drawn_range_m).min(1.0)
     }
 
     pub fn columns(&self) -> usize {
@@ -294,10 +314,11 @@ impl Relief {
         self.dirty.len()
     }
 
-    /// Sends the tiles changed since they were last sent (all of them the first time,
+    /// Makes the tiles changed since they were last made (all of them the first time,
     /// after a pass and when the colour scale widens) under `path`, if `t_s` is due or
-    /// `now`. Says whether the scale widened since the last call that sent tiles (its
-    /// legend is then due).
+    /// `now`: a tile's first is sent at once, with its triangles, the later ones at
+    /// the next [`Relief::flush`]. Says whether the scale widened since the last
+    /// call that made tiles (its legend is then due).
     pub fn log(
         &mut self,
         rec: &RecordingStream,
@@ -322,42 +343,66 @@ impl Relief {
             if !std::mem::take(&mut self.dirty[k]) {
                 continue;
             }
-            let tile = self.tile(k, factor);
-            // The profile along the operator's edge, drawn just in front of the
-            // block's side face: what the close-up sees edge-on, valleys included.
-            let y = (0.5 * self.width_m + EDGE_OFFSET_M) as f32;
-            let edge: Vec<[f32; 3]> = tile
-                .positions
-                .iter()
-                .filter(|p| p[1] > 0.0)
-                .map(|p| [p[0], y, p[2]])
-                .collect();
+            let tile = self.tile(k, self.height_factor(factor));
+            if std::mem::replace(&mut self.started[k], true) {
+                let (times, tiles) = self.pending.entry(k).or_default();
+                times.push(t_s);
+                tiles.push(tile);
+                continue;
+            }
             rec.log(
                 format!("{path}/edge_{k:02}"),
-                &LineStrips3D::new([edge])
+                &LineStrips3D::new([self.edge(&tile)])
                     .with_radii([EDGE_RADIUS_M])
                     .with_colors([EDGE_COLOR]),
             )?;
-            let entity = format!("{path}/tile_{k:02}");
-            if std::mem::replace(&mut self.started[k], true) {
-                rec.log(
-                    entity,
-                    &Mesh3D::update_fields()
-                        .with_vertex_positions(tile.positions)
-                        .with_vertex_normals(tile.normals)
-                        .with_vertex_colors(tile.colors),
-                )?;
-            } else {
-                rec.log(
-                    entity,
-                    &Mesh3D::new(tile.positions)
-                        .with_vertex_normals(tile.normals)
-                        .with_vertex_colors(tile.colors)
-                        .with_triangle_indices(tile.triangles),
-                )?;
-            }
+            rec.log(
+                format!("{path}/tile_{k:02}"),
+                &Mesh3D::new(tile.positions)
+                    .with_vertex_normals(tile.normals)
+                    .with_vertex_colors(tile.colors)
+                    .with_triangle_indices(tile.triangles),
+            )?;
         }
         Ok(widened)
+    }
+
+    /// The profile along the operator's edge, drawn just in front of the block's
+    /// side face: what the close-up sees edge-on, valleys included.
+    fn edge(&self, tile: &Tile) -> Vec<[f32; 3]> {
+        let y = (0.5 * self.width_m + EDGE_OFFSET_M) as f32;
+        tile.positions
+            .iter()
+            .filter(|p| p[1] > 0.0)
+            .map(|p| [p[0], y, p[2]])
+            .collect()
+    }
+
+    /// Sends the tiles made since the last call under `path`, each tile's in one
+    /// message.
+    pub fn flush(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecordingStreamError> {
+        for (k, (times, tiles)) in std::mem::take(&mut self.pending) {
+            let time = || {
+                rerun::TimeColumn::new_duration_secs(super::paths::TIMELINE, times.iter().copied())
+            };
+            let edges: Vec<Vec<[f32; 3]>> = tiles.iter().map(|t| self.edge(t)).collect();
+            let columns = LineStrips3D::update_fields()
+                .with_strips(edges)
+                .columns(vec![1; times.len()])?;
+            rec.send_columns(format!("{path}/edge_{k:02}"), [time()], columns)?;
+            let lengths: Vec<usize> = tiles.iter().map(|t| t.positions.len()).collect();
+            let mut columns = Mesh3D::update_fields();
+            columns = columns
+                .with_vertex_positions(tiles.iter().flat_map(|t| t.positions.iter().copied()))
+                .with_vertex_normals(tiles.iter().flat_map(|t| t.normals.iter().copied()))
+                .with_vertex_colors(tiles.iter().flat_map(|t| t.colors.iter().copied()));
+            rec.send_columns(
+                format!("{path}/tile_{k:02}"),
+                [time()],
+                columns.columns(lengths)?,
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -466,5 +511,24 @@ mod tests {
         assert!(close(other.range_m(), 0.5e-6));
         other.widen_to(1e-6);
         assert!(close(scale.range_m(), 1e-6));
+    }
+
+    /// The heights keep the scene's factor up to ±0.5 µm and come down with a wider
+    /// scale, so that the scale's end is drawn at most 2.5 mm high at ×5000.
+    #[test]
+    fn the_heights_come_down_as_the_scale_widens() {
+        let scene = crate::scene::Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-compare.toml"),
+        )
+        .expect("the paper scene loads");
+        let scale = ColorScale::default();
+        let mut relief = Relief::new(&scene, scale.clone());
+        assert_eq!(relief.height_factor(5000.0), 5000.0);
+        for (range_m, factor) in [(0.5e-6, 5000.0), (1e-6, 2500.0), (5e-6, 500.0)] {
+            scale.widen_to(range_m);
+            relief.drawn_range_m = scale.range_m();
+            assert!((relief.height_factor(5000.0) - factor).abs() < 1e-9);
+            assert!(relief.height_factor(5000.0) * range_m <= 2.5e-3 * (1.0 + 1e-12));
+        }
     }
 }
