@@ -736,6 +736,44 @@ fn a_stalled_viewer_never_holds_up_the_run_or_its_copy() {
     assert!(!series(&load(&copy), "plots/f_n/vibratory").is_empty());
 }
 
+/// After a live switch the plots' legends name the run as it now is: the static
+/// series names (which every 50 ms window shows) are the run's name with the switch,
+/// not the mode's alone (issue 35: the legends still said "conventional").
+#[test]
+fn the_legends_name_a_live_switch() {
+    let sc = scene("lesson-switch-on-vibration.toml", 1.0);
+    let file = temp("switch.rrd");
+    record(
+        &sc,
+        &options(vec![Mode::Conventional], Arc::default(), Pace::Max),
+        &file,
+    );
+    let store = load(&file);
+    let names_c = rerun::SeriesLines::descriptor_names().component;
+    for entity in ["plots/f_n/conventional", "plots/z_rel_dynamic/conventional"] {
+        let mut names: Vec<(rerun::log::RowId, String)> = Vec::new();
+        for chunk in store.iter_physical_chunks() {
+            if !chunk.is_static()
+                || chunk.entity_path().to_string().trim_start_matches('/') != entity
+            {
+                continue;
+            }
+            for (id, row) in chunk
+                .row_ids()
+                .zip(chunk.iter_component::<rerun::components::Name>(names_c))
+            {
+                names.extend(row.iter().map(|n| (id, n.as_str().to_string())));
+            }
+        }
+        names.sort();
+        let last = names.last().map(|n| n.1.clone()).unwrap_or_default();
+        assert!(
+            last.starts_with("conventional, vibration on from 0.9 s – "),
+            "{entity}: {names:?}"
+        );
+    }
+}
+
 /// The last row of component `component` (of type `C`) logged at `entity`.
 fn last_row<C: rerun::Component + Clone>(
     store: &ChunkStore,

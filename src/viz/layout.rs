@@ -142,8 +142,14 @@ fn spectra_tab(
         ),
     ] {
         for &mode in modes {
-            let view = BarChartView::new(format!("{}, {over}: {legend} vs Hz", mode.name()))
-                .with_origin(format!("/{}", super::spectrum::path(window, signal, mode)));
+            // The range in the title too: a narrow chart at one pixel per point
+            // shows only the axis's 0 (the pinned viewer's tick labels).
+            let view = BarChartView::new(format!(
+                "{}, {over}: {legend}, 0 to {} Hz",
+                mode.name(),
+                crate::sim::spectrum::SHOWN_TO_HZ
+            ))
+            .with_origin(format!("/{}", super::spectrum::path(window, signal, mode)));
             if let ContainerLike::View(v) = ContainerLike::from(view) {
                 properties.push((
                     v.blueprint_path(),
@@ -510,15 +516,15 @@ fn run_series() -> impl Iterator<Item = (&'static str, &'static str)> {
 /// finds no name logged before its window (and then shows the entity's leaf only).
 pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
     for mode in [Mode::Conventional, Mode::Vibratory] {
-        for (name, legend) in run_series() {
+        for (name, _) in run_series() {
             rec.log_static(
                 plots::path(name, mode),
-                &SeriesLines::new()
-                    .with_names([format!("{} – {legend}", mode.name())])
+                &SeriesLines::update_fields()
                     .with_colors([color(mode)])
                     .with_widths([1.5]),
             )?;
         }
+        log_run_names(rec, mode, mode.name())?;
     }
     for (name, legend) in run_series() {
         rec.log_static(
@@ -531,11 +537,9 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
     }
     for mode in [Mode::Conventional, Mode::Vibratory] {
         for row in CONTROLS {
-            let (name, legend) = (row.plot.entity, row.plot.legend);
             rec.log_static(
-                paths::control(name, mode),
-                &SeriesLines::new()
-                    .with_names([format!("{} – {legend}", mode.name())])
+                paths::control(row.plot.entity, mode),
+                &SeriesLines::update_fields()
                     .with_colors([color(mode)])
                     .with_interpolation_mode(rerun::components::InterpolationMode::StepAfter),
             )?;
@@ -557,6 +561,29 @@ pub fn log_styles(rec: &RecordingStream) -> Result<(), RecordingStreamError> {
             .with_colors([[40, 160, 60]])
             .with_widths([2.0]),
     )
+}
+
+/// The legends of a run's series, `run` naming it: its mode, or after a live
+/// switch the mode and the switch. Static, and so the run's name over its whole
+/// time line (a name logged in time would leave the 50 ms windows without one).
+pub fn log_run_names(
+    rec: &RecordingStream,
+    mode: Mode,
+    run: &str,
+) -> Result<(), RecordingStreamError> {
+    for (name, legend) in run_series() {
+        rec.log_static(
+            plots::path(name, mode),
+            &SeriesLines::update_fields().with_names([format!("{run} – {legend}")]),
+        )?;
+    }
+    for row in CONTROLS {
+        rec.log_static(
+            paths::control(row.plot.entity, mode),
+            &SeriesLines::update_fields().with_names([format!("{run} – {}", row.plot.legend)]),
+        )?;
+    }
+    Ok(())
 }
 
 pub fn log_controls(

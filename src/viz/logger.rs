@@ -182,9 +182,14 @@ impl<'a> Logger<'a> {
     fn controls(&mut self, mode: Mode, t_s: f64, state: &ControlState) -> Result<(), VizError> {
         layout::log_controls(self.rec, mode, t_s, state).map_err(log_error)?;
         if let Some(lane) = self.lanes.get_mut(mode.name()) {
+            let before = lane.machine.run_name();
             lane.machine
                 .set_vibration(self.rec, state.vibration, t_s)
                 .map_err(log_error)?;
+            let now = lane.machine.run_name();
+            if now != before {
+                layout::log_run_names(self.rec, mode, &now).map_err(log_error)?;
+            }
         }
         Ok(())
     }

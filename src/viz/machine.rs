@@ -202,10 +202,20 @@ impl Machine {
 
     /// The machine's name over it, with a live change of its mode.
     pub fn name(&self) -> String {
+        format!("{} grinding{}", self.mode.name(), self.switched())
+    }
+
+    /// The run's name in the plots' legends: its mode, and the switch if there was
+    /// one ("conventional, vibration on from 0.9 s").
+    pub fn run_name(&self) -> String {
+        format!("{}{}", self.mode.name(), self.switched())
+    }
+
+    /// ", vibration on from 0.9 s" once the vibration was switched against the mode.
+    fn switched(&self) -> String {
         match self.since_s {
             Some(t) if self.in_force != self.mode => format!(
-                "{} grinding, vibration {} from {} s",
-                self.mode.name(),
+                ", vibration {} from {} s",
                 if self.in_force == Mode::Vibratory {
                     "on"
                 } else {
@@ -213,7 +223,7 @@ impl Machine {
                 },
                 crate::session::shown_factor((t * 1e3).round() / 1e3)
             ),
-            _ => format!("{} grinding", self.mode.name()),
+            _ => String::new(),
         }
     }
 
