@@ -263,7 +263,7 @@ fn the_relief_after_a_pass_is_the_models_profile() {
     let factor = labels[1]
         .as_str()
         .split_once("heights ×")
-        .and_then(|(_, rest)| rest.split_once(' '))
+        .and_then(|(_, rest)| rest.split_once(','))
         .and_then(|(f, _)| f.parse::<f64>().ok())
         .unwrap_or_else(|| panic!("the legend's middle tick `{}`", labels[1].as_str()));
     let top = labels[2].as_str();

@@ -421,7 +421,7 @@ impl Machine {
             (half_l, format!("−{range_um} µm")),
             (
                 0.0,
-                format!("0: pass mean · heights ×{heights} · the scale follows the run"),
+                format!("0: pass mean\nheights ×{heights}, the scale follows the run"),
             ),
             (-half_l, format!("+{range_um} µm")),
         ];

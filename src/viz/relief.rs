@@ -44,6 +44,10 @@ pub const SATURATED_SHARE: f64 = 0.02;
 /// fiftieth of the close-up's width, and a compare recording stays within its
 /// 10 MB per simulated second.
 pub const LOG_EVERY_S: f64 = 0.001;
+/// Tiles made before they are sent at the latest: 1 s of the run at [`LOG_EVERY_S`].
+/// Each message costs a few kB of its own in a file: at 0.1 s the 3 s compare
+/// lesson took 38.4 MB, at 1 s 27.0 MB.
+const PENDING_ROWS: usize = 1000;
 /// The profile line along the operator's edge: this far in front of the side face,
 /// this thick, this colour.
 const EDGE_OFFSET_M: f64 = 2e-5;
@@ -144,6 +148,7 @@ pub struct Relief {
     /// columns, one message per tile and batch (a message per update costs more
     /// than the update's own bytes).
     pending: BTreeMap<usize, (Vec<f64>, Vec<Tile>)>,
+    pending_rows: usize,
     /// The run's colour scale, and the half range the tiles sent so far use.
     scale: ColorScale,
     drawn_range_m: f64,
@@ -165,6 +170,7 @@ impl Relief {
             started: vec![false; tiles],
             next_log_s: 0.0,
             pending: BTreeMap::new(),
+            pending_rows: 0,
             drawn_range_m: scale.range_m(),
             scale,
         }
@@ -348,6 +354,7 @@ impl Relief {
                 let (times, tiles) = self.pending.entry(k).or_default();
                 times.push(t_s);
                 tiles.push(tile);
+                self.pending_rows += 1;
                 continue;
             }
             rec.log(
@@ -363,6 +370,11 @@ impl Relief {
                     .with_vertex_colors(tile.colors)
                     .with_triangle_indices(tile.triangles),
             )?;
+        }
+        // A long batch would leave a file read in order without its relief until the
+        // batch's end.
+        if self.pending_rows >= PENDING_ROWS {
+            self.flush(rec, path)?;
         }
         Ok(widened)
     }
@@ -381,6 +393,7 @@ impl Relief {
     /// Sends the tiles made since the last call under `path`, each tile's in one
     /// message.
     pub fn flush(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecordingStreamError> {
+        self.pending_rows = 0;
         for (k, (times, tiles)) in std::mem::take(&mut self.pending) {
             let time = || {
                 rerun::TimeColumn::new_duration_secs(super::paths::TIMELINE, times.iter().copied())
