@@ -15,11 +15,11 @@ use thiserror::Error;
 
 use crate::model::{GrindingLaw, Structure};
 use crate::scene::{Mode, PassPattern, Scene};
+use crate::sim::{Sample, SimError, Simulation};
 
 /// The material's height where there is no workpiece: past a reciprocating table's
 /// ends a grit cuts nothing.
 const AIR_M: f64 = f64::NEG_INFINITY;
-use crate::sim::{Sample, SimError, Simulation};
 
 /// Node spacing of the workpiece's surface ring: the chip bounds are interpolated
 /// between nodes, and the contact is 300–1000 nodes long at the shipped depths.
