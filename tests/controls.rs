@@ -175,7 +175,10 @@ fn out_of_range_values_are_refused_and_never_reach_the_model() {
 #[test]
 fn a_recorded_live_run_replays_to_bit_identical_samples() {
     let mut s = scene("paper-conventional.toml");
-    s.t_end_s = 0.6;
+    // Long enough for the five changes: each waits for a fresh status report (one
+    // every 0.1 s of wall time, at real time as much simulated time), which at 0.6 s
+    // the run could outlast.
+    s.t_end_s = 2.0;
     let (commands, status, handle) = live(s.clone(), Pace::Speed(1.0));
     let changes = [
         Control::DepthOfCutMm(0.008),
