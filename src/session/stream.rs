@@ -151,7 +151,7 @@ impl Exaggeration {
     /// The factors in words, as the views' titles and the events give them.
     pub fn describe(&self) -> String {
         format!(
-            "deflections ×{}, exciter motion {}, relief ×{}",
+            "deflections ×{}, exciter motion {}, relief up to ×{}",
             shown_factor(self.deflections),
             self.imposed_motion_words(),
             shown_factor(self.relief)

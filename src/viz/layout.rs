@@ -350,7 +350,7 @@ fn contact_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
             let root = paths::rooted(&paths::machine(*m));
             spatial(
                 Spatial3DView::new(format!(
-                    "contact, {}: the wheel's motion against the work, the relief and the wheel's waviness ×{relief}; forces {} mm/N",
+                    "contact, {}: the wheel's motion against the work, the relief and the wheel's waviness up to ×{relief}; forces {} mm/N",
                     m.name(),
                     shown_factor(CONTACT_FORCE_SCALE_M_PER_N * 1e3)
                 ))
@@ -378,7 +378,7 @@ fn surface_tab(shown: &Shown, properties: &mut Vec<Property>) -> ContainerLike {
         .map(|m| {
             spatial(
                 Spatial3DView::new(format!(
-                    "ground surface, {}: heights ×{relief} from the pass's mean level, one colour scale for both",
+                    "ground surface, {}: heights up to ×{relief} from the pass's mean level (the legend says), one colour scale for both",
                     m.name()
                 ))
                 .with_origin(format!("/{}/{}", paths::machine(*m), paths::SURFACE)),
