@@ -10,3 +10,4 @@ pub mod kinematics;
 pub mod modal_fit;
 pub mod relief;
 pub mod stability;
+pub mod work_precision;

@@ -67,6 +67,11 @@ pub(super) struct BenchArgs {
     #[cfg(feature = "viewer")]
     #[arg(long, conflicts_with = "stability")]
     recording: bool,
+    /// Measure work against precision instead: fixed steps and adaptive tolerances
+    /// over a range, each run's error in z_rel against a run at a 5e-6 s step, written
+    /// to DIR as CSV and as two SVG charts (against wall time, against evaluations).
+    #[arg(long, value_name = "DIR", conflicts_with = "stability")]
+    work_precision: Option<PathBuf>,
 }
 
 impl BenchArgs {
@@ -80,6 +85,9 @@ fn bench(args: &BenchArgs) -> Result<()> {
     let scene = load(path)?;
     if args.stability {
         return bench_stability(&scene);
+    }
+    if let Some(dir) = &args.work_precision {
+        return bench_work_precision(&scene, path, dir, repeat, json);
     }
     #[cfg(feature = "viewer")]
     if args.recording {
@@ -164,6 +172,72 @@ fn bench(args: &BenchArgs) -> Result<()> {
         w.history,
         w.solver
     )?;
+    Ok(())
+}
+
+/// The work-precision diagram of the scene, written to `dir` as `<scene>.csv`,
+/// `<scene>-wall.svg` and `<scene>-evaluations.svg`, and printed as a table (or as
+/// JSON).
+fn bench_work_precision(
+    scene: &vibrogrind::scene::Scene,
+    path: &std::path::Path,
+    dir: &std::path::Path,
+    repeat: u32,
+    json: bool,
+) -> Result<()> {
+    use anyhow::Context;
+    use vibrogrind::analysis::work_precision;
+    use vibrogrind::report::work_precision::{Work, csv, diagram};
+
+    let name = path
+        .file_stem()
+        .map_or_else(|| "scene".to_string(), |s| s.to_string_lossy().into_owned());
+    let wp = work_precision::measure(scene, &work_precision::settings(), repeat)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let files = [
+        (format!("{name}.csv"), csv(&wp)),
+        (
+            format!("{name}-wall.svg"),
+            diagram(&wp, &name, Work::WallTime),
+        ),
+        (
+            format!("{name}-evaluations.svg"),
+            diagram(&wp, &name, Work::Evaluations),
+        ),
+    ];
+    for (file, text) in files {
+        let out = dir.join(file);
+        std::fs::write(&out, text).with_context(|| format!("cannot write {}", out.display()))?;
+    }
+    if json {
+        say!("{}", serde_json::to_string_pretty(&wp)?)?;
+        return Ok(());
+    }
+    say!(
+        "reference: fixed {:e} s; |ref − ref at twice its step| = {:.1e} µm (its error about a 31st)",
+        wp.reference_step_s,
+        wp.reference_check_um
+    )?;
+    say!("method    step_s   rtol     evaluations  wall_s    realtime  error_um  at_s")?;
+    for p in &wp.points {
+        let rtol = p
+            .rtol
+            .map_or_else(|| "-".to_string(), |r| format!("{r:.0e}"));
+        match &p.failed {
+            Some(why) => say!("{:<9} {:<8.1e} {rtol:<8} failed: {why}", p.method, p.step_s)?,
+            None => say!(
+                "{:<9} {:<8.1e} {rtol:<8} {:<12} {:<9.4} {:<9.1} {:<9.1e} {:.4}",
+                p.method,
+                p.step_s,
+                p.rhs_evaluations,
+                p.wall_s,
+                wp.sim_time_s / p.wall_s,
+                p.error_z_rel_um,
+                p.error_at_s
+            )?,
+        }
+    }
+    say!("written to {}", dir.display())?;
     Ok(())
 }
 

@@ -119,6 +119,7 @@ pub fn plots(fig: &FitFigure) -> [Plot<'_>; 2] {
             markers: fig.modes.clone(),
             log_y: true,
             equal_aspect: false,
+            log_x: false,
         },
         Plot {
             title: &fig.title,
@@ -128,6 +129,7 @@ pub fn plots(fig: &FitFigure) -> [Plot<'_>; 2] {
             markers: fig.modes.clone(),
             log_y: false,
             equal_aspect: false,
+            log_x: false,
         },
     ]
 }

@@ -16,6 +16,7 @@ pub mod fit;
 pub mod page;
 pub mod stability;
 pub mod svg;
+pub mod work_precision;
 
 pub use stability::{
     check_text, floquet_check_text, margin_text, summary_markdown, write_stability,
@@ -68,6 +69,7 @@ fn time_plot(
         markers: Vec::new(),
         log_y: false,
         equal_aspect: false,
+        log_x: false,
     };
     write(out, name, &plot.to_svg())
 }
@@ -192,6 +194,7 @@ fn fig7(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         ],
         log_y: true,
         equal_aspect: false,
+        log_x: false,
     };
     write(out, "frf.svg", &frf.to_svg())?;
     Ok(())
@@ -332,6 +335,7 @@ fn depth_sweep(r: &Reproduction, out: &Path) -> std::io::Result<()> {
                 markers: Vec::new(),
                 log_y: false,
                 equal_aspect: false,
+                log_x: false,
             };
             write(out, name, &plot.to_svg())
         };
@@ -548,6 +552,7 @@ fn fig5(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         markers: vec![],
         log_y: false,
         equal_aspect: false,
+        log_x: false,
     };
     write(out, "fig5-chip.svg", &plot.to_svg())
 }

@@ -142,6 +142,7 @@ fn nyquist<'a>(title: &'a str, spectrum: &[SpectrumPoint]) -> Plot<'a> {
         markers: Vec::new(),
         log_y: false,
         equal_aspect: true,
+        log_x: false,
     }
 }
 
@@ -398,6 +399,7 @@ pub fn write_stability(
         markers,
         log_y: false,
         equal_aspect: false,
+        log_x: false,
     };
     write(out, "gain.svg", &gain.to_svg())?;
     let nyquist = nyquist(
@@ -535,6 +537,7 @@ fn gain_figures(st: &StabilityStudy, out: &Path) -> std::io::Result<()> {
         markers: Vec::new(),
         log_y: false,
         equal_aspect: false,
+        log_x: false,
     };
     write(out, "stability-gain.svg", &gain.to_svg())?;
     if let Some(c) = st.cases.first() {

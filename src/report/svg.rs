@@ -22,6 +22,8 @@ pub struct Plot<'a> {
     /// Vertical markers (x, label), e.g. the paper's resonances.
     pub markers: Vec<(f64, String)>,
     pub log_y: bool,
+    /// A log10 x axis (the work of a work-precision diagram).
+    pub log_x: bool,
     /// One unit is as long on both axes (the Nyquist plot's circle stays round).
     pub equal_aspect: bool,
 }
@@ -48,6 +50,26 @@ fn ticks(lo: f64, hi: f64) -> Vec<f64> {
     while t <= hi + 1e-9 * span {
         out.push(if t.abs() < 1e-12 * span { 0.0 } else { t });
         t += step;
+    }
+    out
+}
+
+/// Tick positions (as log10) covering `[lo, hi]` (log10 too) at 1, 2 and 5 of each
+/// decade, or at the decades alone over more than two of them.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let mantissas: &[f64] = if hi - lo > 2.0 {
+        &[1.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
+    let mut out = Vec::new();
+    for decade in lo.floor() as i32..=hi.ceil() as i32 {
+        for m in mantissas {
+            let t = (m * 10f64.powi(decade)).log10();
+            if t >= lo - 1e-9 && t <= hi + 1e-9 {
+                out.push(t);
+            }
+        }
     }
     out
 }
@@ -86,12 +108,12 @@ impl Plot<'_> {
             .lines
             .iter()
             .flat_map(|l| l.points.iter().copied())
-            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!self.log_y || *y > 0.0))
+            .filter(|&p| self.drawable(p))
             .collect();
-        let fy = |y: f64| if self.log_y { y.log10() } else { y };
+        let (fx, fy) = (self.fx(), self.fy());
         let (mut x0, mut x1, mut y0, mut y1) = all.iter().fold(
             (f64::MAX, f64::MIN, f64::MAX, f64::MIN),
-            |(a, b, c, d), &(x, y)| (a.min(x), b.max(x), c.min(fy(y)), d.max(fy(y))),
+            |(a, b, c, d), &(x, y)| (a.min(fx(x)), b.max(fx(x)), c.min(fy(y)), d.max(fy(y))),
         );
         if all.is_empty() {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
@@ -119,10 +141,26 @@ impl Plot<'_> {
         (x0, x1, y0, y1)
     }
 
+    /// The x axis' coordinate of a value: its log10 on a log axis.
+    fn fx(&self) -> impl Fn(f64) -> f64 {
+        let log = self.log_x;
+        move |x| if log { x.log10() } else { x }
+    }
+
+    fn fy(&self) -> impl Fn(f64) -> f64 {
+        let log = self.log_y;
+        move |y| if log { y.log10() } else { y }
+    }
+
+    /// Finite, and positive on a log axis.
+    fn drawable(&self, (x, y): (f64, f64)) -> bool {
+        x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)
+    }
+
     pub fn to_svg(&self) -> String {
-        let fy = |y: f64| if self.log_y { y.log10() } else { y };
+        let (fx, fy) = (self.fx(), self.fy());
         let (x0, x1, y0, y1) = self.bounds();
-        let px = |x: f64| LEFT + (x - x0) / (x1 - x0) * (W - LEFT - RIGHT);
+        let px = |x: f64| LEFT + (fx(x) - x0) / (x1 - x0) * (W - LEFT - RIGHT);
         let py = |y: f64| H - BOTTOM - (fy(y) - y0) / (y1 - y0) * (H - TOP - BOTTOM);
         let mut s = header(self.title);
         // Axes, grid and ticks.
@@ -132,14 +170,23 @@ impl Plot<'_> {
             W - LEFT - RIGHT,
             H - TOP - BOTTOM
         );
-        for t in ticks(x0, x1) {
-            let x = px(t);
+        let x_ticks = if self.log_x {
+            log_ticks(x0, x1)
+        } else {
+            ticks(x0, x1)
+        };
+        for t in x_ticks {
+            let x = LEFT + (t - x0) / (x1 - x0) * (W - LEFT - RIGHT);
+            let label = if self.log_x {
+                fmt_tick(10f64.powf(t))
+            } else {
+                fmt_tick(t)
+            };
             put!(
                 s,
-                "<line x1=\"{x:.1}\" y1=\"{TOP}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#ddd\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                "<line x1=\"{x:.1}\" y1=\"{TOP}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#ddd\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{label}</text>",
                 H - BOTTOM,
                 H - BOTTOM + 16.0,
-                fmt_tick(t)
             );
         }
         for t in ticks(y0, y1) {
@@ -175,7 +222,7 @@ impl Plot<'_> {
                 px(*x) + 3.0 + 6.0 * label.chars().count() as f64 > W - RIGHT - 236.0;
             let top = if under_legend { legend_bottom } else { TOP };
             let label_y = top + 14.0 + 14.0 * (k % 4) as f64;
-            if *x >= x0 && *x <= x1 {
+            if fx(*x) >= x0 && fx(*x) <= x1 {
                 put!(
                     s,
                     "<line x1=\"{0:.1}\" y1=\"{TOP}\" x2=\"{0:.1}\" y2=\"{1}\" stroke=\"#888\" stroke-dasharray=\"4 3\"/><text x=\"{2:.1}\" y=\"{3}\" font-size=\"11\" fill=\"#555\">{4}</text>",
@@ -199,7 +246,7 @@ impl Plot<'_> {
             let path: Vec<String> = line
                 .points
                 .iter()
-                .filter(|(x, y)| x.is_finite() && y.is_finite() && (!self.log_y || *y > 0.0))
+                .filter(|&&p| self.drawable(p))
                 .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
                 .collect();
             let dash = if line.dashed {
@@ -582,6 +629,18 @@ mod tests {
     }
 
     #[test]
+    fn log_ticks_fall_on_one_two_five_or_on_the_decades() {
+        let values = |lo: f64, hi: f64| -> Vec<f64> {
+            log_ticks(lo.log10(), hi.log10())
+                .into_iter()
+                .map(|t| (10f64.powf(t) * 1e6).round() / 1e6)
+                .collect()
+        };
+        assert_eq!(values(3e-3, 0.1), vec![5e-3, 0.01, 0.02, 0.05, 0.1]);
+        assert_eq!(values(2e3, 3e6), vec![1e4, 1e5, 1e6]);
+    }
+
+    #[test]
     fn a_plot_names_its_axes_and_legend_and_draws_every_line() {
         let plot = Plot {
             title: "t",
@@ -604,6 +663,7 @@ mod tests {
             markers: vec![(1.5, "paper".into())],
             log_y: true,
             equal_aspect: false,
+            log_x: false,
         };
         let svg = plot.to_svg();
         for text in [
@@ -639,6 +699,7 @@ mod tests {
             markers: Vec::new(),
             log_y: false,
             equal_aspect: true,
+            log_x: false,
         };
         let svg = plot.to_svg();
         let points = svg

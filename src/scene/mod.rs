@@ -425,10 +425,11 @@ pub struct Solver {
 
 impl Solver {
     /// The named settings a scene may ask for with `solver.preset` (docs/model.md,
-    /// "Solver presets"): the paper's fixed step, and the cheapest settings found to
-    /// keep z_rel within 1e-4 µm of the converged paper runs (`converge` estimates
-    /// 4.5e-5 µm for both paper scenes, with two thirds of the paper's evaluations).
-    pub const PRESETS: [(&'static str, Solver); 2] = [
+    /// "Solver presets"): the paper's fixed step, and the cheapest settings of the
+    /// paper runs' work-precision diagram (`bench --work-precision`,
+    /// docs/work-precision/) that keep z_rel within 1e-4 µm (`accurate`) and within
+    /// 1e-7 µm (`reference`) of a run at a 5e-6 s step.
+    pub const PRESETS: [(&'static str, Solver); 3] = [
         (
             "paper",
             Solver {
@@ -443,6 +444,15 @@ impl Solver {
             Solver {
                 method: Method::Fixed,
                 step_s: 1.5e-4,
+                rtol: 1e-6,
+                atol: 1e-12,
+            },
+        ),
+        (
+            "reference",
+            Solver {
+                method: Method::Fixed,
+                step_s: 4e-5,
                 rtol: 1e-6,
                 atol: 1e-12,
             },

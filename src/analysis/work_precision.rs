@@ -1,0 +1,204 @@
+//! Work against precision: what each solver setting costs for the error it makes.
+//!
+//! After the work-precision diagrams of DiffEqDevTools.jl (Rackauckas & Nie, *J. Open
+//! Res. Softw.* 5, 2017): each setting of a range (fixed steps; adaptive tolerances)
+//! runs the scene; its error is the largest |z_rel − z_rel_ref| over the samples the
+//! run itself gives (at its step ends, where the viewer, the metrics and the reports
+//! read it), with the reference, a run at a far finer fixed step beside it, read
+//! there from its dense output; its work is its right-hand-side evaluations and its
+//! wall time (the median of timed runs that only step, as `bench` times them). The
+//! reference's own error is bounded by the same measure of a run at twice its step:
+//! for a 5th-order method about a 31st of it.
+//!
+//! The settings may go beyond the step the scene checks allow (h·ω ≤ 1 for the fastest
+//! mode, [`crate::model::check`]): that bound is an accuracy choice, and the diagram is
+//! what tells whether a longer step still meets an error. A setting whose run fails
+//! (unstable, or a delay shorter than its step) is reported with its failure.
+//!
+//! [`convergence`]: super::convergence
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::scene::{Method, Scene, Solver};
+use crate::sim::{SimError, Simulation};
+
+/// The reference run's fixed step (s): 20 times finer than the paper's, whose error
+/// (5e-6 µm in z_rel on the paper scenes) it divides by about 20⁵.
+pub const REFERENCE_STEP_S: f64 = 5e-6;
+
+/// The fixed steps measured (s), from h·ω = 2 on the 630 Hz tilt mode (DOPRI5's
+/// stability limit is near 3.3) down to a quarter of the paper's step. Each divides
+/// the paper scenes' 0.15 s pass, so that no pass start splits a step: a step that
+/// does not (7e-5 s) errs three times more than the longer 1e-4 s, by the short step
+/// it takes before each pass start.
+pub const FIXED_STEPS_S: [f64; 13] = [
+    5e-4, 4e-4, 3e-4, 2.5e-4, 2e-4, 1.5e-4, 1e-4, 7.5e-5, 6e-5, 5e-5, 4e-5, 3e-5, 2.5e-5,
+];
+
+/// The adaptive relative tolerances measured; the absolute one is `rtol · 1e-6` (m,
+/// m/s: the scenes' own ratio), the largest step [`ADAPTIVE_MAX_STEP_S`].
+pub const ADAPTIVE_RTOLS: [f64; 7] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
+
+/// The largest adaptive step (s): h·ω = 2.4 on the 630 Hz tilt mode, inside DOPRI5's
+/// stability region, so that the error control and not the cap sets the steps.
+pub const ADAPTIVE_MAX_STEP_S: f64 = 6e-4;
+
+/// One setting's run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Point {
+    /// `fixed` or `adaptive`.
+    pub method: &'static str,
+    /// The fixed step, or the largest adaptive step (s).
+    pub step_s: f64,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    pub steps: u64,
+    pub rhs_evaluations: u64,
+    /// The median of the timed runs, and the fastest (s).
+    pub wall_s: f64,
+    pub wall_s_min: f64,
+    /// The largest |z_rel − z_rel_ref| over the run's samples (µm), and where (s).
+    pub error_z_rel_um: f64,
+    pub error_at_s: f64,
+    /// Why the run failed, if it did (then the figures above are zero).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failed: Option<String>,
+}
+
+/// The whole diagram.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct WorkPrecision {
+    pub mode: &'static str,
+    pub sim_time_s: f64,
+    pub reference_step_s: f64,
+    /// |z_rel_ref − z_rel at twice the reference step| over the run (µm): the
+    /// reference's own error is about a 31st of it.
+    pub reference_check_um: f64,
+    pub repeats: u32,
+    pub points: Vec<Point>,
+}
+
+/// The settings measured: [`FIXED_STEPS_S`], then [`ADAPTIVE_RTOLS`].
+pub fn settings() -> Vec<Solver> {
+    let fixed = FIXED_STEPS_S.iter().map(|&step_s| Solver {
+        method: Method::Fixed,
+        step_s,
+        rtol: 1e-6,
+        atol: 1e-12,
+    });
+    let adaptive = ADAPTIVE_RTOLS.iter().map(|&rtol| Solver {
+        method: Method::Adaptive,
+        step_s: ADAPTIVE_MAX_STEP_S,
+        rtol,
+        atol: rtol * 1e-6,
+    });
+    fixed.chain(adaptive).collect()
+}
+
+/// The scene with other solver settings.
+fn with_solver(scene: &Scene, solver: &Solver) -> Scene {
+    let mut s = scene.clone();
+    s.solver = solver.clone();
+    s
+}
+
+/// A run's error and work: the largest |z_rel − z_rel_ref| over its samples (µm)
+/// and where (s), its steps and its evaluations. The reference steps beside it and is
+/// read at each sample's time from the step that reaches it, so that a sample at a
+/// pass's end meets the reference's value at the same end (z_rel jumps there with
+/// the force).
+fn error_against(scene: &Scene, reference: &Scene) -> Result<(f64, f64, u64, u64), SimError> {
+    let mut run = Simulation::new(scene, scene.mode)?;
+    let mut truth = Simulation::new(reference, scene.mode)?;
+    truth.keep_dense_output();
+    let (mut error, mut at) = (0.0f64, 0.0);
+    while !run.done() {
+        let before = run.t();
+        run.advance()?;
+        let t = run.t();
+        if t == before {
+            continue;
+        }
+        while truth.t() < t && !truth.done() {
+            truth.advance()?;
+        }
+        let e = (run.sample().z_rel_m - truth.sample_at(t)?.z_rel_m).abs() * 1e6;
+        if e.is_nan() || e > error {
+            (error, at) = (e, t);
+        }
+    }
+    let stats = run.stats();
+    Ok((error, at, stats.accepted_steps, stats.rhs_evaluations))
+}
+
+/// The median and the fastest of `repeats` runs that only step.
+fn timed(scene: &Scene, repeats: u32) -> Result<(f64, f64), SimError> {
+    let mut walls = Vec::new();
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        let mut sim = Simulation::new(scene, scene.mode)?;
+        while !sim.done() {
+            sim.advance()?;
+        }
+        walls.push(start.elapsed().as_secs_f64());
+    }
+    walls.sort_by(f64::total_cmp);
+    Ok((walls[walls.len() / 2], walls[0]))
+}
+
+/// Measures every setting of `solvers` on `scene` (in its own mode), one run after
+/// the other so that the wall times do not share the cores.
+pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPrecision, SimError> {
+    let fixed = |step_s| Solver {
+        method: Method::Fixed,
+        step_s,
+        rtol: 1e-6,
+        atol: 1e-12,
+    };
+    let reference = with_solver(scene, &fixed(REFERENCE_STEP_S));
+    let reference_check_um = error_against(
+        &with_solver(scene, &fixed(2.0 * REFERENCE_STEP_S)),
+        &reference,
+    )?
+    .0;
+    let mut points = Vec::new();
+    for solver in solvers {
+        let s = with_solver(scene, solver);
+        let adaptive = solver.method == Method::Adaptive;
+        let mut point = Point {
+            method: if adaptive { "adaptive" } else { "fixed" },
+            step_s: solver.step_s,
+            rtol: adaptive.then_some(solver.rtol),
+            atol: adaptive.then_some(solver.atol),
+            steps: 0,
+            rhs_evaluations: 0,
+            wall_s: 0.0,
+            wall_s_min: 0.0,
+            error_z_rel_um: 0.0,
+            error_at_s: 0.0,
+            failed: None,
+        };
+        match error_against(&s, &reference).and_then(|e| Ok((e, timed(&s, repeats)?))) {
+            Ok(((error, at, steps, evaluations), (wall_s, wall_s_min))) => {
+                point.steps = steps;
+                point.rhs_evaluations = evaluations;
+                point.wall_s = wall_s;
+                point.wall_s_min = wall_s_min;
+                point.error_z_rel_um = error;
+                point.error_at_s = at;
+            }
+            Err(e) => point.failed = Some(e.to_string()),
+        }
+        points.push(point);
+    }
+    Ok(WorkPrecision {
+        mode: scene.mode.name(),
+        sim_time_s: scene.t_end_s,
+        reference_step_s: REFERENCE_STEP_S,
+        reference_check_um,
+        repeats: repeats.max(1),
+        points,
+    })
+}

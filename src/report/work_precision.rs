@@ -1,0 +1,150 @@
+//! The work-precision diagram as CSV and as two SVG charts: the error in z_rel
+//! against the wall time and against the right-hand-side evaluations, a line per
+//! family of settings, with the presets' goals drawn in: their errors as dashed
+//! lines, their real-time factors on the wall-time chart, and where each preset
+//! (`Solver::PRESETS`) lies on the evaluations chart.
+
+use crate::analysis::work_precision::{Point, WorkPrecision};
+use crate::scene::{Method, Solver};
+
+use super::svg::{Line, Plot};
+
+/// What the work is measured in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Work {
+    WallTime,
+    Evaluations,
+}
+
+/// The error goals drawn as dashed lines: the `accurate` and `reference` presets'.
+pub const GOALS_UM: [(f64, &str); 2] = [(1e-4, "1e-4 µm: accurate"), (1e-7, "1e-7 µm: reference")];
+
+/// The real-time factors marked on the wall-time chart: the two presets' goals.
+pub const REALTIME_GOALS: [f64; 2] = [200.0, 20.0];
+
+/// One row per point, with a header.
+pub fn csv(wp: &WorkPrecision) -> String {
+    let mut out = String::from(
+        "method,step_s,rtol,atol,steps,rhs_evaluations,wall_s,wall_s_min,realtime_factor,error_z_rel_um,error_at_s,failed\n",
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:e}"));
+    for p in &wp.points {
+        let realtime = if p.wall_s > 0.0 {
+            format!("{:.1}", wp.sim_time_s / p.wall_s)
+        } else {
+            String::new()
+        };
+        out.push_str(&format!(
+            "{},{:e},{},{},{},{},{:.6},{:.6},{realtime},{:.3e},{:.4},{}\n",
+            p.method,
+            p.step_s,
+            opt(p.rtol),
+            opt(p.atol),
+            p.steps,
+            p.rhs_evaluations,
+            p.wall_s,
+            p.wall_s_min,
+            p.error_z_rel_um,
+            p.error_at_s,
+            p.failed.as_deref().unwrap_or("").replace(',', ";"),
+        ));
+    }
+    out
+}
+
+/// Whether the point ran the preset `solver`'s setting.
+fn ran(p: &Point, solver: &Solver) -> bool {
+    let adaptive = solver.method == Method::Adaptive;
+    (p.method == "adaptive") == adaptive
+        && p.step_s == solver.step_s
+        && (!adaptive || p.rtol == Some(solver.rtol))
+        && p.failed.is_none()
+}
+
+/// The chart of the error against `work`, titled after `scene_name`.
+pub fn diagram(wp: &WorkPrecision, scene_name: &str, work: Work) -> String {
+    let x = |p: &Point| match work {
+        Work::WallTime => p.wall_s,
+        Work::Evaluations => p.rhs_evaluations as f64,
+    };
+    let family = |method: &str| -> Vec<(f64, f64)> {
+        wp.points
+            .iter()
+            .filter(|p| p.method == method && p.failed.is_none() && p.error_z_rel_um > 0.0)
+            .map(|p| (x(p), p.error_z_rel_um))
+            .collect()
+    };
+    let (fixed, adaptive) = (family("fixed"), family("adaptive"));
+    let markers: Vec<(f64, String)> = match work {
+        Work::WallTime => REALTIME_GOALS
+            .iter()
+            .map(|f| (wp.sim_time_s / f, format!("{f:.0}× real time")))
+            .collect(),
+        Work::Evaluations => Solver::PRESETS
+            .iter()
+            .filter_map(|(name, solver)| {
+                let p = wp.points.iter().find(|p| ran(p, solver))?;
+                Some((x(p), format!("{name}, {:e} s", p.step_s)))
+            })
+            .collect(),
+    };
+    // The goal lines span the data and the markers, so that every marker is drawn.
+    let (x0, x1) = fixed
+        .iter()
+        .chain(&adaptive)
+        .map(|p| p.0)
+        .chain(markers.iter().map(|m| m.0))
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    let (x0, x1) = (0.9 * x0, 1.1 * x1);
+    let step_of = |p: &Point| format!("{:e}", p.step_s);
+    let largest_adaptive = wp
+        .points
+        .iter()
+        .find(|p| p.method == "adaptive")
+        .map_or_else(String::new, step_of);
+    let adaptive_label = format!("DOPRI5 adaptive, h ≤ {largest_adaptive} s");
+    let mut lines = vec![
+        Line {
+            label: "DOPRI5 fixed steps",
+            color: "#1f77b4",
+            points: fixed,
+            dashed: false,
+        },
+        Line {
+            label: &adaptive_label,
+            color: "#d62728",
+            points: adaptive,
+            dashed: false,
+        },
+    ];
+    for (goal, label) in GOALS_UM {
+        lines.push(Line {
+            label,
+            color: "#777",
+            points: vec![(x0, goal), (x1, goal)],
+            dashed: true,
+        });
+    }
+    let title = format!(
+        "{scene_name}, {}: error in z_rel against {}",
+        wp.mode,
+        match work {
+            Work::WallTime => "wall time",
+            Work::Evaluations => "evaluations",
+        }
+    );
+    Plot {
+        title: &title,
+        x_label: match work {
+            Work::WallTime => "wall time of the run (s, median)",
+            Work::Evaluations => "right-hand-side evaluations",
+        },
+        y_label: "largest |z_rel − z_rel,ref| (µm)",
+        lines,
+        markers,
+        log_y: true,
+        log_x: true,
+        equal_aspect: false,
+    }
+    .to_svg()
+}
