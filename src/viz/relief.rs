@@ -39,10 +39,10 @@ pub const MIN_COLOR_RANGE_M: f64 = 0.1e-6;
 pub const FULL_HEIGHT_RANGE_M: f64 = 0.5e-6;
 /// The share of the columns whose colour may saturate before the scale widens.
 pub const SATURATED_SHARE: f64 = 0.02;
-/// The tile under the wheel is sent again after this much simulated time at most:
-/// the relief then ends at most 0.17 mm (at 10 m/min) short of the wheel, a
-/// fiftieth of the close-up's width, and a compare recording stays within its
-/// 10 MB per simulated second.
+/// The tile under the wheel is made again after this much simulated time at most,
+/// and sent with the next flush of the frame: the relief then ends at most 0.17 mm
+/// (at 10 m/min) short of the wheel, a fiftieth of the close-up's width, and a
+/// compare recording stays within its 10 MB per simulated second.
 pub const LOG_EVERY_S: f64 = 0.001;
 /// Tiles made before they are sent at the latest: 1 s of the run at [`LOG_EVERY_S`].
 /// Each message costs a few kB of its own in a file: at 0.1 s the 3 s compare
