@@ -26,7 +26,8 @@ fn get<'a>(c: &'a Convergence, name: &str) -> &'a QuantityConvergence {
 
 /// h, h/2, h/4 at the paper's step: the successive differences of the pointwise
 /// quantities fall at the method's 5th order (2^5 = 32; at least 24 over the run),
-/// and at least 2^4 in the windows around every pass start.
+/// and at least 0.8 · 2^5 in the windows around every pass start (20.3 on the
+/// vibratory run before the first step after a jump sampled the surface inside it).
 #[test]
 fn paper_runs_converge_at_fifth_order_under_step_halving() {
     for name in ["paper-conventional.toml", "paper-vibratory.toml"] {
@@ -37,7 +38,7 @@ fn paper_runs_converge_at_fifth_order_under_step_halving() {
             let q = get(&c, q);
             assert!(q.ratio >= 24.0, "{name}: {q:?}");
             let at_starts = q.lowest_ratio_at_pass_starts.unwrap();
-            assert!(at_starts >= 16.0, "{name}: {q:?}");
+            assert!(at_starts >= 25.6, "{name}: {q:?}");
         }
         // The paper's step is good to about 1e-5 µm in the relative motion.
         let z = get(&c, "z_rel_um");

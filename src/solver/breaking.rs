@@ -23,6 +23,20 @@ pub(super) const EVENT_WEIGHT: f64 = 1e9;
 /// of O(h^3.25) only. Steps that halve towards the event and double away from it
 /// (a graded mesh) make that error negligible: 2^-8 of the step gives a factor 1.5e-8.
 pub(super) const EVENT_GRADING: i32 = 8;
+/// Where, as fractions of the step, the first step after a restart at which an aux
+/// value jumps (a pass start's surface ζ) samples the aux values inside it too, from
+/// its continuous extension. A read one delay later of the time just after the jump
+/// interpolates the samples there with a stencil that cannot reach across the jump:
+/// one-sided, its error constant is many times the centred one's, and the surface's
+/// transient right after the jump is the fastest of the piece. With nodes four times
+/// closer there, the error around the pass starts falls at the method's order from
+/// the paper's step on; the steps and the output samples stay as they were.
+pub(super) const AUX_JUMP_NODES: [f64; 2] = [0.25, 0.5];
+/// A jump sampled so is at least this many times the system's tolerance (1 nm on the
+/// model): the surface's at a pass start (µm) is, the wheel profile's wear coming
+/// back each revolution (under 1 nm) is not, and those would cost 2 % more
+/// evaluations on the paper runs for no gain in their error.
+pub(super) const REFINED_JUMP_WEIGHT: f64 = 1e6;
 /// Pending breaking points kept at most. Jumps of the wheel profile hardly decay
 /// (each revolution removes a fraction λ·k of them), so in a long run their images
 /// would crowd every step; beyond this count the weakest is dropped and counted in

@@ -29,7 +29,8 @@ pub use breaking::{KINK_GENERATIONS, MAX_PENDING};
 pub use history::{History, Past, Side};
 
 use breaking::{
-    BREAKING_ORDER, BreakingPoint, BreakingPoints, EVENT_GRADING, EVENT_WEIGHT, KINK_WEIGHT_FACTOR,
+    AUX_JUMP_NODES, BREAKING_ORDER, BreakingPoint, BreakingPoints, EVENT_GRADING, EVENT_WEIGHT,
+    KINK_WEIGHT_FACTOR, REFINED_JUMP_WEIGHT,
 };
 use tableau::*;
 
@@ -216,6 +217,10 @@ pub struct Dopri5<S: DelaySystem> {
     y_stage: Vec<f64>,
     y_new: Vec<f64>,
     aux: Vec<f64>,
+    /// Aux values inside a step (see [`AUX_JUMP_NODES`]).
+    aux_inside: Vec<f64>,
+    /// The next accepted step samples the aux values inside it too.
+    sample_inside_next_step: bool,
     /// Scratch dense output of the step being tried (for locating events).
     dense: Vec<f64>,
     /// Whether `dense` holds the coefficients of the step just tried.
@@ -297,6 +302,8 @@ impl<S: DelaySystem> Dopri5<S> {
             y_stage: vec![0.0; n],
             y_new: vec![0.0; n],
             aux: vec![0.0; m],
+            aux_inside: vec![0.0; m],
+            sample_inside_next_step: false,
             dense: vec![0.0; 5 * n],
             dense_is_current: false,
             dense_output: false,
@@ -388,6 +395,7 @@ impl<S: DelaySystem> Dopri5<S> {
         // The right-hand values start what the next step's end continues.
         self.sys.accepted(t, &self.y, &self.aux);
         let left = self.history.record_right(t, &self.aux);
+        let mut jumped = false;
         for d in &self.delays {
             let Reads::Aux(j) = d.reads else { continue };
             let (jump, scale) = left.map_or((0.0, 0.0), |l| {
@@ -399,6 +407,7 @@ impl<S: DelaySystem> Dopri5<S> {
             // Below the system's tolerance, or at rounding level, a jump is none.
             let tolerance = self.sys.aux_jump_tolerance(j).max(1e-12 * scale);
             let image = if jump > tolerance {
+                jumped |= jump > REFINED_JUMP_WEIGHT * tolerance;
                 // The delayed read jumps there, so the derivative jumps too and comes
                 // back smoother: follow it as a kink for a few generations.
                 Some(BreakingPoint {
@@ -435,6 +444,8 @@ impl<S: DelaySystem> Dopri5<S> {
                 }
             }
         }
+        // The next step adds aux samples inside it (see [`AUX_JUMP_NODES`]).
+        self.sample_inside_next_step |= jumped;
         if self.k[0].iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
@@ -601,6 +612,9 @@ impl<S: DelaySystem> Dopri5<S> {
             if self.sys.reads_delayed_state() {
                 self.history
                     .push_segment(self.t, h, &self.last_step.coefficients);
+            }
+            if std::mem::take(&mut self.sample_inside_next_step) {
+                self.sample_aux_inside(h);
             }
             self.t = t_new;
             std::mem::swap(&mut self.y, &mut self.y_new);
@@ -942,6 +956,41 @@ impl<S: DelaySystem> Dopri5<S> {
 
     /// The five coefficient vectors of the continuous extension of the step just
     /// computed (Hairer's CONTD5), laid out one after another in `c`.
+    /// Records the aux values at [`AUX_JUMP_NODES`] inside the step of size `h` just
+    /// computed from `self.t`, from its continuous extension, before its end value.
+    fn sample_aux_inside(&mut self, h: f64) {
+        let coefficients = if self.dense_output || self.sys.reads_delayed_state() {
+            std::mem::take(&mut self.last_step.coefficients)
+        } else {
+            let mut c = std::mem::take(&mut self.dense);
+            if !self.dense_is_current {
+                self.dense_coefficients(h, &mut c);
+            }
+            c
+        };
+        let segment = history::Segment {
+            t: self.t,
+            h,
+            coefficients,
+        };
+        for theta in AUX_JUMP_NODES {
+            let t = self.t + theta * h;
+            for (i, y) in self.y_stage.iter_mut().enumerate() {
+                *y = segment.eval(t, i);
+            }
+            let past = Past::new(&self.sys, &self.history, None, Side::Right);
+            self.sys.aux(t, &self.y_stage, &past, &mut self.aux_inside);
+            self.history.record_left(t, &self.aux_inside);
+            self.stats.rhs_evaluations += 1;
+        }
+        if self.dense_output || self.sys.reads_delayed_state() {
+            self.last_step.coefficients = segment.coefficients;
+        } else {
+            self.dense = segment.coefficients;
+            self.dense_is_current = true;
+        }
+    }
+
     fn dense_coefficients(&self, h: f64, c: &mut [f64]) {
         let n = self.y.len();
         let k = &self.k;
