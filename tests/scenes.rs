@@ -471,3 +471,25 @@ fn a_lesson_opens_on_its_view() {
     assert_eq!(common::scene("lesson-grain-path.toml").view, View::Grit);
     assert_eq!(common::scene("paper-compare.toml").view, View::Machine);
 }
+
+/// Every output that runs the model states its solver setting, and names the preset
+/// when the setting is one (a fixed step is one whatever its unread tolerances).
+#[test]
+fn a_solver_setting_says_which_preset_it_is() {
+    let paper = common::scene("paper-vibratory.toml").solver;
+    assert_eq!(paper.describe(), "fixed 1e-4 s steps (preset paper)");
+    for (name, preset) in vibrogrind::scene::Solver::PRESETS {
+        assert_eq!(preset.preset_name(), Some(name));
+    }
+    let mut other = paper.clone();
+    other.rtol = 1e-3;
+    assert_eq!(other.preset_name(), Some("paper"));
+    other.step_s = 7e-5;
+    assert_eq!(other.preset_name(), None);
+    assert_eq!(other.describe(), "fixed 7e-5 s steps");
+    other.method = vibrogrind::scene::Method::Adaptive;
+    assert_eq!(
+        other.describe(),
+        "adaptive steps up to 7e-5 s, rtol 1e-3, atol 1e-12"
+    );
+}

@@ -17,6 +17,8 @@ use super::load;
 struct Bench {
     scene: String,
     mode: vibrogrind::scene::Mode,
+    /// The solver setting in words, with its preset if it is one.
+    solver: String,
     sim_time_s: f64,
     steps: u64,
     rhs_evaluations: u64,
@@ -119,6 +121,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
     let b = Bench {
         scene: path.display().to_string(),
         mode: scene.mode,
+        solver: scene.solver.describe(),
         sim_time_s: scene.t_end_s,
         steps: stats.accepted_steps,
         rhs_evaluations: stats.rhs_evaluations,
@@ -143,6 +146,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
     }
     say!("scene = {}", b.scene)?;
     say!("mode = {}", b.mode.name())?;
+    say!("solver = {}", b.solver)?;
     say!("steps = {}", b.steps)?;
     say!("rhs_evaluations = {}", b.rhs_evaluations)?;
     say!("sim_time_s = {}", b.sim_time_s)?;

@@ -33,7 +33,12 @@ fn converge(args: &ConvergeArgs) -> Result<()> {
         say!("{}", serde_json::to_string_pretty(&c)?)?;
         return Ok(());
     }
-    say!("# {} ({} run, {} steps)", path.display(), c.mode, c.method)?;
+    say!(
+        "# {} ({} run; solver: {}, refined twice)",
+        path.display(),
+        c.mode,
+        scene.solver.describe()
+    )?;
     say!("level  step_s     rtol      steps   rhs_evaluations  breaking_points  wall_s")?;
     for (i, l) in c.levels.iter().enumerate() {
         let rtol = l.rtol.map_or("-".to_string(), |r| format!("{r:.0e}"));

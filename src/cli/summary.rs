@@ -94,6 +94,7 @@ fn summary(args: &SummaryArgs) -> Result<()> {
         say!("{}", serde_json::to_string_pretty(&object)?)?;
         return Ok(());
     }
+    say!("solver: {}", scene.solver.describe())?;
     for (k, run) in reports.runs.iter().enumerate() {
         if k > 0 {
             say!()?;
@@ -166,6 +167,7 @@ fn to_json(scene: &Scene, reports: &Reports) -> Result<serde_json::Value> {
         "model_options".into(),
         serde_json::to_value(scene.model_options())?,
     );
+    map.insert("solver".into(), scene.solver.describe().into());
     Ok(object)
 }
 

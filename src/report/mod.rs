@@ -641,12 +641,14 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
     }
     put!(
         md,
-        "Made by `vibrogrind reproduce{}` in {:.1} s on {} cores from the shipped scenes. \
+        "Made by `vibrogrind reproduce{}` in {:.1} s on {} cores from the shipped scenes, \
+         every run at the paper scenes' solver setting, {}, unless its section says otherwise. \
          Every figure has its CSV beside it, and `reproduce.rrd` holds all cases for the viewer. \
          Model and parameters: `docs/model.md`.\n",
         if r.quick { " --quick" } else { "" },
         r.wall_s,
-        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        r.base_scene.solver.describe()
     );
     put!(md, "## The paper's claims and what the model gives\n");
     md.push_str(&claims_table(&r.claims));

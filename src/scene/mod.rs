@@ -460,6 +460,39 @@ impl Solver {
     ];
 }
 
+impl Solver {
+    /// The preset this setting is, if it is one: for fixed steps the method and the
+    /// step decide (the tolerances are not read), for adaptive ones all four.
+    pub fn preset_name(&self) -> Option<&'static str> {
+        Self::PRESETS
+            .iter()
+            .find(|(_, p)| {
+                p.method == self.method
+                    && p.step_s == self.step_s
+                    && (self.method == Method::Fixed
+                        || (p.rtol == self.rtol && p.atol == self.atol))
+            })
+            .map(|(name, _)| *name)
+    }
+
+    /// The setting in words, as every output that runs the model states it: "fixed
+    /// 1e-4 s steps (preset paper)", "adaptive steps up to 6e-4 s, rtol 1e-5, atol
+    /// 1e-11".
+    pub fn describe(&self) -> String {
+        let setting = match self.method {
+            Method::Fixed => format!("fixed {:e} s steps", self.step_s),
+            Method::Adaptive => format!(
+                "adaptive steps up to {:e} s, rtol {:e}, atol {:e}",
+                self.step_s, self.rtol, self.atol
+            ),
+        };
+        match self.preset_name() {
+            Some(name) => format!("{setting} (preset {name})"),
+            None => setting,
+        }
+    }
+}
+
 /// A complete, merged scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
