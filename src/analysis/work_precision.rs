@@ -133,19 +133,46 @@ fn error_against(scene: &Scene, reference: &Scene) -> Result<(f64, f64, u64, u64
     Ok((error, at, stats.accepted_steps, stats.rhs_evaluations))
 }
 
-/// The median and the fastest of `repeats` runs that only step.
-fn timed(scene: &Scene, repeats: u32) -> Result<(f64, f64), SimError> {
+/// Runs that only step, timed (as `bench` times a scene).
+pub struct Timed {
+    /// The median and the fastest wall time (s).
+    pub wall_s: f64,
+    pub wall_s_min: f64,
+    /// The last run, for its counters.
+    pub last: Simulation,
+}
+
+impl std::fmt::Debug for Timed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Timed")
+            .field("wall_s", &self.wall_s)
+            .field("wall_s_min", &self.wall_s_min)
+            .finish_non_exhaustive()
+    }
+}
+
+/// `repeats` (at least one) runs of `scene` in its own mode that only step.
+pub fn timed(scene: &Scene, repeats: u32) -> Result<Timed, SimError> {
     let mut walls = Vec::new();
-    for _ in 0..repeats.max(1) {
+    let mut run = || -> Result<Simulation, SimError> {
         let start = Instant::now();
         let mut sim = Simulation::new(scene, scene.mode)?;
         while !sim.done() {
             sim.advance()?;
         }
         walls.push(start.elapsed().as_secs_f64());
+        Ok(sim)
+    };
+    let mut last = run()?;
+    for _ in 1..repeats {
+        last = run()?;
     }
     walls.sort_by(f64::total_cmp);
-    Ok((walls[walls.len() / 2], walls[0]))
+    Ok(Timed {
+        wall_s: walls[walls.len() / 2],
+        wall_s_min: walls[0],
+        last,
+    })
 }
 
 /// Measures every setting of `solvers` on `scene` (in its own mode), one run after
@@ -181,11 +208,11 @@ pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPr
             failed: None,
         };
         match error_against(&s, &reference).and_then(|e| Ok((e, timed(&s, repeats)?))) {
-            Ok(((error, at, steps, evaluations), (wall_s, wall_s_min))) => {
+            Ok(((error, at, steps, evaluations), t)) => {
                 point.steps = steps;
                 point.rhs_evaluations = evaluations;
-                point.wall_s = wall_s;
-                point.wall_s_min = wall_s_min;
+                point.wall_s = t.wall_s;
+                point.wall_s_min = t.wall_s_min;
                 point.error_z_rel_um = error;
                 point.error_at_s = at;
             }

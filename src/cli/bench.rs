@@ -8,7 +8,7 @@ use anyhow::Result;
 use vibrogrind::analysis::stability::chart::{self, ChartAxis};
 use vibrogrind::analysis::stability::{self, twin};
 use vibrogrind::scene::Mode;
-use vibrogrind::sim::{CallCosts, Simulation};
+use vibrogrind::sim::CallCosts;
 
 use super::load;
 
@@ -95,22 +95,8 @@ fn bench(args: &BenchArgs) -> Result<()> {
     if args.recording {
         return bench_recording(&scene, repeat.max(1), json);
     }
-    let mut walls = Vec::new();
-    let mut last = None;
-    for _ in 0..repeat.max(1) {
-        let start = Instant::now();
-        let mut sim = Simulation::new(&scene, scene.mode)?;
-        while !sim.done() {
-            sim.advance()?;
-        }
-        walls.push(start.elapsed().as_secs_f64());
-        last = Some(sim);
-    }
-    let Some(sim) = last else {
-        anyhow::bail!("bench ran no repeat");
-    };
-    walls.sort_by(f64::total_cmp);
-    let median = walls[walls.len() / 2];
+    let timed = vibrogrind::analysis::work_precision::timed(&scene, repeat)?;
+    let (sim, median) = (timed.last, timed.wall_s);
     let stats = sim.stats();
     let newton = sim.model().newton_iterations();
     let costs = sim.call_costs(COST_CALLS);
@@ -126,7 +112,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
         steps: stats.accepted_steps,
         rhs_evaluations: stats.rhs_evaluations,
         wall_s: median,
-        wall_s_min: walls[0],
+        wall_s_min: timed.wall_s_min,
         repeats: repeat.max(1),
         realtime_factor: scene.t_end_s / median,
         ns_per_rhs_evaluation: 1e9 * median / evaluations,
