@@ -80,21 +80,41 @@ pub struct WorkPrecision {
     pub points: Vec<Point>,
 }
 
-/// The settings measured: [`FIXED_STEPS_S`], then [`ADAPTIVE_RTOLS`].
-pub fn settings() -> Vec<Solver> {
-    let fixed = FIXED_STEPS_S.iter().map(|&step_s| Solver {
+/// A fixed step, with the scenes' tolerances (which fixed steps do not read).
+fn fixed(step_s: f64) -> Solver {
+    Solver {
         method: Method::Fixed,
         step_s,
         rtol: 1e-6,
         atol: 1e-12,
-    });
+    }
+}
+
+impl Point {
+    /// The setting this point ran.
+    pub fn solver(&self) -> Solver {
+        match (self.rtol, self.atol) {
+            (Some(rtol), Some(atol)) => Solver {
+                method: Method::Adaptive,
+                step_s: self.step_s,
+                rtol,
+                atol,
+            },
+            _ => fixed(self.step_s),
+        }
+    }
+}
+
+/// The settings measured: [`FIXED_STEPS_S`], then [`ADAPTIVE_RTOLS`].
+pub fn settings() -> Vec<Solver> {
+    let fixed_steps = FIXED_STEPS_S.iter().map(|&step_s| fixed(step_s));
     let adaptive = ADAPTIVE_RTOLS.iter().map(|&rtol| Solver {
         method: Method::Adaptive,
         step_s: ADAPTIVE_MAX_STEP_S,
         rtol,
         atol: rtol * 1e-6,
     });
-    fixed.chain(adaptive).collect()
+    fixed_steps.chain(adaptive).collect()
 }
 
 /// The scene with other solver settings.
@@ -178,12 +198,6 @@ pub fn timed(scene: &Scene, repeats: u32) -> Result<Timed, SimError> {
 /// Measures every setting of `solvers` on `scene` (in its own mode), one run after
 /// the other so that the wall times do not share the cores.
 pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPrecision, SimError> {
-    let fixed = |step_s| Solver {
-        method: Method::Fixed,
-        step_s,
-        rtol: 1e-6,
-        atol: 1e-12,
-    };
     let reference = with_solver(scene, &fixed(REFERENCE_STEP_S));
     let reference_check_um = error_against(
         &with_solver(scene, &fixed(2.0 * REFERENCE_STEP_S)),

@@ -5,7 +5,7 @@
 //! (`Solver::PRESETS`) lies on the evaluations chart.
 
 use crate::analysis::work_precision::{Point, WorkPrecision};
-use crate::scene::{Method, Solver};
+use crate::scene::Solver;
 
 use super::svg::{Line, Plot};
 
@@ -52,15 +52,6 @@ pub fn csv(wp: &WorkPrecision) -> String {
     out
 }
 
-/// Whether the point ran the preset `solver`'s setting.
-fn ran(p: &Point, solver: &Solver) -> bool {
-    let adaptive = solver.method == Method::Adaptive;
-    (p.method == "adaptive") == adaptive
-        && p.step_s == solver.step_s
-        && (!adaptive || p.rtol == Some(solver.rtol))
-        && p.failed.is_none()
-}
-
 /// The chart of the error against `work`, titled after `scene_name`.
 pub fn diagram(wp: &WorkPrecision, scene_name: &str, work: Work) -> String {
     let x = |p: &Point| match work {
@@ -82,8 +73,11 @@ pub fn diagram(wp: &WorkPrecision, scene_name: &str, work: Work) -> String {
             .collect(),
         Work::Evaluations => Solver::PRESETS
             .iter()
-            .filter_map(|(name, solver)| {
-                let p = wp.points.iter().find(|p| ran(p, solver))?;
+            .filter_map(|(name, _)| {
+                let p = wp
+                    .points
+                    .iter()
+                    .find(|p| p.failed.is_none() && p.solver().preset_name() == Some(name))?;
                 Some((x(p), format!("{name}, {:e} s", p.step_s)))
             })
             .collect(),
