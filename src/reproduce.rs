@@ -14,7 +14,7 @@ use crate::analysis::convergence::{self, Convergence};
 use crate::analysis::frf::{self, Frf, FrfError};
 use crate::jobs::{self, Finished, PoolError};
 use crate::model::Axis;
-use crate::scene::{Mode, Scene, SceneError};
+use crate::scene::{Mode, Scene, SceneError, Solver};
 use crate::sim::{PassMetrics, Progress, RunMetrics, Sample, SimError};
 use crate::sweep::plan::{Axis as SweepAxis, Plan as SweepPlan, Quantity};
 use crate::sweep::study::{self, RESULT_COLUMNS};
@@ -238,6 +238,8 @@ pub struct Reproduction {
     /// The paper's scene and the what-if scene, whose parameters the reasons quote.
     pub base_scene: Scene,
     pub what_if_scene: Scene,
+    /// The frequency response's solver setting (the idle spindle's runs).
+    pub frf_solver: Solver,
     /// The linear stability of the paper's and the what-if processes, with twin runs
     /// and two charts.
     pub stability: StabilityStudy,
@@ -397,7 +399,11 @@ const LIFE_FREQUENCY_HZ: f64 = 200.0;
 impl Plan {
     fn new(scenes: &Path, quick: bool) -> Result<Self, ReproduceError> {
         let base = Scene::load(&scenes.join("paper-conventional.toml"))?;
-        let idle = Scene::load(&scenes.join("idle-spindle.toml"))?;
+        // The frequency response is of the machine alone, out of contact: smooth and
+        // linear, it meets the `accurate` preset's error (the runs in contact keep the
+        // paper's step: several cut intermittently, where the order drops).
+        let mut idle = Scene::load(&scenes.join("idle-spindle.toml"))?;
+        idle.solver = Solver::ACCURATE;
         let what_if = Scene::load(&scenes.join(WHAT_IF_SCENE))?;
         let half_period = Scene::load(&scenes.join(HALF_PERIOD_SCENE))?;
         let map = if quick {
@@ -830,6 +836,7 @@ fn assemble(
         half_period_vibratory: half_period.ok_or_else(missing)?,
         width_mm: plan.base.wheel.width_mm,
         base_scene: plan.base.clone(),
+        frf_solver: plan.idle.solver.clone(),
         what_if_scene: plan.what_if.clone(),
         stability,
         accuracy: Vec::new(),

@@ -121,7 +121,8 @@ fn on_the_boundary(factor: f64) -> (Scene, f64) {
     let n = ((0.15 * w - base) / (2.0 * PI)).round();
     let tau = (base + 2.0 * PI * n) / w;
     sc.process.feed_m_per_min = 60.0 * sc.process.workpiece_length_mm * 1e-3 / tau;
-    // A whole number of steps per pass, as twin runs need, near the paper's step.
+    // A whole number of steps per pass near the paper's step, so that a run's pass
+    // starts fall on its steps (twin runs choose their own step).
     sc.solver.step_s = tau / (tau / sc.solver.step_s).round();
     // k_p = ε·F0/a0 is proportional to the force coefficient at a fixed depth.
     let k_p = Process::new(&sc, Mode::Conventional, None)

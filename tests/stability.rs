@@ -11,7 +11,7 @@ use vibrogrind::analysis::stability::harmonic::{self, Resolution};
 use vibrogrind::analysis::stability::{
     self, Options, Process, StabilityError, lti, root_near, twin,
 };
-use vibrogrind::scene::{Mode, Scene};
+use vibrogrind::scene::{Method, Mode, Scene, Solver};
 use vibrogrind::sim;
 
 use common::scene;
@@ -91,7 +91,7 @@ fn the_twin_difference_is_linear_in_the_seed() {
         seed_m,
         passes: 20,
         skip: 6,
-        depth_m: None,
+        ..twin::TwinOptions::default()
     };
     let gain = |seed: f64| twin::measure(&sc, sc.mode, &[f], &opts(seed), None).unwrap()[0].clone();
     let (small, large) = (gain(1e-9), gain(1e-8));
@@ -105,9 +105,18 @@ fn the_twin_difference_is_linear_in_the_seed() {
     let ratio = large.amplitude_per_pass_m[10] / small.amplitude_per_pass_m[10];
     assert!((ratio - 10.0).abs() < 1e-3, "amplitude ratio {ratio}");
     // The measurement is converged in the step (docs/model.md §8.7).
-    let mut fine = sc.clone();
-    fine.solver.step_s /= 2.0;
-    let half = twin::measure(&fine, fine.mode, &[f], &opts(1e-9), None).unwrap()[0].clone();
+    let half = twin::measure(
+        &sc,
+        sc.mode,
+        &[f],
+        &twin::TwinOptions {
+            longest_step_s: 0.5 * small.solver.step_s,
+            ..opts(1e-9)
+        },
+        None,
+    )
+    .unwrap()[0]
+        .clone();
     assert!(
         (half.gain_per_pass / small.gain_per_pass - 1.0).abs() < 1e-5,
         "h: {}, h/2: {}",
@@ -331,23 +340,34 @@ fn a_scene_without_a_pass_loop_or_depth_is_refused() {
         stability::analyse(&sc, &Options { depth_m: Some(0.0) }),
         Err(StabilityError::Depth { .. })
     ));
-    // Twin runs need a whole number of steps per pass.
+}
+
+/// Twin runs step at the `accurate` preset whatever the scene's setting, shortened
+/// where it does not divide the pass to the next step that does.
+#[test]
+fn twin_runs_choose_their_own_step() {
+    let longest = Solver::ACCURATE.step_s;
+    assert_eq!(twin::twin_solver(0.15, longest), Solver::ACCURATE);
+    let tau = 0.1234;
+    let h = twin::twin_solver(tau, longest).step_s;
+    assert!(h < Solver::ACCURATE.step_s && h > 0.99 * Solver::ACCURATE.step_s);
+    assert!(((tau / h) - (tau / h).round()).abs() < 1e-9);
     let mut odd = scene("paper-conventional.toml");
+    odd.solver.method = Method::Adaptive;
     odd.solver.step_s = 0.7e-4;
-    assert!(matches!(
-        twin::measure(
-            &odd,
-            odd.mode,
-            &[180.0],
-            &twin::TwinOptions {
-                passes: 12,
-                skip: 3,
-                ..twin::TwinOptions::default()
-            },
-            None
-        ),
-        Err(StabilityError::Twin(_))
-    ));
+    let runs = twin::measure(
+        &odd,
+        odd.mode,
+        &[180.0],
+        &twin::TwinOptions {
+            passes: 12,
+            skip: 3,
+            ..twin::TwinOptions::default()
+        },
+        None,
+    )
+    .unwrap();
+    assert_eq!(runs[0].solver, Solver::ACCURATE);
 }
 
 #[test]
@@ -789,7 +809,16 @@ fn twin_runs_at_an_operating_depth_measure_the_root_there() {
         },
     )
     .unwrap();
-    let twin_scene = twin::twin_scene(&sc, sc.mode, 10, Some(depth_m)).unwrap();
+    let twin_scene = twin::twin_scene(
+        &sc,
+        sc.mode,
+        &twin::TwinOptions {
+            passes: 10,
+            depth_m: Some(depth_m),
+            ..twin::TwinOptions::default()
+        },
+    )
+    .unwrap();
     let steady = Process::new(&twin_scene, sc.mode, None).unwrap();
     assert!(
         (steady.point().depth_m / depth_m - 1.0).abs() < 1e-9,

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use common::root;
+use vibrogrind::scene::Solver;
 use vibrogrind::sweep::plan::{Design, Plan};
 use vibrogrind::sweep::study::{self, Shard, StudyError, Table};
 
@@ -82,12 +83,15 @@ fn every_bad_plan_fails_with_its_promised_error_in_one_line() {
 
 #[test]
 fn the_shipped_plans_load_and_expand_deterministically() {
-    for (name, points) in [
-        ("beta-map.toml", 56),
-        ("stability-work-speed.toml", 10),
-        ("monte-carlo-damping.toml", 200),
+    // The β map stays at the paper's step with the report's paper runs (its corner
+    // cuts intermittently); the others name the `accurate` preset.
+    for (name, points, solver) in [
+        ("beta-map.toml", 56, Solver::PAPER),
+        ("stability-work-speed.toml", 10, Solver::ACCURATE),
+        ("monte-carlo-damping.toml", 200, Solver::ACCURATE),
     ] {
         let plan = Plan::load(&root().join("sweeps").join(name)).unwrap();
+        assert_eq!(plan.base.solver, solver, "{name}");
         let a = plan.points();
         assert_eq!(a.len(), points, "{name}");
         assert_eq!(plan.points_len(), points, "{name}");

@@ -80,16 +80,6 @@ pub struct WorkPrecision {
     pub points: Vec<Point>,
 }
 
-/// A fixed step, with the scenes' tolerances (which fixed steps do not read).
-fn fixed(step_s: f64) -> Solver {
-    Solver {
-        method: Method::Fixed,
-        step_s,
-        rtol: 1e-6,
-        atol: 1e-12,
-    }
-}
-
 impl Point {
     /// The setting this point ran.
     pub fn solver(&self) -> Solver {
@@ -100,14 +90,14 @@ impl Point {
                 rtol,
                 atol,
             },
-            _ => fixed(self.step_s),
+            _ => Solver::fixed(self.step_s),
         }
     }
 }
 
 /// The settings measured: [`FIXED_STEPS_S`], then [`ADAPTIVE_RTOLS`].
 pub fn settings() -> Vec<Solver> {
-    let fixed_steps = FIXED_STEPS_S.iter().map(|&step_s| fixed(step_s));
+    let fixed_steps = FIXED_STEPS_S.iter().map(|&step_s| Solver::fixed(step_s));
     let adaptive = ADAPTIVE_RTOLS.iter().map(|&rtol| Solver {
         method: Method::Adaptive,
         step_s: ADAPTIVE_MAX_STEP_S,
@@ -198,9 +188,9 @@ pub fn timed(scene: &Scene, repeats: u32) -> Result<Timed, SimError> {
 /// Measures every setting of `solvers` on `scene` (in its own mode), one run after
 /// the other so that the wall times do not share the cores.
 pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPrecision, SimError> {
-    let reference = with_solver(scene, &fixed(REFERENCE_STEP_S));
+    let reference = with_solver(scene, &Solver::fixed(REFERENCE_STEP_S));
     let reference_check_um = error_against(
-        &with_solver(scene, &fixed(2.0 * REFERENCE_STEP_S)),
+        &with_solver(scene, &Solver::fixed(2.0 * REFERENCE_STEP_S)),
         &reference,
     )?
     .0;

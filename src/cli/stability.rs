@@ -193,13 +193,14 @@ fn print_studies(
 ) -> Result<()> {
     for t in twins {
         say!(
-            "twin runs at a0 = {:.4} µm seeded at {:.3} Hz: mode at {:.3} Hz, gain per pass {:.5} (the analysis' root there: ×{:.5} at {:.3} Hz)",
+            "twin runs at a0 = {:.4} µm seeded at {:.3} Hz: mode at {:.3} Hz, gain per pass {:.5} (the analysis' root there: ×{:.5} at {:.3} Hz); {}",
             result.operating_depth_um,
             t.frequency_hz,
             t.mode_frequency_hz,
             t.gain_per_pass,
             t.analysis_gain_per_pass,
-            t.analysis_frequency_hz
+            t.analysis_frequency_hz,
+            t.solver.describe()
         )?;
     }
     if let Some(c) = chart {

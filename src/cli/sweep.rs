@@ -148,7 +148,7 @@ fn run(plan_file: &Path, out: &Path, shard: Option<&str>) -> Result<()> {
         0.0
     };
     say!(
-        "shard {}/{}: {} of the plan's {} points; {} were done before, {} run now ({} failed) in {wall_s:.2} s, {rate:.1} points/s on {} threads; results in {}",
+        "shard {}/{}: {} of the plan's {} points; {} were done before, {} run now ({} failed) in {wall_s:.2} s, {rate:.1} points/s on {} threads, each at {}; results in {}",
         shard.index,
         shard.count,
         done.points,
@@ -157,6 +157,11 @@ fn run(plan_file: &Path, out: &Path, shard: Option<&str>) -> Result<()> {
         done.ran,
         done.failed,
         rayon::current_num_threads(),
+        if plan.axes.iter().any(|(path, _)| path.contains("solver.")) {
+            "its own solver setting".to_string()
+        } else {
+            plan.base.solver.describe()
+        },
         out.join("parts").display()
     )
 }

@@ -642,13 +642,15 @@ fn markdown(r: &Reproduction, stability_md: &str) -> String {
     put!(
         md,
         "Made by `vibrogrind reproduce{}` in {:.1} s on {} cores from the shipped scenes, \
-         every run at the paper scenes' solver setting, {}, unless its section says otherwise. \
+         every run at the paper scenes' solver setting, {}, except the frequency response's \
+         at {} and the twin runs (their section), unless its section says otherwise. \
          Every figure has its CSV beside it, and `reproduce.rrd` holds all cases for the viewer. \
          Model and parameters: `docs/model.md`.\n",
         if r.quick { " --quick" } else { "" },
         r.wall_s,
         std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
-        r.base_scene.solver.describe()
+        r.base_scene.solver.describe(),
+        r.frf_solver.describe()
     );
     put!(md, "## The paper's claims and what the model gives\n");
     md.push_str(&claims_table(&r.claims));

@@ -284,6 +284,7 @@ pub fn summary_markdown(r: &Stability, chart: Option<&Chart>, twins: &[TwinRun])
     );
     if !twins.is_empty() {
         put!(s, "\n## Twin runs\n");
+        put!(s, "At {}.\n", twins[0].solver.describe());
         put!(
             s,
             "| seeded at (Hz) | mode found (Hz) | measured gain per pass | analysis |\n|---|---|---|---|"
@@ -559,12 +560,15 @@ pub(super) fn study_section(st: &StabilityStudy, out: &Path) -> std::io::Result<
          the run's own passes are analysed at their depths in `vibrogrind stability`): the gain per \
          pass, the multiplier e^(σ·τ_p) of the rightmost characteristic root (for the vibratory \
          process the Floquet root of the harmonic map), twin runs of the simulator seeded with a \
-         1 nm waviness at that root's frequency, the largest pass transfer max|P(iω)| (a picture \
+         1 nm waviness at that root's frequency ({}), the largest pass transfer max|P(iω)| (a picture \
          of the loop, above the roots' multipliers), the margin k_lim/k_p (above 1: stable at \
          any delay) and the build-up of the exciter's waviness over the passes.\n",
         st.cases
             .first()
-            .map_or(f64::NAN, |c| c.analysis.operating_depth_um)
+            .map_or(f64::NAN, |c| c.analysis.operating_depth_um),
+        st.cases
+            .first()
+            .map_or_else(String::new, |c| c.twin.solver.describe())
     );
     put!(
         md,

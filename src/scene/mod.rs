@@ -430,34 +430,46 @@ impl Solver {
     /// docs/work-precision/) that keep z_rel within 1e-4 µm (`accurate`) and within
     /// 1e-7 µm (`reference`) of a run at a 5e-6 s step.
     pub const PRESETS: [(&'static str, Solver); 3] = [
-        (
-            "paper",
-            Solver {
-                method: Method::Fixed,
-                step_s: 1e-4,
-                rtol: 1e-6,
-                atol: 1e-12,
-            },
-        ),
-        (
-            "accurate",
-            Solver {
-                method: Method::Fixed,
-                step_s: 1.5e-4,
-                rtol: 1e-6,
-                atol: 1e-12,
-            },
-        ),
-        (
-            "reference",
-            Solver {
-                method: Method::Fixed,
-                step_s: 4e-5,
-                rtol: 1e-6,
-                atol: 1e-12,
-            },
-        ),
+        ("paper", Self::PAPER),
+        ("accurate", Self::ACCURATE),
+        ("reference", Self::REFERENCE),
     ];
+
+    /// The paper's fixed 1e-4 s step (§4 of the paper): its own runs are reproduced
+    /// at it.
+    pub const PAPER: Solver = Self::fixed(1e-4);
+
+    /// The setting of the runs whose purpose it meets (docs/model.md §5, "Which runs
+    /// use which"): the twin runs, `reproduce`'s frequency response, and the shipped
+    /// sweeps that name it.
+    pub const ACCURATE: Solver = Self::fixed(1.5e-4);
+
+    pub const REFERENCE: Solver = Self::fixed(4e-5);
+
+    /// Fixed steps of `step_s` (the tolerances are not read).
+    pub const fn fixed(step_s: f64) -> Solver {
+        Solver {
+            method: Method::Fixed,
+            step_s,
+            rtol: 1e-6,
+            atol: 1e-12,
+        }
+    }
+
+    /// The preset called `name`, if there is one.
+    pub fn named(name: &str) -> Option<Solver> {
+        Self::PRESETS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, settings)| settings.clone())
+    }
+
+    /// The preset names as a scene or a plan would write them, for messages.
+    pub fn preset_names() -> String {
+        Self::PRESETS
+            .map(|(name, _)| format!("\"{name}\""))
+            .join(", ")
+    }
 }
 
 impl Solver {
@@ -989,19 +1001,14 @@ fn apply_preset(
     let Some(preset) = solver.remove("preset") else {
         return Ok(());
     };
-    let names = Solver::PRESETS.map(|(name, _)| format!("\"{name}\""));
-    let Some(settings) = preset
-        .as_str()
-        .and_then(|name| Solver::PRESETS.iter().find(|(n, _)| *n == name))
-        .map(|(_, settings)| settings)
-    else {
+    let Some(settings) = preset.as_str().and_then(Solver::named) else {
         return Err(origins.key_error(
             "solver.preset",
-            format!("must be one of {}", names.join(", ")),
+            format!("must be one of {}", Solver::preset_names()),
         ));
     };
     // The preset's values as the scene file writes them.
-    let values = match toml::Value::try_from(settings) {
+    let values = match toml::Value::try_from(&settings) {
         Ok(toml::Value::Table(values)) => values,
         _ => return Err(origins.key_error("solver.preset", "cannot be written as keys")),
     };

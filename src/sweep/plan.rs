@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::scene::{self, Mode, Origins, Scene, SceneError};
+use crate::scene::{self, Mode, Origins, Scene, SceneError, Solver};
 
 /// Points a plan may have (a grid's product or `samples`): enough for a day on a
 /// cluster, and a guard against a typo in `n` that would make the expansion run out
@@ -103,6 +103,10 @@ struct PlanFile {
     seed: Option<u64>,
     #[serde(default)]
     compute: Option<Vec<Quantity>>,
+    /// A solver preset for every point (`"accurate"`), instead of the base scene's
+    /// setting.
+    #[serde(default)]
+    solver: Option<String>,
     /// Fixed values for every point: `"solver.step_s" = 5e-5`.
     #[serde(default)]
     set: std::collections::BTreeMap<String, f64>,
@@ -169,6 +173,14 @@ impl Plan {
         let base_file = file.parent().unwrap_or(Path::new(".")).join(&raw.base);
         let mut base = Scene::load(&base_file)
             .map_err(|e| origins.key_error("base", format!("the base scene does not load: {e}")))?;
+        if let Some(name) = &raw.solver {
+            base.solver = Solver::named(name).ok_or_else(|| {
+                origins.key_error(
+                    "solver",
+                    format!("must be one of {}", Solver::preset_names()),
+                )
+            })?;
+        }
         for (path, value) in &raw.set {
             base = base
                 .with_value(path, *value)

@@ -643,7 +643,7 @@ fn scene_markdown(scene: &Scene, shown: &Shown) -> String {
          | exciter (vibratory) | {amp} at {f} Hz{reaction} |\n\
          | eq. 13 | K·C = {kc} N/mm², ε = {eps}, μ = {mu} |\n\
          | contact k3 | {k3:.3e} N/m ({law:?}); filter over the contact length: {filter}; surface indexed by {surface} |\n\
-         | solver | {method:?}, step {h} s, to {t_end} s |\n",
+         | solver | {solver}, to {t_end} s |\n",
         factors = shown.exaggeration.describe(),
         fscale = shown_factor(MACHINE_FORCE_SCALE_M_PER_N * 1e3),
         relief = shown_factor(shown.exaggeration.relief),
@@ -698,8 +698,7 @@ fn scene_markdown(scene: &Scene, shown: &Shown) -> String {
             ""
         },
         law = scene.contact.law,
-        method = scene.solver.method,
-        h = scene.solver.step_s,
+        solver = scene.solver.describe(),
         t_end = scene.t_end_s,
     )
 }

@@ -18,7 +18,7 @@ use serde::Serialize;
 use super::{Process, StabilityError, root_near};
 use crate::jobs;
 use crate::model::{self, Model, Waviness};
-use crate::scene::{Method, Mode, Scene};
+use crate::scene::{Mode, Scene, Solver};
 use crate::sim::{self, Progress, Simulation};
 
 /// The seed's amplitude: small enough for the difference to stay linear.
@@ -55,6 +55,8 @@ pub struct TwinRun {
     /// operating point): its multiplier e^{Re s·τ_p} and its frequency.
     pub analysis_gain_per_pass: f64,
     pub analysis_frequency_hz: f64,
+    /// The setting the runs stepped at ([`twin_solver`]).
+    pub solver: Solver,
 }
 
 /// The scene of a twin run: steady infeed for `passes` passes, no unbalance (the
@@ -62,12 +64,13 @@ pub struct TwinRun {
 /// in the cut ([`Model::in_steady_cut`]). At an operating depth `depth_m` the set
 /// depth is the one whose steady infeed cuts it (a0 plus the wheel's wear per pass,
 /// docs/model.md §8.1); otherwise the scene's own.
-pub fn twin_scene(
-    scene: &Scene,
-    mode: Mode,
-    passes: u32,
-    depth_m: Option<f64>,
-) -> Result<Scene, StabilityError> {
+pub fn twin_scene(scene: &Scene, mode: Mode, opts: &TwinOptions) -> Result<Scene, StabilityError> {
+    let &TwinOptions {
+        passes,
+        depth_m,
+        longest_step_s,
+        ..
+    } = opts;
     let mut s = scene.clone();
     if let Some(a0) = depth_m {
         let p = Process::new(scene, mode, Some(a0))?;
@@ -86,18 +89,21 @@ pub fn twin_scene(
     s.process.surface = crate::scene::SurfaceIndex::Time;
     let tau = model::workpiece_delay_s(&s);
     s.t_end_s = f64::from(passes) * tau;
-    if s.solver.method != Method::Fixed {
-        return Err(StabilityError::Twin(
-            "twin runs need fixed steps (solver.method = \"fixed\")".into(),
-        ));
-    }
-    let per_pass = tau / s.solver.step_s;
-    if (per_pass - per_pass.round()).abs() > 1e-9 * per_pass {
-        return Err(StabilityError::Twin(format!(
-            "τ_p / solver.step_s = {per_pass} is not a whole number of steps"
-        )));
-    }
+    s.solver = twin_solver(tau, longest_step_s);
     Ok(s)
+}
+
+/// The twin runs' setting, whatever the scene's: fixed steps of `longest_step_s`
+/// (by default the `accurate` preset's), shortened where they do not divide the pass
+/// `tau_s` to the next that does (the runs are compared pass by pass on the step
+/// grid, docs/model.md §8.6).
+pub fn twin_solver(tau_s: f64, longest_step_s: f64) -> Solver {
+    let per_pass = tau_s / longest_step_s;
+    if (per_pass - per_pass.round()).abs() <= 1e-9 * per_pass {
+        Solver::fixed(longest_step_s)
+    } else {
+        Solver::fixed(tau_s / per_pass.ceil())
+    }
 }
 
 /// ζ(t) on the step grid of a run of `model` (the right-hand value at pass starts).
@@ -133,6 +139,12 @@ pub struct TwinOptions {
     pub skip: u32,
     /// The operating depth a0 (m); the scene's steady infeed when `None`.
     pub depth_m: Option<f64>,
+    /// The runs' step, or the next shorter that divides the pass ([`twin_solver`]).
+    /// At the `accurate` preset's (the default) the gains at the rightmost roots
+    /// agree with runs at the `reference` preset's to about 1e-5 on the paper scenes
+    /// and 1e-4 on the low-damping what-if, where the twins and the analysis differ by
+    /// ten times that.
+    pub longest_step_s: f64,
 }
 
 impl Default for TwinOptions {
@@ -142,6 +154,7 @@ impl Default for TwinOptions {
             passes: PASSES,
             skip: SKIP,
             depth_m: None,
+            longest_step_s: Solver::ACCURATE.step_s,
         }
     }
 }
@@ -160,9 +173,9 @@ pub fn measure(
         seed_m,
         passes,
         skip,
-        depth_m,
+        ..
     } = *opts;
-    let s = twin_scene(scene, mode, passes, depth_m)?;
+    let s = twin_scene(scene, mode, opts)?;
     if skip + 2 > passes {
         return Err(StabilityError::Twin(format!(
             "{passes} passes leave nothing to measure after skipping {skip}"
@@ -254,6 +267,7 @@ pub fn measure(
                 linear_passes: linear as u32,
                 analysis_gain_per_pass: (root.re * tau).exp(),
                 analysis_frequency_hz: root.frequency_hz,
+                solver: s.solver.clone(),
             })
         })
         .collect()
