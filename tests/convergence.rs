@@ -46,6 +46,22 @@ fn paper_runs_converge_at_fifth_order_under_step_halving() {
     }
 }
 
+/// The contact filter's window is cut short over the last l_c/v0 of each pass: a kink
+/// in the surface met, located as an event and stepped onto. The pass starts then
+/// converge at a ratio of about 12 from the paper's step (6.0 before), the first
+/// steps after them still short of the asymptotic range the finer two levels reach.
+#[test]
+fn the_contact_filter_steps_onto_the_shortening_of_its_window() {
+    let sc = scene("what-if-contact-filter.toml");
+    let c = convergence::study(&sc, None).unwrap();
+    assert!(c.converging, "{c:?}");
+    for q in ["z_rel_um", "f_n_n", "depth_um"] {
+        let q = get(&c, q);
+        assert!(q.ratio >= 24.0, "{q:?}");
+        assert!(q.lowest_ratio_at_pass_starts.unwrap() >= 10.0, "{q:?}");
+    }
+}
+
 /// rtol 1e-6, 1e-8, 1e-10: the differences fall, and the finest two agree to 1e-5 µm.
 #[test]
 fn adaptive_runs_converge_monotonically_as_the_tolerance_falls() {

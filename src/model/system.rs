@@ -76,6 +76,10 @@ struct Engagement {
     reach_m: f64,
     previous_wear_m: f64,
     free_depth_m: f64,
+    /// With the contact filter, the time left before the current pass's start in the
+    /// pass read, less the full window l_c/v0: where it turns negative the window is
+    /// cut short there, a kink in the filtered surface (§9.1).
+    window_spare_s: f64,
 }
 
 /// The inputs of the right-hand side besides the state: the forces and the drive's
@@ -560,8 +564,8 @@ impl Model {
             0.0
         };
         let reach = self.set_depth_m + previous_surface;
-        let reach = match self.contact_filter_diameter_m {
-            Some(d_s) if self.in_contact && self.workpiece_regeneration => {
+        let (reach, window_spare_s) = match self.contact_filter_diameter_m {
+            Some(d_s) if self.filters_window() => {
                 // The geometric contact length of the rigid wheel's interference,
                 // l_c = √(a·d_s), the mean of the surface met over it (§9.1).
                 let free = reach - previous_wear - approach;
@@ -569,18 +573,19 @@ impl Model {
                 // The arc beyond the workpiece's end meets no surface: the window stops
                 // where the previous pass ended (the current pass's start), instead of
                 // reaching into the surface this pass has just cut.
-                let window_s = contact_window_s(free, d_s, self.passes.feed_m_per_s)
-                    .min((self.passes.start_s - start).max(0.0));
-                self.set_depth_m
-                    + if window_s > self.short_window_s {
-                        window_mean(window_s, |x| past.aux(start + x, aux::SURFACE_INTEGRAL))
-                    } else {
-                        filtered(window_s, previous_surface, |x| {
-                            past.aux(start + x, aux::SURFACE)
-                        })
-                    }
+                let full_s = contact_window_s(free, d_s, self.passes.feed_m_per_s);
+                let room_s = (self.passes.start_s - start).max(0.0);
+                let window_s = full_s.min(room_s);
+                let mean = if window_s > self.short_window_s {
+                    window_mean(window_s, |x| past.aux(start + x, aux::SURFACE_INTEGRAL))
+                } else {
+                    filtered(window_s, previous_surface, |x| {
+                        past.aux(start + x, aux::SURFACE)
+                    })
+                };
+                (self.set_depth_m + mean, room_s - full_s)
             }
-            _ => reach,
+            _ => (reach, 0.0),
         };
         let mut e = Engagement {
             v_w_m_per_s: v_w,
@@ -589,6 +594,7 @@ impl Model {
             reach_m: reach,
             previous_wear_m: previous_wear,
             free_depth_m: reach - previous_wear - approach,
+            window_spare_s,
         };
         if let Some(d_s) = self.ends_diameter_m {
             e.cut_speed_m_per_s = self.passes.direction() * v_w;
@@ -636,6 +642,29 @@ impl Model {
             )
         } else {
             (0.0, 0.0)
+        }
+    }
+
+    /// Whether the surface met is the contact filter's mean over a window (§9.1).
+    fn filters_window(&self) -> bool {
+        self.contact_filter_diameter_m.is_some() && self.in_contact && self.workpiece_regeneration
+    }
+
+    /// The event functions of [`DelaySystem::events`] in the order of
+    /// [`DelaySystem::event_dim`]: the free depth, the speed of cut, then the distance
+    /// inside the workpiece's ends and the filter window's spare time where they apply.
+    fn write_events(&self, e: &Engagement, out: &mut [f64]) {
+        let mut values = [e.free_depth_m, e.cut_speed_m_per_s, 0.0, 0.0];
+        let mut n = 2;
+        if self.ends_diameter_m.is_some() {
+            values[n] = e.inside_m;
+            n += 1;
+        }
+        if self.filters_window() {
+            values[n] = e.window_spare_s;
+        }
+        for (o, v) in out.iter_mut().zip(values) {
+            *o = v;
         }
     }
 
@@ -722,16 +751,6 @@ impl Model {
     }
 }
 
-/// The event functions of [`DelaySystem::events`], as many as `out` holds.
-fn write_events(free_depth_m: f64, cut_speed_m_per_s: f64, inside_m: f64, out: &mut [f64]) {
-    for (o, v) in out
-        .iter_mut()
-        .zip([free_depth_m, cut_speed_m_per_s, inside_m])
-    {
-        *o = v;
-    }
-}
-
 impl DelaySystem for Model {
     fn dim(&self) -> usize {
         NY
@@ -771,19 +790,28 @@ impl DelaySystem for Model {
     /// of cut are positive (eq. 13); where either changes sign the force has a kink.
     /// A reciprocating table's workpiece has ends, where the run-out of the cut
     /// begins (another kink).
+    /// With the contact filter the window's shortening at the workpiece's end is one
+    /// more kink.
     fn event_dim(&self) -> usize {
-        match (self.in_contact, self.ends_diameter_m) {
-            (false, _) => 0,
-            (true, None) => 2,
-            (true, Some(_)) => 3,
+        if self.in_contact {
+            2 + usize::from(self.ends_diameter_m.is_some()) + usize::from(self.filters_window())
+        } else {
+            0
         }
+    }
+
+    /// The contact law's a^ε is weakly singular where contact begins and, at a
+    /// reciprocating table's ends, where the run-out begins; the filter's window only
+    /// kinks the surface met while the depth stays positive.
+    fn event_is_singular(&self, i: usize) -> bool {
+        !(self.filters_window() && i + 1 == self.event_dim())
     }
 
     fn events(&self, t: f64, y: &[f64], past: &Past<'_, Self>, out: &mut [f64]) {
         let q = Vec8::from_column_slice(&y[..NQ]);
         let v = Vec8::from_column_slice(&y[NQ..]);
         let e = self.engagement(t, &q, &v, past);
-        write_events(e.free_depth_m, e.cut_speed_m_per_s, e.inside_m, out);
+        self.write_events(&e, out);
     }
 
     fn reads_delayed_state(&self) -> bool {
@@ -849,7 +877,7 @@ impl DelaySystem for Model {
         let (e, contact) = self.cut(t, y, past);
         self.accelerate(t, y, contact.f_n_n, dydt);
         (out[aux::SURFACE], out[aux::WHEEL_WEAR]) = self.aux_values(&e, &contact);
-        write_events(e.free_depth_m, e.cut_speed_m_per_s, e.inside_m, events);
+        self.write_events(&e, events);
     }
 
     /// The machine at rest in equilibrium before the wheel meets the workpiece.

@@ -68,7 +68,8 @@ pub struct RunMetrics {
     /// Breaking points stepped onto, and those dropped as too weak or too many.
     pub breaking_points: u64,
     pub dropped_breaking_points: u64,
-    /// Losses and regains of contact located and stepped onto.
+    /// Events located and stepped onto: losses and regains of contact, and the kinks
+    /// a reciprocating table's ends and the contact filter's window add.
     pub contact_events: u64,
     pub wall_s: f64,
 }

@@ -110,6 +110,13 @@ pub trait DelaySystem {
     }
     /// The event functions at `(t, y)`.
     fn events(&self, _t: f64, _y: &[f64], _past: &Past<'_, Self>, _out: &mut [f64]) {}
+    /// Whether the right-hand side is weakly singular where event `i` changes sign
+    /// (as the contact law is where contact begins), so that the steps are graded
+    /// towards and away from it and from its first image one delay later
+    /// ([`EVENT_GRADING`]); a plain kink is only stepped onto.
+    fn event_is_singular(&self, _i: usize) -> bool {
+        true
+    }
     /// Called before the stages of a step of size `h` from `t`, which are evaluated at
     /// `t + c·h` for each of `nodes` (computed so): a system may prepare what depends
     /// on time alone for those times (the phases of periodic forces).
@@ -572,22 +579,25 @@ impl<S: DelaySystem> Dopri5<S> {
             if !self.events.is_empty()
                 && let Some(root) = self.locate_event(h, ended_on_event)
             {
+                let singular = self.sys.event_is_singular(root.event);
                 let b = BreakingPoint {
                     t: root.t,
                     weight: EVENT_WEIGHT,
                     kink_generations: KINK_GENERATIONS,
                     event: Some(root.event),
-                    singular: true,
+                    singular,
                 };
                 let snap = self.snap();
                 if self.breaking_points.insert(b, snap) {
                     self.stats.dropped_breaking_points += 1;
                 }
-                // Steps halving towards the event (see [`EVENT_GRADING`]).
-                let before = root.t - self.t;
-                for k in 1..=EVENT_GRADING {
-                    self.breaking_points
-                        .insert_mesh(root.t - before * 0.5f64.powi(k));
+                if singular {
+                    // Steps halving towards the event (see [`EVENT_GRADING`]).
+                    let before = root.t - self.t;
+                    for k in 1..=EVENT_GRADING {
+                        self.breaking_points
+                            .insert_mesh(root.t - before * 0.5f64.powi(k));
+                    }
                 }
                 self.stats.events += 1;
                 continue;
@@ -647,7 +657,7 @@ impl<S: DelaySystem> Dopri5<S> {
                 if self.landed.is_some() {
                     self.stats.breaking_points += 1;
                 }
-                if ended_on_event.is_some() {
+                if ended_on_event.is_some_and(|i| self.sys.event_is_singular(i)) {
                     // Steps doubling away from the event (see [`EVENT_GRADING`]).
                     let h_nominal = self.control.nominal_step_s();
                     for k in 1..=EVENT_GRADING {
