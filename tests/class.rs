@@ -87,7 +87,7 @@ fn the_class_page_controls_the_run_with_the_token_only() {
         ])
         .args([
             "--speed",
-            "0.5",
+            "0.1",
             "--record-controls",
             controls.to_str().unwrap(),
         ])
@@ -154,18 +154,32 @@ fn the_class_page_controls_the_run_with_the_token_only() {
             .iter()
             .any(|c| c["name"] == "wheel_speed_m_per_s" && c["shown"] == "31 m/s")
     });
-    // A depth in spark-out (from 0.15 s) is not applied, and the page says why.
+    // A depth in spark-out (from 0.15 s) is not applied, and the page says why. The
+    // run is paused for it (1.3 s before its end at this pace), so that the refusal
+    // cannot race the end on a loaded machine.
     wait_for("spark-out", || {
         state(class, "")["t_s"].as_f64().unwrap() > 0.17
     });
+    assert_eq!(command(class, &with(r#""action": "pause""#)).0, 200);
+    wait_for("the pause", || state(class, "")["paused"] == true);
+    let paused_at_s = state(class, "")["t_s"].as_f64().unwrap();
+    assert!(paused_at_s < 0.3, "the run ended before its pause");
     command(class, &with(r#""action": "key", "key": "D""#));
     wait_for("the refusal", || {
         state(class, "")["last_change"]
             .as_str()
             .is_some_and(|t| t.contains("not applied") && t.contains("spark-out"))
     });
+    assert_eq!(state(class, "")["t_s"].as_f64().unwrap(), paused_at_s);
+    assert_eq!(command(class, &with(r#""action": "pause""#)).0, 200);
     // After the end a key says why it does nothing.
     wait_for("the end", || state(class, "")["ended"] == true);
+    // The page's last report is the run's end, not the report before it.
+    let end_s = state(class, "")["t_s"].as_f64().unwrap();
+    assert!(
+        (end_s - 0.3).abs() < 1e-9,
+        "the page's last time is {end_s} s"
+    );
     // The caption in force is the lesson's, with the run's own figure in it.
     let caption = state(class, "")["caption"].as_str().unwrap().to_string();
     assert!(

@@ -640,12 +640,8 @@ pub fn stream(
                 open &= obey(command, &mut runs, &mut pacer, scene, opts, tx)?;
             }
             if pacer.last_status.0.elapsed() >= Duration::from_millis(100) {
-                let t_min = runs.t_min();
-                let wall = pacer.last_status.0.elapsed().as_secs_f64();
-                let rtf = (t_min - pacer.last_status.1).max(0.0) / wall;
-                pacer.last_status = (Instant::now(), t_min);
                 // A panel that is slow to read misses a report, never the run.
-                let _ = status.try_send(status_of(&runs, scene, &pacer, rtf));
+                let _ = status.try_send(report(&runs, scene, &mut pacer));
             }
         }
         open &= runs.announce(tx);
@@ -670,6 +666,12 @@ pub fn stream(
         if let Some(p) = &opts.progress {
             p.report(t, scene.t_end_s);
         }
+    }
+    // The panel's last report is the run's end, so that the time reached and a
+    // refusal in the last moments are not lost between two reports; a panel that
+    // has stopped reading does not hold the run's end for long.
+    if let Some((_, status)) = &opts.commands {
+        let _ = status.send_timeout(report(&runs, scene, &mut pacer), Duration::from_secs(1));
     }
     let wall_s = start.elapsed().as_secs_f64();
     let applied = runs
@@ -774,7 +776,12 @@ fn refuse(control: &Control, lanes: &[Lane]) -> Option<String> {
     })
 }
 
-fn status_of(all: &Runs, scene: &Scene, pacer: &Pacer, rtf: f64) -> Status {
+/// The status now, with the real-time factor since the last report.
+fn report(all: &Runs, scene: &Scene, pacer: &mut Pacer) -> Status {
+    let t_min = all.t_min();
+    let wall = pacer.last_status.0.elapsed().as_secs_f64();
+    let rtf = (t_min - pacer.last_status.1).max(0.0) / wall;
+    pacer.last_status = (Instant::now(), t_min);
     let lanes = all.lanes.as_slice();
     let runs = lanes
         .iter()
@@ -790,10 +797,7 @@ fn status_of(all: &Runs, scene: &Scene, pacer: &Pacer, rtf: f64) -> Status {
         _ => None,
     };
     Status {
-        t_s: lanes
-            .iter()
-            .map(|l| l.sim.t())
-            .fold(f64::INFINITY, f64::min),
+        t_s: t_min,
         t_end_s: scene.t_end_s,
         paused: pacer.paused,
         pace: pacer.pace,
