@@ -15,6 +15,7 @@ use vibrogrind::scene::{Method, Solver};
 use vibrogrind::sim;
 
 const ENTRY: &str = "tests/fixtures/work-precision/paper-vibratory-entry.toml";
+const PASS_START: &str = "tests/fixtures/work-precision/paper-conventional-pass-start.toml";
 
 fn fixed(step_s: f64) -> Solver {
     Solver {
@@ -53,10 +54,34 @@ fn the_errors_fall_at_fifth_order_and_the_reference_is_far_finer() {
             .iter()
             .all(|p| p.failed.is_none() && p.wall_s > 0.0)
     );
+    // The error in time: a window per 5 ms of the run, the largest of them the run's.
+    for p in &wp.points {
+        assert_eq!(p.error_in_time_um.len(), 10);
+        let largest = p.error_in_time_um.iter().copied().fold(0.0, f64::max);
+        assert_eq!(largest, p.error_z_rel_um);
+    }
+}
+
+/// A fixed step's error is made where a pass starts (the set depth steps there and
+/// the machine rings) and decays after it: in the 5 ms after the pass start at
+/// 0.15 s it is far larger than in the 5 ms before, and it has fallen again 40 ms on.
+#[test]
+fn a_fixed_steps_error_is_made_at_the_pass_start_and_decays_after_it() {
+    let scene = sim::load(&root().join(PASS_START)).unwrap();
+    let wp = work_precision::measure(&scene, &[fixed(3e-4), fixed(1.5e-4)], 1).unwrap();
+    assert_eq!(wp.pass_starts_s.len(), 1, "{:?}", wp.pass_starts_s);
+    assert!((wp.pass_starts_s[0] - 0.15).abs() < 1e-9);
+    let at = |t: f64| (t / work_precision::ERROR_WINDOW_S).floor() as usize;
+    for p in &wp.points {
+        let e = &p.error_in_time_um;
+        let (before, after, later) = (e[at(0.147)], e[at(0.152)], e[at(0.192)]);
+        assert!(after > 100.0 * before, "{}: {e:?}", p.step_s);
+        assert!(after > 2.0 * later, "{}: {e:?}", p.step_s);
+    }
 }
 
 /// The command writes a row per setting and both charts, each with both families and
-/// the goals drawn in.
+/// the goals drawn in, and each run's error in time with its chart.
 #[test]
 fn the_command_writes_the_table_and_both_charts() {
     let out = std::env::temp_dir().join("vibrogrind-tests/work-precision");
@@ -101,4 +126,29 @@ fn the_command_writes_the_table_and_both_charts() {
         }
         assert_eq!(svg.matches("<polyline").count(), 4, "{file}");
     }
+    // The error in time: a row per 5 ms window, a column per setting, and its chart
+    // with the four fixed steps, the adaptive tolerance and the goal.
+    let in_time =
+        std::fs::read_to_string(out.join("paper-vibratory-entry-error-in-time.csv")).unwrap();
+    let mut lines = in_time.lines();
+    let header = lines.next().unwrap();
+    assert_eq!(
+        header.split(',').count(),
+        1 + FIXED_STEPS_S.len() + ADAPTIVE_RTOLS.len(),
+        "{header}"
+    );
+    assert!(header.contains("fixed_1.5e-4_s_um") && header.contains("adaptive_rtol_1e-5_um"));
+    assert_eq!(lines.count(), 10, "{in_time}");
+    let svg = std::fs::read_to_string(out.join("paper-vibratory-entry-error-in-time.svg")).unwrap();
+    for mark in [
+        "fixed 3e-4 s",
+        "fixed 1.5e-4 s (accurate)",
+        "fixed 1e-4 s (paper)",
+        "fixed 4e-5 s (reference)",
+        "adaptive rtol 1e-5",
+        "1e-4 µm: accurate",
+    ] {
+        assert!(svg.contains(mark), "the error in time has no {mark}");
+    }
+    assert_eq!(svg.matches("<polyline").count(), 6);
 }

@@ -10,6 +10,11 @@
 //! reference's own error is bounded by the same measure of a run at twice its step:
 //! for a 5th-order method about a 31st of it.
 //!
+//! Each run's error is also kept in time, as its largest value in windows of
+//! [`ERROR_WINDOW_S`]: where the error is made (the entry into the cut, each pass
+//! start) and how long it lasts, which is what decides whether steps graded towards
+//! those places could lower it.
+//!
 //! The settings may go beyond the step the scene checks allow (h·ω ≤ 1 for the fastest
 //! mode, [`crate::model::check`]): that bound is an accuracy choice, and the diagram is
 //! what tells whether a longer step still meets an error. A setting whose run fails
@@ -45,6 +50,11 @@ pub const ADAPTIVE_RTOLS: [f64; 7] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
 /// stability region, so that the error control and not the cap sets the steps.
 pub const ADAPTIVE_MAX_STEP_S: f64 = 6e-4;
 
+/// The width of the windows in which a run's error is kept in time (s): about a
+/// quarter of the time in which the error's ringing after a pass start decays by e on
+/// the paper runs (some 20 ms); 200 windows in their second.
+pub const ERROR_WINDOW_S: f64 = 0.005;
+
 /// One setting's run.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Point {
@@ -62,6 +72,9 @@ pub struct Point {
     /// The largest |z_rel − z_rel_ref| over the run's samples (µm), and where (s).
     pub error_z_rel_um: f64,
     pub error_at_s: f64,
+    /// The largest |z_rel − z_rel_ref| in each window of [`ERROR_WINDOW_S`] from the
+    /// run's start (µm).
+    pub error_in_time_um: Vec<f64>,
     /// Why the run failed, if it did (then the figures above are zero).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub failed: Option<String>,
@@ -76,6 +89,8 @@ pub struct WorkPrecision {
     /// |z_rel_ref − z_rel at twice the reference step| over the run (µm): the
     /// reference's own error is about a 31st of it.
     pub reference_check_um: f64,
+    /// Where the passes after the first start (s), from the reference run.
+    pub pass_starts_s: Vec<f64>,
     pub repeats: u32,
     pub points: Vec<Point>,
 }
@@ -114,16 +129,39 @@ fn with_solver(scene: &Scene, solver: &Solver) -> Scene {
     s
 }
 
-/// A run's error and work: the largest |z_rel − z_rel_ref| over its samples (µm)
-/// and where (s), its steps and its evaluations. The reference steps beside it and is
-/// read at each sample's time from the step that reaches it, so that a sample at a
-/// pass's end meets the reference's value at the same end (z_rel jumps there with
-/// the force).
-fn error_against(scene: &Scene, reference: &Scene) -> Result<(f64, f64, u64, u64), SimError> {
+/// A run's error against the reference, and its work.
+struct Measured {
+    /// The largest |z_rel − z_rel_ref| over the samples (µm), and where (s).
+    error_um: f64,
+    at_s: f64,
+    /// The largest in each window of [`ERROR_WINDOW_S`] (µm).
+    in_time_um: Vec<f64>,
+    steps: u64,
+    evaluations: u64,
+    /// Where the reference's passes after the first start (s).
+    pass_starts_s: Vec<f64>,
+}
+
+/// A run's error and work. The reference steps beside it and is read at each
+/// sample's time from the step that reaches it, so that a sample at a pass's end
+/// meets the reference's value at the same end (z_rel jumps there with the force).
+fn error_against(scene: &Scene, reference: &Scene) -> Result<Measured, SimError> {
     let mut run = Simulation::new(scene, scene.mode)?;
     let mut truth = Simulation::new(reference, scene.mode)?;
     truth.keep_dense_output();
-    let (mut error, mut at) = (0.0f64, 0.0);
+    let t0 = run.t();
+    let windows = ((scene.t_end_s - t0) / ERROR_WINDOW_S - 1e-9)
+        .ceil()
+        .max(1.0) as usize;
+    let mut m = Measured {
+        error_um: 0.0,
+        at_s: 0.0,
+        in_time_um: vec![0.0; windows],
+        steps: 0,
+        evaluations: 0,
+        pass_starts_s: Vec::new(),
+    };
+    let mut pass = truth.pass();
     while !run.done() {
         let before = run.t();
         run.advance()?;
@@ -133,14 +171,25 @@ fn error_against(scene: &Scene, reference: &Scene) -> Result<(f64, f64, u64, u64
         }
         while truth.t() < t && !truth.done() {
             truth.advance()?;
+            if truth.pass() != pass {
+                pass = truth.pass();
+                m.pass_starts_s.push(truth.t());
+            }
         }
         let e = (run.sample().z_rel_m - truth.sample_at(t)?.z_rel_m).abs() * 1e6;
-        if e.is_nan() || e > error {
-            (error, at) = (e, t);
+        if e.is_nan() || e > m.error_um {
+            (m.error_um, m.at_s) = (e, t);
+        }
+        // A sample on a window's end belongs to the window it ends.
+        let window = (((t - t0) / ERROR_WINDOW_S).ceil() as usize).clamp(1, windows) - 1;
+        let w = &mut m.in_time_um[window];
+        if e.is_nan() || e > *w {
+            *w = e;
         }
     }
     let stats = run.stats();
-    Ok((error, at, stats.accepted_steps, stats.rhs_evaluations))
+    (m.steps, m.evaluations) = (stats.accepted_steps, stats.rhs_evaluations);
+    Ok(m)
 }
 
 /// Runs that only step, timed (as `bench` times a scene).
@@ -189,11 +238,10 @@ pub fn timed(scene: &Scene, repeats: u32) -> Result<Timed, SimError> {
 /// the other so that the wall times do not share the cores.
 pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPrecision, SimError> {
     let reference = with_solver(scene, &Solver::fixed(REFERENCE_STEP_S));
-    let reference_check_um = error_against(
+    let check = error_against(
         &with_solver(scene, &Solver::fixed(2.0 * REFERENCE_STEP_S)),
         &reference,
-    )?
-    .0;
+    )?;
     let mut points = Vec::new();
     for solver in solvers {
         let s = with_solver(scene, solver);
@@ -209,16 +257,18 @@ pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPr
             wall_s_min: 0.0,
             error_z_rel_um: 0.0,
             error_at_s: 0.0,
+            error_in_time_um: Vec::new(),
             failed: None,
         };
         match error_against(&s, &reference).and_then(|e| Ok((e, timed(&s, repeats)?))) {
-            Ok(((error, at, steps, evaluations), t)) => {
-                point.steps = steps;
-                point.rhs_evaluations = evaluations;
+            Ok((m, t)) => {
+                point.steps = m.steps;
+                point.rhs_evaluations = m.evaluations;
                 point.wall_s = t.wall_s;
                 point.wall_s_min = t.wall_s_min;
-                point.error_z_rel_um = error;
-                point.error_at_s = at;
+                point.error_z_rel_um = m.error_um;
+                point.error_at_s = m.at_s;
+                point.error_in_time_um = m.in_time_um;
             }
             Err(e) => point.failed = Some(e.to_string()),
         }
@@ -228,7 +278,8 @@ pub fn measure(scene: &Scene, solvers: &[Solver], repeats: u32) -> Result<WorkPr
         mode: scene.mode.name(),
         sim_time_s: scene.t_end_s,
         reference_step_s: REFERENCE_STEP_S,
-        reference_check_um,
+        reference_check_um: check.error_um,
+        pass_starts_s: check.pass_starts_s,
         repeats: repeats.max(1),
         points,
     })

@@ -166,8 +166,8 @@ fn bench(args: &BenchArgs) -> Result<()> {
 }
 
 /// The work-precision diagram of the scene, written to `dir` as `<scene>.csv`,
-/// `<scene>-wall.svg` and `<scene>-evaluations.svg`, and printed as a table (or as
-/// JSON).
+/// `<scene>-wall.svg` and `<scene>-evaluations.svg`, each run's error in time as
+/// `<scene>-error-in-time.csv` and `.svg`, and printed as a table (or as JSON).
 fn bench_work_precision(
     scene: &vibrogrind::scene::Scene,
     path: &std::path::Path,
@@ -177,7 +177,7 @@ fn bench_work_precision(
 ) -> Result<()> {
     use anyhow::Context;
     use vibrogrind::analysis::work_precision;
-    use vibrogrind::report::work_precision::{Work, csv, diagram};
+    use vibrogrind::report::work_precision::{Work, csv, diagram, in_time_csv, in_time_diagram};
 
     let name = path
         .file_stem()
@@ -193,6 +193,11 @@ fn bench_work_precision(
         (
             format!("{name}-evaluations.svg"),
             diagram(&wp, &name, Work::Evaluations),
+        ),
+        (format!("{name}-error-in-time.csv"), in_time_csv(&wp)),
+        (
+            format!("{name}-error-in-time.svg"),
+            in_time_diagram(&wp, &name),
         ),
     ];
     for (file, text) in files {

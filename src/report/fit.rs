@@ -119,6 +119,7 @@ pub fn plots(fig: &FitFigure) -> [Plot<'_>; 2] {
             markers: fig.modes.clone(),
             log_y: true,
             equal_aspect: false,
+            legend_clear: false,
             log_x: false,
         },
         Plot {
@@ -129,6 +130,7 @@ pub fn plots(fig: &FitFigure) -> [Plot<'_>; 2] {
             markers: fig.modes.clone(),
             log_y: false,
             equal_aspect: false,
+            legend_clear: false,
             log_x: false,
         },
     ]

@@ -69,6 +69,7 @@ fn time_plot(
         markers: Vec::new(),
         log_y: false,
         equal_aspect: false,
+        legend_clear: false,
         log_x: false,
     };
     write(out, name, &plot.to_svg())
@@ -194,6 +195,7 @@ fn fig7(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         ],
         log_y: true,
         equal_aspect: false,
+        legend_clear: false,
         log_x: false,
     };
     write(out, "frf.svg", &frf.to_svg())?;
@@ -335,6 +337,7 @@ fn depth_sweep(r: &Reproduction, out: &Path) -> std::io::Result<()> {
                 markers: Vec::new(),
                 log_y: false,
                 equal_aspect: false,
+                legend_clear: false,
                 log_x: false,
             };
             write(out, name, &plot.to_svg())
@@ -552,6 +555,7 @@ fn fig5(r: &Reproduction, out: &Path) -> std::io::Result<()> {
         markers: vec![],
         log_y: false,
         equal_aspect: false,
+        legend_clear: false,
         log_x: false,
     };
     write(out, "fig5-chip.svg", &plot.to_svg())

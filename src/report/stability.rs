@@ -142,6 +142,7 @@ fn nyquist<'a>(title: &'a str, spectrum: &[SpectrumPoint]) -> Plot<'a> {
         markers: Vec::new(),
         log_y: false,
         equal_aspect: true,
+        legend_clear: false,
         log_x: false,
     }
 }
@@ -400,6 +401,7 @@ pub fn write_stability(
         markers,
         log_y: false,
         equal_aspect: false,
+        legend_clear: false,
         log_x: false,
     };
     write(out, "gain.svg", &gain.to_svg())?;
@@ -538,6 +540,7 @@ fn gain_figures(st: &StabilityStudy, out: &Path) -> std::io::Result<()> {
         markers: Vec::new(),
         log_y: false,
         equal_aspect: false,
+        legend_clear: false,
         log_x: false,
     };
     write(out, "stability-gain.svg", &gain.to_svg())?;

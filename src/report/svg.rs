@@ -26,6 +26,9 @@ pub struct Plot<'a> {
     pub log_x: bool,
     /// One unit is as long on both axes (the Nyquist plot's circle stays round).
     pub equal_aspect: bool,
+    /// The y axis reaches so high that the legend, at the top right, sits above every
+    /// line (for lines that span the whole width).
+    pub legend_clear: bool,
 }
 
 const W: f64 = 760.0;
@@ -126,6 +129,11 @@ impl Plot<'_> {
         }
         let pad = 0.05 * (y1 - y0);
         let (mut y0, mut y1) = (y0 - pad, y1 + pad);
+        if self.legend_clear {
+            let plot_height = H - TOP - BOTTOM;
+            let below_legend = plot_height - self.legend_height() - 8.0;
+            y1 = y0 + (y1 - y0) * plot_height / below_legend;
+        }
         if self.equal_aspect {
             // Widen the shorter span about its middle to the plot area's proportions.
             let (pw, ph) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
@@ -139,6 +147,11 @@ impl Plot<'_> {
             }
         }
         (x0, x1, y0, y1)
+    }
+
+    /// The legend's height from the plot area's top (px).
+    fn legend_height(&self) -> f64 {
+        16.0 * self.lines.len() as f64 + 12.0
     }
 
     /// The x axis' coordinate of a value: its log10 on a log axis.
@@ -663,6 +676,7 @@ mod tests {
             markers: vec![(1.5, "paper".into())],
             log_y: true,
             equal_aspect: false,
+            legend_clear: false,
             log_x: false,
         };
         let svg = plot.to_svg();
@@ -699,6 +713,7 @@ mod tests {
             markers: Vec::new(),
             log_y: false,
             equal_aspect: true,
+            legend_clear: false,
             log_x: false,
         };
         let svg = plot.to_svg();
