@@ -149,6 +149,24 @@ impl Plot<'_> {
         (x0, x1, y0, y1)
     }
 
+    /// The y axis' ticks over `[y0, y1]` (log10 on a log axis). A log axis over more
+    /// than six decades is ticked at whole decades, one in every so many to keep eight
+    /// or fewer, where round steps of the exponent would skip five at a time.
+    fn y_ticks(&self, y0: f64, y1: f64) -> Vec<f64> {
+        let span = y1 - y0;
+        if !self.log_y || span <= 6.0 {
+            return ticks(y0, y1);
+        }
+        let step = (span / 8.0).ceil();
+        let mut t = (y0 / step).ceil() * step;
+        let mut out = Vec::new();
+        while t <= y1 + 1e-9 {
+            out.push(t);
+            t += step;
+        }
+        out
+    }
+
     /// The legend's height from the plot area's top (px).
     fn legend_height(&self) -> f64 {
         16.0 * self.lines.len() as f64 + 12.0
@@ -202,7 +220,7 @@ impl Plot<'_> {
                 H - BOTTOM + 16.0,
             );
         }
-        for t in ticks(y0, y1) {
+        for t in self.y_ticks(y0, y1) {
             let y = H - BOTTOM - (t - y0) / (y1 - y0) * (H - TOP - BOTTOM);
             let label = if self.log_y {
                 fmt_tick(10f64.powf(t))
@@ -651,6 +669,33 @@ mod tests {
         };
         assert_eq!(values(3e-3, 0.1), vec![5e-3, 0.01, 0.02, 0.05, 0.1]);
         assert_eq!(values(2e3, 3e6), vec![1e4, 1e5, 1e6]);
+    }
+
+    /// Over many decades a log y axis is ticked at every second (or third…) decade,
+    /// never at five at a time; over a few, as a linear axis of the exponent.
+    #[test]
+    fn a_log_y_axis_over_many_decades_is_ticked_at_whole_decades() {
+        let plot = |legend_clear| Plot {
+            title: "t",
+            x_label: "x",
+            y_label: "y",
+            lines: Vec::new(),
+            markers: Vec::new(),
+            log_y: true,
+            log_x: false,
+            equal_aspect: false,
+            legend_clear,
+        };
+        assert_eq!(
+            plot(true).y_ticks(-11.0, 1.5),
+            vec![-10.0, -8.0, -6.0, -4.0, -2.0, 0.0]
+        );
+        assert_eq!(plot(false).y_ticks(-8.0, -2.0), ticks(-8.0, -2.0));
+        for span in [6.5, 9.0, 13.5, 20.0] {
+            let t = plot(false).y_ticks(-span, 0.0);
+            assert!((4..=9).contains(&t.len()), "{span}: {t:?}");
+            assert!(t.iter().all(|v| v.fract() == 0.0), "{span}: {t:?}");
+        }
     }
 
     #[test]
