@@ -675,7 +675,7 @@ mod tests {
     /// never at five at a time; over a few, as a linear axis of the exponent.
     #[test]
     fn a_log_y_axis_over_many_decades_is_ticked_at_whole_decades() {
-        let plot = |legend_clear| Plot {
+        let plot = Plot {
             title: "t",
             x_label: "x",
             y_label: "y",
@@ -684,15 +684,15 @@ mod tests {
             log_y: true,
             log_x: false,
             equal_aspect: false,
-            legend_clear,
+            legend_clear: false,
         };
         assert_eq!(
-            plot(true).y_ticks(-11.0, 1.5),
+            plot.y_ticks(-11.0, 1.5),
             vec![-10.0, -8.0, -6.0, -4.0, -2.0, 0.0]
         );
-        assert_eq!(plot(false).y_ticks(-8.0, -2.0), ticks(-8.0, -2.0));
+        assert_eq!(plot.y_ticks(-8.0, -2.0), ticks(-8.0, -2.0));
         for span in [6.5, 9.0, 13.5, 20.0] {
-            let t = plot(false).y_ticks(-span, 0.0);
+            let t = plot.y_ticks(-span, 0.0);
             assert!((4..=9).contains(&t.len()), "{span}: {t:?}");
             assert!(t.iter().all(|v| v.fract() == 0.0), "{span}: {t:?}");
         }

@@ -153,8 +153,8 @@ pub const IN_TIME_STEPS_S: [f64; 4] = [3e-4, 1.5e-4, 1e-4, 4e-5];
 /// error is nearest `accurate`'s on the paper runs.
 pub const IN_TIME_RTOL: f64 = 1e-5;
 
-/// A point's name as a column and a legend: its method, step or tolerance, and its
-/// preset if it is one.
+/// A point's name in a legend: its method, step or tolerance, and its preset if it is
+/// one.
 fn setting_name(p: &Point) -> String {
     let base = match p.rtol {
         Some(rtol) => format!("adaptive rtol {rtol:e}"),
